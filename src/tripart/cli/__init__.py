@@ -1,0 +1,73 @@
+"""The ``tripart`` command: one module per subcommand, each a client of the library.
+
+Every subcommand module defines ``register(subparsers)``, which adds its parser
+and sets ``func`` to a function ``run(args) -> int``. Errors are one line on
+stderr: exit 2 for usage errors, 1 for bad data; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+
+#: subcommand modules, in the order ``tripart --help`` lists them
+COMMANDS = ("refine", "quality", "schemes", "examples")
+
+
+class UsageError(Exception):
+    """A mistake in the command line (exit 2)."""
+
+
+class DataError(Exception):
+    """Bad input data or a failed operation on it (exit 1)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="tripart",
+        description=(
+            "Partition and refine triangles and triangle meshes with longest-edge and "
+            "self-similar partitions (7T-LE, 4T-LE, 7T-D, ...)."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"tripart {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f".{name}", __name__).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line message
+        return int(exc.code or 0)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.showwarning = _show_warning
+            return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (DataError, ValueError, OSError, MemoryError) as exc:
+        print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"tripart {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"tripart: warning: {message}", file=sys.stderr)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

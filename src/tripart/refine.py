@@ -1,0 +1,294 @@
+"""Global refinement of a mesh by one scheme of the registry (SPEC section 4).
+
+One level is: label every triangle canonically (longest edge by the length of
+the *edge*, ties by its global vertex ids, so neighbours agree), give each
+edge its points once (halves or thirds, at the same place whichever way the
+edge is walked), then gather every child with one fancy index into the
+scheme's table. Point data is interpolated linearly, cell data inherited,
+boundary lines split at the new points and keep their tags.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import canonical_permutation, rank_by_length
+from .mesh import TriMesh
+from .partitions import Scheme, Table, get_scheme
+
+
+@dataclass(frozen=True, eq=False)
+class RefineResult:
+    """A refined mesh and, for every output triangle, the input triangle it came from."""
+
+    mesh: TriMesh
+    parent: np.ndarray
+    scheme: str
+    levels: int
+
+
+@dataclass(frozen=True, eq=False)
+class Labelling:
+    """Canonical labelling of every triangle of a mesh.
+
+    ``abc (m, 3)``: global vertex ids of ``A, B, C``; ``edges (m, 3)``: global
+    edge ids of ``AB, BC, CA``; ``sq (m, 3)``: their squared lengths;
+    ``flipped (m,)``: ``A B C`` reverses the triangle's orientation.
+    """
+
+    abc: np.ndarray
+    edges: np.ndarray
+    sq: np.ndarray
+    flipped: np.ndarray
+
+
+def label(mesh: TriMesh) -> Labelling:
+    """Canonical labelling from edge lengths, ties broken by the edges' vertex ids."""
+    tri, tri_edges = mesh.triangles, mesh.triangle_edges
+    sq = mesh.edge_squared_lengths[tri_edges]
+    edges = mesh.edges
+    key = edges[:, 0] * np.int64(mesh.n_points) + edges[:, 1]
+    perm, flipped = canonical_permutation(rank_by_length(sq, key[tri_edges]))
+    abc = np.take_along_axis(tri, perm, axis=1)
+    # local edge joining local vertices i, j is i when j == i + 1, else j
+    pi, pj = perm, perm[:, [1, 2, 0]]
+    local = np.where((pi + 1) % 3 == pj, pi, pj)
+    cedges = np.take_along_axis(tri_edges, local, axis=1)
+    csq = np.take_along_axis(sq, local, axis=1)
+    return Labelling(abc, cedges, csq, flipped)
+
+
+def _orient(kids: np.ndarray, flipped: np.ndarray) -> np.ndarray:
+    """Reverse the children ``(r, c, 3)`` of flipped rows in place; returns them."""
+    c1 = kids[:, :, 1].copy()
+    f = flipped[:, None]
+    kids[:, :, 1] = np.where(f, kids[:, :, 2], c1)
+    kids[:, :, 2] = np.where(f, c1, kids[:, :, 2])
+    return kids
+
+
+def _block_len(ids: np.ndarray, weights: np.ndarray) -> int:
+    return len(ids) * (int(weights[0]) - 1) if weights.ndim == 1 else len(ids)
+
+
+class _Interpolation:
+    """New point values as fixed linear combinations of old ones (exact for P1 fields).
+
+    Applied to coordinates and to every floating point data array alike, so
+    points and data can never disagree.
+    """
+
+    def __init__(self, n_old: int):
+        self.n_old = n_old
+        self.blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (ids (r, k), weights (r|1, k))
+        self.n_new = 0
+
+    def add(self, ids: np.ndarray, weights: np.ndarray) -> int:
+        """Append ``len(ids)`` points, each ``sum_j weights[:, j] * v[ids[:, j]]``.
+
+        Returns the global index of the first new point.
+        """
+        first = self.n_old + self.n_new
+        self.blocks.append((ids, weights))
+        self.n_new += _block_len(ids, weights)
+        return first
+
+    def add_edges(self, edges: np.ndarray, n_div: int) -> int:
+        """Append the points at ``k / n_div`` (k = 1 .. n_div-1) of every edge, edge by edge."""
+        return self.add(edges, np.array([n_div]))
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        values = np.asarray(values)
+        n_out = self.n_old + sum(_block_len(ids, w) for ids, w in self.blocks)
+        out = np.empty((n_out,) + values.shape[1:], dtype=np.result_type(values, 0.0))
+        out[: self.n_old] = values
+        pos = self.n_old
+        for ids, w in self.blocks:
+            if w.ndim == 1:  # edge block: n_div - 1 points per edge
+                n_div = int(w[0])
+                lo, hi = values[ids[:, 0]], values[ids[:, 1]]
+                block = out[pos : pos + len(ids) * (n_div - 1)].reshape(
+                    (len(ids), n_div - 1) + values.shape[1:]
+                )
+                for k in range(1, n_div):
+                    block[:, k - 1] = lo + (k / n_div) * (hi - lo)
+                pos += block.shape[0] * block.shape[1]
+                continue
+            w = w.reshape(w.shape + (1,) * (values.ndim - 1))
+            # accumulate column by column: no (r, k, ...) temporary
+            acc = w[:, 0] * values[ids[:, 0]]
+            for j in range(1, ids.shape[1]):
+                acc += w[:, j] * values[ids[:, j]]
+            out[pos : pos + len(ids)] = acc
+            pos += len(ids)
+        return out
+
+
+def _conforming_nodes(
+    mesh: TriMesh, lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
+) -> list[tuple[Table, np.ndarray, np.ndarray]]:
+    """Node ids per table group: edge points shared by all triangles on the edge."""
+    n_div = scheme.edge_division
+    edges = mesh.edges
+    # edge e's points are first + (n_div - 1) e + (k - 1), at k / n_div from lo to hi
+    first = interp.add_edges(edges, n_div)
+    groups = []
+    for k in np.unique(choice):  # loop over tables, not triangles
+        table = scheme.tables[k]
+        rows = np.flatnonzero(choice == k) if len(scheme.tables) > 1 else np.arange(len(choice))
+        nodes = np.empty((len(rows), len(table.names)), dtype=np.int64)
+        nodes[:, :3] = lab.abc[rows]
+        for node, (e, b, w) in table.edge_nodes.items():
+            corner = lab.abc[rows, b]
+            eid = lab.edges[rows, e]
+            w_hi = np.where(corner == edges[eid, 1], w, 1 - w)
+            nodes[:, node] = first + eid * (n_div - 1) + np.rint(w_hi * n_div).astype(np.int64) - 1
+        for node in table.interior_nodes:
+            start = interp.add(lab.abc[rows], table.weights[node][None, :])
+            nodes[:, node] = start + np.arange(len(rows))
+        groups.append((table, rows, nodes))
+    return groups
+
+
+def _soup_nodes(
+    lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
+) -> list[tuple[Table, np.ndarray, np.ndarray]]:
+    """Node ids per table group, every triangle with its own new points."""
+    groups = []
+    for k in np.unique(choice):
+        table = scheme.tables[k]
+        rows = np.flatnonzero(choice == k)
+        p = len(table.names)
+        nodes = np.empty((len(rows), p), dtype=np.int64)
+        nodes[:, :3] = lab.abc[rows]
+        for node in range(3, p):
+            start = interp.add(lab.abc[rows], table.weights[node][None, :])
+            nodes[:, node] = start + np.arange(len(rows))
+        groups.append((table, rows, nodes))
+    return groups
+
+
+def _split_lines(mesh: TriMesh, n_div: int) -> tuple[np.ndarray, np.ndarray]:
+    """Split every line that is a mesh edge into ``n_div`` segments at the edge points.
+
+    Returns the new lines and, for each, the index of the line it came from.
+    Lines that are not edges of the triangles are kept as they are, with a warning.
+    """
+    lines = mesh.lines
+    n = np.int64(mesh.n_points)
+    ekey = mesh.edges[:, 0] * n + mesh.edges[:, 1]
+    lo, hi = lines.min(axis=1), lines.max(axis=1)
+    pos = np.searchsorted(ekey, lo * n + hi).clip(max=max(len(ekey) - 1, 0))
+    found = ekey[pos] == lo * n + hi if len(ekey) else np.zeros(len(lines), bool)
+    if not found.all():
+        warnings.warn(
+            f"{int((~found).sum())} line cells are not edges of the triangles "
+            f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
+            stacklevel=3,
+        )
+    f = np.flatnonzero(found)
+    chain = np.empty((len(f), n_div + 1), dtype=np.int64)
+    chain[:, 0], chain[:, -1] = lines[f, 0], lines[f, 1]
+    forward = lines[f, 0] == lo[f]
+    for k in range(1, n_div):  # the edge's points, in the line's own direction
+        kk = np.where(forward, k, n_div - k)
+        chain[:, k] = mesh.n_points + pos[f] * (n_div - 1) + kk - 1
+    segs = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
+    rest = np.flatnonzero(~found)
+    new = np.concatenate([segs, lines[rest]])
+    src = np.concatenate([np.repeat(f, n_div), rest])
+    return new, src
+
+
+def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> RefineResult:
+    """One level of global refinement; see :func:`refine`."""
+    s = get_scheme(scheme)
+    if not soup and not s.conforming:
+        raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
+    lab = label(mesh)
+    choice = s.select(lab.sq)
+    interp = _Interpolation(mesh.n_points)
+    if soup:
+        groups = _soup_nodes(lab, s, choice, interp)
+    else:
+        groups = _conforming_nodes(mesh, lab, s, choice, interp)
+
+    counts = np.array([t.n_children for t in s.tables])[choice]
+    parent = np.repeat(np.arange(mesh.n_triangles), counts)
+    if len(groups) == 1 and len(groups[0][1]) == mesh.n_triangles:
+        table, rows, nodes = groups[0]
+        triangles = _orient(nodes[:, table.children], lab.flipped).reshape(-1, 3)
+    else:
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        triangles = np.empty((len(parent), 3), dtype=np.int64)
+        for table, rows, nodes in groups:
+            kids = _orient(nodes[:, table.children], lab.flipped[rows])
+            at = start[rows, None] + np.arange(table.n_children)
+            triangles[at.ravel()] = kids.reshape(-1, 3)
+    del groups
+
+    points = interp(mesh.points)
+    point_data = {}
+    for key, val in mesh.point_data.items():
+        if np.issubdtype(val.dtype, np.inexact):
+            point_data[key] = interp(val)
+        else:
+            warnings.warn(
+                f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
+                "interpolated to the new points; it is dropped",
+                stacklevel=3,
+            )
+    cell_data = {key: val[parent] for key, val in mesh.cell_data.items()}
+    if soup:
+        if len(mesh.lines):
+            warnings.warn("soup mode does not share edge points: line cells are dropped", stacklevel=3)
+        lines, src = np.empty((0, 2), dtype=np.int64), np.arange(0)
+    else:
+        lines, src = _split_lines(mesh, s.edge_division)
+    line_data = {key: val[src] for key, val in mesh.line_data.items()}
+    out = TriMesh(
+        points, triangles, point_data, cell_data, lines, line_data, mesh.field_data,
+        validate=False,
+    )  # fmt: skip
+    return RefineResult(out, parent, s.name, 1)
+
+
+def refine(
+    mesh: TriMesh, scheme: str | Scheme = "7t-le", levels: int = 1, soup: bool = False
+) -> RefineResult:
+    """Refine every triangle of ``mesh`` by ``scheme``, ``levels`` times.
+
+    In the default conforming mode the scheme must split every edge the same
+    way (``4t-le``, ``4t-similar``, ``7t-le``, ``7t-d``, ``9t-similar``,
+    ``hybrid-bisect``, ``hybrid-trisect``); a conforming input then gives a
+    conforming output. ``soup=True`` partitions every triangle on its own, with
+    its own new points, and accepts every scheme, ``hybrid-paper`` included.
+
+    Returns a :class:`RefineResult` whose ``parent[i]`` is the input triangle
+    that output triangle ``i`` lies in. The children of each triangle are
+    contiguous, in the order of the scheme's table, with the parent's
+    orientation.
+
+    >>> import tripart
+    >>> r = tripart.refine(tripart.TriMesh([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]]), "7t-le")
+    >>> r.mesh.n_triangles, r.parent.tolist()
+    (7, [0, 0, 0, 0, 0, 0, 0])
+    """
+    s = get_scheme(scheme)
+    if int(levels) != levels or levels < 0:
+        raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
+    if not soup and not s.conforming:
+        raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
+    parent = np.arange(mesh.n_triangles)
+    for _ in range(int(levels)):
+        step = refine_once(mesh, s, soup=soup)
+        mesh, parent = step.mesh, parent[step.parent]
+    return RefineResult(mesh, parent, s.name, int(levels))
+
+
+def predicted_triangles(mesh: TriMesh, scheme: str | Scheme, levels: int) -> int:
+    """Upper bound on the output size: triangles times the largest child count per level."""
+    return mesh.n_triangles * get_scheme(scheme).max_children ** int(levels)
