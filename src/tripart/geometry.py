@@ -81,58 +81,64 @@ def angles(xyz: np.ndarray) -> np.ndarray:
     return np.arctan2(cr, dot)
 
 
-def canonical_permutation(edge_rank: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Canonical labelling (SPEC section 1) from a strict ranking of the local edges.
+def pairwise_longer(sq: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:
+    """Strict comparisons of the local edges of each triangle, ``(m, 3)`` booleans.
 
-    ``edge_rank (m, 3)`` holds, for local edge ``i`` of each triangle, a number
-    that orders the edges by length with all ties already broken (larger is
-    longer). Returns ``perm (m, 3)``, the local vertex indices of ``A, B, C``
-    (``AB`` the longest edge, ``|BC| <= |AC|``), and ``flipped (m,)``, true where
-    ``(A, B, C)`` has the opposite orientation of ``(v0, v1, v2)``.
-    """
-    edge_rank = np.asarray(edge_rank)
-    m = edge_rank.shape[0]
-    rows = np.arange(m)
-    longest = np.argmax(edge_rank, axis=1)
-    nxt = (longest + 1) % 3  # edge (v[L+1], v[L+2])
-    prv = (longest + 2) % 3  # edge (v[L+2], v[L])
-    # edge L+1 shorter than edge L+2  ->  it is BC, so B = v[L+1], A = v[L]
-    keep = edge_rank[rows, nxt] < edge_rank[rows, prv]
-    perm = np.empty((m, 3), dtype=np.int64)
-    perm[:, 0] = np.where(keep, longest, nxt)
-    perm[:, 1] = np.where(keep, nxt, longest)
-    perm[:, 2] = prv
-    return perm, ~keep
-
-
-def rank_by_length(sq: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:
-    """Strict ranks ``(m, 3)`` of the local edges of each triangle from squared lengths.
-
-    Ties in length are broken by ``tiebreak (m, 3)`` (smaller wins, i.e. counts
-    as longer), then by local position (edge 0 before 1 before 2), so the result
-    is deterministic. With the global vertex ids of the edge as ``tiebreak``
-    the rule depends only on the edge, and neighbours agree on it.
+    Column ``i`` says whether edge ``i`` counts as longer than edge ``i + 1``.
+    Longer means a larger squared length; equal lengths are decided by
+    ``tiebreak (m, 3)`` (smaller wins), then by local position (the lower
+    index wins). With the key ``lo * n + hi`` of each edge's global vertex ids
+    as ``tiebreak`` the rule depends only on the edges, so neighbours agree.
+    ``tiebreak`` may be a callable returning that array for selected rows;
+    it is then evaluated only where lengths tie.
     """
     sq = np.asarray(sq, dtype=float)
-    m = sq.shape[0]
-    pos = np.broadcast_to(np.arange(3), (m, 3))
-    if tiebreak is None:
-        tiebreak = np.zeros((m, 3), dtype=np.int64)
-    # rank within each row: count the edges that beat edge i
-    rank = np.zeros((m, 3), dtype=np.int64)
-    for i in range(3):  # loop over the three local edges, not over triangles
-        for j in range(3):
-            if i == j:
-                continue
-            beats = (sq[:, i] > sq[:, j]) | (
-                (sq[:, i] == sq[:, j])
-                & (
-                    (tiebreak[:, i] < tiebreak[:, j])
-                    | ((tiebreak[:, i] == tiebreak[:, j]) & (pos[:, i] < pos[:, j]))
-                )
-            )
-            rank[:, i] += beats
-    return rank
+    nxt = sq[:, [1, 2, 0]]
+    out = sq > nxt
+    tie = sq == nxt
+    if tie.any():
+        rows = np.flatnonzero(tie.any(axis=1))
+        if tiebreak is None:
+            tb = np.zeros((len(rows), 3), dtype=np.int64)
+        elif callable(tiebreak):
+            tb = tiebreak(rows)
+        else:
+            tb = np.asarray(tiebreak)[rows]
+        tb_next = tb[:, [1, 2, 0]]
+        pos_wins = np.array([True, True, False])  # edge i before edge i+1, except 2 vs 0
+        win = (tb < tb_next) | ((tb == tb_next) & pos_wins)
+        out[rows] = np.where(tie[rows], win, out[rows])
+    return out
+
+
+def canonical_from_comparisons(longer: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Longest local edge ``L (m,)`` and ``keep (m,)`` from :func:`pairwise_longer`.
+
+    ``keep`` is true when edge ``L + 1`` is the shortest, so that
+    ``(A, B, C) = (v[L], v[L+1], v[L+2])`` keeps the orientation; otherwise
+    ``(A, B, C) = (v[L+1], v[L], v[L+2])``.
+    """
+    b01, b12, b20 = longer[:, 0], longer[:, 1], longer[:, 2]
+    longest = np.where(b01 & ~b20, 0, np.where(b12 & ~b01, 1, 2))
+    # keep <=> edge L+2 longer than edge L+1
+    keep = np.choose(longest, [~b12, ~b20, ~b01])
+    return longest, keep
+
+
+def canonical_permutation(longer: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical labelling (SPEC section 1) from :func:`pairwise_longer`.
+
+    Returns ``perm (m, 3)``, the local vertex indices of ``A, B, C`` (``AB``
+    the longest edge, ``|BC| <= |AC|``), and ``flipped (m,)``, true where
+    ``(A, B, C)`` has the opposite orientation of ``(v0, v1, v2)``.
+    """
+    longest, keep = canonical_from_comparisons(longer)
+    nxt = (longest + 1) % 3
+    perm = np.empty((len(longest), 3), dtype=np.int64)
+    perm[:, 0] = np.where(keep, longest, nxt)
+    perm[:, 1] = np.where(keep, nxt, longest)
+    perm[:, 2] = (longest + 2) % 3
+    return perm, ~keep
 
 
 def canonical_vertices(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,6 +151,6 @@ def canonical_vertices(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     as longer.
     """
     xyz = np.asarray(xyz, dtype=float)
-    perm, flipped = canonical_permutation(rank_by_length(squared_edge_lengths(xyz)))
+    perm, flipped = canonical_permutation(pairwise_longer(squared_edge_lengths(xyz)))
     abc = np.take_along_axis(xyz, perm[:, :, None], axis=1)
     return abc, flipped

@@ -43,15 +43,41 @@ def unique_edges(triangles: np.ndarray, n_points: int) -> tuple[np.ndarray, np.n
 
     Returns ``edges (E, 2)`` with ``edges[:, 0] < edges[:, 1]``, sorted by
     ``(lo, hi)``, and ``tri_edges (m, 3)``: the edge id of local edge ``i``
-    (vertex ``i`` to ``i + 1``) of each triangle. The key ``lo * n + hi`` makes
-    this an ``np.unique`` on one int64 array instead of on rows.
+    (vertex ``i`` to ``i + 1``) of each triangle.
+
+    The key ``lo * n + hi`` turns the rows into one integer. When the key and
+    the half-edge number fit together in 63 bits they are packed into one
+    int64 and sorted as values (a vectorized sort, several times faster than
+    an argsort); otherwise ``np.unique(key, return_inverse=True)``. Both are an
+    order of magnitude faster than ``np.unique(axis=0)`` on pairs.
     """
     t = np.asarray(triangles, dtype=np.int64)
-    nxt = t[:, [1, 2, 0]]
-    key = np.minimum(t, nxt) * np.int64(n_points) + np.maximum(t, nxt)
-    ukey, inv = np.unique(key.ravel(), return_inverse=True)
+    m = len(t)
+    nxt = np.take(t, [1, 2, 0], axis=1)
+    key = np.minimum(t, nxt)
+    key *= np.int64(n_points)
+    key += np.maximum(t, nxt, out=nxt)
+    key = key.ravel()
+    n = np.int64(max(n_points, 1))
+    hbits = max(int(3 * m - 1).bit_length(), 1)
+    kbits = max(int(n * n - 1).bit_length(), 1)
+    if m == 0:
+        return np.empty((0, 2), dtype=np.int64), np.empty((0, 3), dtype=np.int64)
+    if hbits + kbits <= 63:
+        packed = key << hbits
+        packed |= np.arange(3 * m, dtype=np.int64)
+        packed.sort()
+        skey = packed >> hbits
+        new = np.empty(len(skey), dtype=bool)
+        new[0] = True
+        np.not_equal(skey[1:], skey[:-1], out=new[1:])
+        inv = np.empty(3 * m, dtype=np.int64)
+        inv[packed & ((np.int64(1) << hbits) - 1)] = np.cumsum(new) - 1
+        ukey = skey[new]
+    else:
+        ukey, inv = np.unique(key, return_inverse=True)
     edges = np.empty((len(ukey), 2), dtype=np.int64)
-    np.divmod(ukey, n_points, out=(edges[:, 0], edges[:, 1]))
+    np.divmod(ukey, n, out=(edges[:, 0], edges[:, 1]))
     return edges, inv.reshape(-1, 3)
 
 
@@ -141,7 +167,8 @@ class TriMesh:
     @cached_property
     def edge_squared_lengths(self) -> np.ndarray:
         """Squared length of every unique edge, ``(E,)``: neighbours see the same number."""
-        d = self.points[self.edges[:, 1]] - self.points[self.edges[:, 0]]
+        d = np.take(self.points, self.edges[:, 1], axis=0)
+        d -= np.take(self.points, self.edges[:, 0], axis=0)
         return _frozen(np.einsum("ij,ij->i", d, d))
 
     @cached_property

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import canonical_permutation, rank_by_length
+from .geometry import canonical_from_comparisons, pairwise_longer
 from .mesh import TriMesh
 from .partitions import Scheme, Table, get_scheme
 
@@ -45,29 +45,61 @@ class Labelling:
     flipped: np.ndarray
 
 
+def _cases(keep_order: tuple[int, int, int], flip_order: tuple[int, int, int]) -> np.ndarray:
+    """Local indices for each case ``2 * L + keep`` (L the longest local edge)."""
+    rows = []
+    for longest in range(3):
+        for keep in (False, True):
+            order = keep_order if keep else flip_order
+            rows.append([(longest + o) % 3 for o in order])
+    return np.array(rows, dtype=np.int64)
+
+
+_VERTEX_CASES = _cases((0, 1, 2), (1, 0, 2))  # local vertices of A, B, C
+_EDGE_CASES = _cases((0, 1, 2), (0, 2, 1))  # local edges AB, BC, CA
+
+
 def label(mesh: TriMesh) -> Labelling:
-    """Canonical labelling from edge lengths, ties broken by the edges' vertex ids."""
+    """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
+
+    The squared length of each *edge* is computed once and shared by the
+    triangles on it, and equal lengths are ordered by the key ``lo * n + hi``
+    of the edge's vertex ids: the rule depends only on the edge, so two
+    neighbours always agree which of their edges is longest.
+    """
     tri, tri_edges = mesh.triangles, mesh.triangle_edges
-    sq = mesh.edge_squared_lengths[tri_edges]
+    sq = np.take(mesh.edge_squared_lengths, tri_edges)
     edges = mesh.edges
-    key = edges[:, 0] * np.int64(mesh.n_points) + edges[:, 1]
-    perm, flipped = canonical_permutation(rank_by_length(sq, key[tri_edges]))
-    abc = np.take_along_axis(tri, perm, axis=1)
-    # local edge joining local vertices i, j is i when j == i + 1, else j
-    pi, pj = perm, perm[:, [1, 2, 0]]
-    local = np.where((pi + 1) % 3 == pj, pi, pj)
-    cedges = np.take_along_axis(tri_edges, local, axis=1)
-    csq = np.take_along_axis(sq, local, axis=1)
-    return Labelling(abc, cedges, csq, flipped)
+
+    def edge_keys(rows: np.ndarray) -> np.ndarray:
+        e = edges[tri_edges[rows]]
+        return e[..., 0] * np.int64(mesh.n_points) + e[..., 1]
+
+    longest, keep = canonical_from_comparisons(pairwise_longer(sq, edge_keys))
+    # (A, B, C) = (v[L], v[L+1], v[L+2]) when keep, else (v[L+1], v[L], v[L+2]);
+    # canonical edges AB, BC, CA are local edges L, L+1, L+2 (keep) or L, L+2, L+1.
+    # Six cases, so two small tables give the flat indices into the (m, 3) arrays.
+    case = 2 * longest + keep
+    base = 3 * np.arange(len(tri))[:, None]
+    abc = np.take(tri, base + np.take(_VERTEX_CASES, case, axis=0))
+    eflat = base + np.take(_EDGE_CASES, case, axis=0)
+    cedges = np.take(tri_edges, eflat)
+    csq = np.take(sq, eflat)
+    return Labelling(abc, cedges, csq, ~keep)
 
 
-def _orient(kids: np.ndarray, flipped: np.ndarray) -> np.ndarray:
-    """Reverse the children ``(r, c, 3)`` of flipped rows in place; returns them."""
-    c1 = kids[:, :, 1].copy()
-    f = flipped[:, None]
-    kids[:, :, 1] = np.where(f, kids[:, :, 2], c1)
-    kids[:, :, 2] = np.where(f, c1, kids[:, :, 2])
-    return kids
+def _gather_children(nodes: np.ndarray, children: np.ndarray, flipped: np.ndarray) -> np.ndarray:
+    """Children ``(r * c, 3)`` as global node ids, reversed where ``flipped``.
+
+    One ``np.take`` gathers every child of every triangle (much faster than
+    fancy indexing); flipped rows are gathered again with columns 1 and 2 of
+    each child swapped, so every child keeps its parent's orientation.
+    """
+    out = np.take(nodes, children.ravel(), axis=1)
+    rows = np.flatnonzero(flipped)
+    if len(rows):
+        out[rows] = np.take(np.take(nodes, rows, axis=0), children[:, [0, 2, 1]].ravel(), axis=1)
+    return out.reshape(-1, 3)
 
 
 def _block_len(ids: np.ndarray, weights: np.ndarray) -> int:
@@ -109,65 +141,86 @@ class _Interpolation:
         for ids, w in self.blocks:
             if w.ndim == 1:  # edge block: n_div - 1 points per edge
                 n_div = int(w[0])
-                lo, hi = values[ids[:, 0]], values[ids[:, 1]]
+                lo = np.take(values, ids[:, 0], axis=0)
+                d = np.take(values, ids[:, 1], axis=0) - lo
                 block = out[pos : pos + len(ids) * (n_div - 1)].reshape(
                     (len(ids), n_div - 1) + values.shape[1:]
                 )
                 for k in range(1, n_div):
-                    block[:, k - 1] = lo + (k / n_div) * (hi - lo)
+                    np.multiply(d, k / n_div, out=block[:, k - 1])
+                    block[:, k - 1] += lo
                 pos += block.shape[0] * block.shape[1]
                 continue
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             # accumulate column by column: no (r, k, ...) temporary
-            acc = w[:, 0] * values[ids[:, 0]]
+            acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)
             for j in range(1, ids.shape[1]):
-                acc += w[:, j] * values[ids[:, j]]
+                acc += w[:, j] * np.take(values, ids[:, j], axis=0)
             out[pos : pos + len(ids)] = acc
             pos += len(ids)
         return out
 
 
+def _layout(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Node columns in the order corners, edge points, interior points.
+
+    Returns the children renumbered to that order, and for the edge points
+    their canonical edges, their parameter ``k`` (in ``1 .. n-1``, counted from
+    the edge's first corner) as fractions ``w``, and the interior nodes.
+    """
+    edge = sorted(table.edge_nodes)
+    interior = list(table.interior_nodes)
+    order = [0, 1, 2] + edge + interior
+    renumber = np.empty(len(order), dtype=np.int64)
+    renumber[order] = np.arange(len(order))
+    e_idx = np.array([table.edge_nodes[k][0] for k in edge], dtype=np.int64)
+    w = np.array([table.edge_nodes[k][2] for k in edge])
+    return renumber[table.children], e_idx, w, np.array(interior, dtype=np.int64)
+
+
 def _conforming_nodes(
     mesh: TriMesh, lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
-) -> list[tuple[Table, np.ndarray, np.ndarray]]:
-    """Node ids per table group: edge points shared by all triangles on the edge."""
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(children, rows, nodes)`` per table: edge points shared by all triangles on the edge.
+
+    Edge ``e``'s points are ``first + (n - 1) e + (k - 1)``, at ``k / n`` of the
+    way from its lower to its higher vertex id, so both triangles on an edge
+    name its points alike.
+    """
     n_div = scheme.edge_division
-    edges = mesh.edges
-    # edge e's points are first + (n_div - 1) e + (k - 1), at k / n_div from lo to hi
-    first = interp.add_edges(edges, n_div)
+    first = interp.add_edges(mesh.edges, n_div)
+    base = first + lab.edges * (n_div - 1)  # (m, 3): first point of each canonical edge
+    # canonical edge e runs from corner e to corner e+1: forward if that is upwards in ids
+    forward = lab.abc[:, [1, 2, 0]] > lab.abc
     groups = []
-    for k in np.unique(choice):  # loop over tables, not triangles
-        table = scheme.tables[k]
-        rows = np.flatnonzero(choice == k) if len(scheme.tables) > 1 else np.arange(len(choice))
-        nodes = np.empty((len(rows), len(table.names)), dtype=np.int64)
-        nodes[:, :3] = lab.abc[rows]
-        for node, (e, b, w) in table.edge_nodes.items():
-            corner = lab.abc[rows, b]
-            eid = lab.edges[rows, e]
-            w_hi = np.where(corner == edges[eid, 1], w, 1 - w)
-            nodes[:, node] = first + eid * (n_div - 1) + np.rint(w_hi * n_div).astype(np.int64) - 1
-        for node in table.interior_nodes:
-            start = interp.add(lab.abc[rows], table.weights[node][None, :])
-            nodes[:, node] = start + np.arange(len(rows))
-        groups.append((table, rows, nodes))
+    for k in np.unique(choice) if len(scheme.tables) > 1 else [0]:  # tables, not triangles
+        children, e_idx, w, interior = _layout(scheme.tables[k])
+        rows = np.flatnonzero(choice == k) if len(scheme.tables) > 1 else slice(None)
+        abc = lab.abc[rows]
+        k_fwd = np.rint(w * n_div).astype(np.int64)
+        step = np.where(np.take(forward[rows], e_idx, axis=1), k_fwd - 1, n_div - 1 - k_fwd)
+        cols = [abc, np.take(base[rows], e_idx, axis=1) + step]
+        for node in interior:
+            start = interp.add(abc, scheme.tables[k].weights[node][None, :])
+            cols.append((start + np.arange(len(abc)))[:, None])
+        groups.append((children, rows, np.concatenate(cols, axis=1)))
     return groups
 
 
 def _soup_nodes(
     lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
-) -> list[tuple[Table, np.ndarray, np.ndarray]]:
-    """Node ids per table group, every triangle with its own new points."""
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(children, rows, nodes)`` per table, every triangle with its own new points."""
     groups = []
     for k in np.unique(choice):
         table = scheme.tables[k]
         rows = np.flatnonzero(choice == k)
-        p = len(table.names)
-        nodes = np.empty((len(rows), p), dtype=np.int64)
-        nodes[:, :3] = lab.abc[rows]
-        for node in range(3, p):
-            start = interp.add(lab.abc[rows], table.weights[node][None, :])
-            nodes[:, node] = start + np.arange(len(rows))
-        groups.append((table, rows, nodes))
+        abc = lab.abc[rows]
+        cols = [abc]
+        for node in range(3, len(table.names)):
+            start = interp.add(abc, table.weights[node][None, :])
+            cols.append((start + np.arange(len(rows)))[:, None])
+        groups.append((table.children, rows, np.concatenate(cols, axis=1)))
     return groups
 
 
@@ -216,18 +269,19 @@ def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> Refi
     else:
         groups = _conforming_nodes(mesh, lab, s, choice, interp)
 
-    counts = np.array([t.n_children for t in s.tables])[choice]
-    parent = np.repeat(np.arange(mesh.n_triangles), counts)
-    if len(groups) == 1 and len(groups[0][1]) == mesh.n_triangles:
-        table, rows, nodes = groups[0]
-        triangles = _orient(nodes[:, table.children], lab.flipped).reshape(-1, 3)
+    if len(groups) == 1 and len(groups[0][2]) == mesh.n_triangles:
+        children, rows, nodes = groups[0]
+        parent = np.repeat(np.arange(mesh.n_triangles), len(children))
+        triangles = _gather_children(nodes, children, lab.flipped)
     else:
+        counts = np.array([t.n_children for t in s.tables])[choice]
+        parent = np.repeat(np.arange(mesh.n_triangles), counts)
         start = np.concatenate([[0], np.cumsum(counts)[:-1]])
         triangles = np.empty((len(parent), 3), dtype=np.int64)
-        for table, rows, nodes in groups:
-            kids = _orient(nodes[:, table.children], lab.flipped[rows])
-            at = start[rows, None] + np.arange(table.n_children)
-            triangles[at.ravel()] = kids.reshape(-1, 3)
+        for children, rows, nodes in groups:
+            kids = _gather_children(nodes, children, lab.flipped[rows])
+            at = start[rows, None] + np.arange(len(children))
+            triangles[at.ravel()] = kids
     del groups
 
     points = interp(mesh.points)
@@ -283,9 +337,9 @@ def refine(
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent = np.arange(mesh.n_triangles)
-    for _ in range(int(levels)):
+    for level in range(int(levels)):
         step = refine_once(mesh, s, soup=soup)
-        mesh, parent = step.mesh, parent[step.parent]
+        mesh, parent = step.mesh, step.parent if level == 0 else np.take(parent, step.parent)
     return RefineResult(mesh, parent, s.name, int(levels))
 
 
