@@ -13,7 +13,7 @@ import sys
 import warnings
 
 #: subcommand modules, in the order ``tripart --help`` lists them
-COMMANDS = ("refine", "quality", "schemes", "examples")
+COMMANDS = ("refine", "quality", "schemes", "examples", "chain", "closure", "sweep", "regions")
 
 
 class UsageError(Exception):
@@ -24,10 +24,17 @@ class DataError(Exception):
     """Bad input data or a failed operation on it (exit 1)."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line on stderr (exit 2)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tripart",
         description=(
             "Partition and refine triangles and triangle meshes with longest-edge and "
@@ -35,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"tripart {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:
         importlib.import_module(f".{name}", __name__).register(sub)

@@ -1,0 +1,91 @@
+"""Helpers shared by the subcommands: the mesh to work on, and the output size limit."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from .. import io
+from ..examples import EXAMPLES, example
+from ..mesh import TriMesh
+from . import DataError, UsageError
+
+#: generous estimate of the peak memory per output triangle, by dimension: measured
+#: (tracemalloc, 7t-le) about 90 B while refining, 150 B while writing .vtu, and the
+#: peak, 265 B (2-D) and 540 B (3-D), in the quality summary of the output
+BYTES_PER_TRIANGLE = {2: 320, 3: 640}
+
+
+def add_input_arguments(parser: argparse.ArgumentParser) -> None:
+    """``IN`` (a mesh file) or ``--example NAME``: exactly one of them."""
+    parser.add_argument(
+        "input", nargs="?", metavar="IN",
+        help="input mesh file, any format meshio reads (.vtu, .msh, .obj, .stl, ...)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--example", metavar="NAME", choices=list(EXAMPLES),
+        help=f"use a built-in mesh instead of IN: {', '.join(EXAMPLES)} (see 'tripart examples')",
+    )  # fmt: skip
+
+
+def load_input(args: argparse.Namespace) -> tuple[TriMesh, str]:
+    """The mesh named by ``IN`` or ``--example``, and how to call it in messages."""
+    if (args.input is None) == (args.example is None):
+        raise UsageError("give either an input file IN or --example NAME, not both or neither")
+    if args.example is not None:
+        return example(args.example), f"example {args.example}"
+    try:
+        return io.read(args.input), args.input
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now: ``MemAvailable`` of /proc/meminfo, else sysconf."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def check_size(predicted: int, max_triangles: int | None, dim: int = 3) -> None:
+    """Refuse (``DataError``) an output larger than memory or ``--max-triangles`` allows."""
+    memory = available_memory()
+    per = BYTES_PER_TRIANGLE[dim]
+    if memory is not None and predicted * per > memory:
+        raise DataError(
+            f"the output would have up to {predicted:,} triangles, over the limit of "
+            f"{memory // per:,} that fits in the {memory / 2**30:.1f} GiB of available memory "
+            f"(about {per} bytes per triangle in {dim}-D); use fewer --levels"
+        )
+    if max_triangles is not None and predicted > max_triangles:
+        raise DataError(
+            f"the output would have up to {predicted:,} triangles, over the limit of "
+            f"--max-triangles {max_triangles:,}"
+        )
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    value = whole_number(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def whole_number(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text!r}")
+    return value

@@ -1,0 +1,404 @@
+"""Reading and writing meshes through meshio, with cell data and boundary lines carried along.
+
+:func:`read` turns any file meshio can read into a :class:`~tripart.TriMesh`:
+every ``triangle`` block is concatenated into one triangle array (with its
+cell data), every ``line`` block into ``TriMesh.lines`` (with its cell data as
+``line_data``: Gmsh physical groups arrive as ``gmsh:physical`` and
+``gmsh:geometrical``), and ``field_data`` (Gmsh physical names) is kept. Other
+cell types are dropped with a warning that names them; a file without
+triangles is a ``ValueError`` that names the cell types it has.
+
+**Dimension.** Most formats store three coordinates even for a planar mesh.
+When the third coordinate of every point is exactly zero, :func:`read` drops
+it, so a 2-D mesh stays 2-D through a round trip (``dim=3`` keeps it).
+
+:func:`write` writes to a temporary directory next to the target and renames
+the result into place, so a failure leaves no file behind. Points are padded
+to 3-D for formats that need it. Formats that store only triangles (STL, OFF,
+OBJ) lose the lines, with a warning. In other formats every cell data key
+must exist on every block: a key that only the triangles (or only the lines)
+have is filled with 0 (integers) or NaN (floats) on the other kind, so after
+a round trip both ``cell_data`` and ``line_data`` hold it. ``.msh`` is written
+as Gmsh 4.1 ASCII: the physical and geometrical tags of triangles and lines,
+and the physical names, survive. Cells are written in blocks by tag pair, and
+nodes by entity (a node on a line belongs to its curve, the others to their
+surface), so cells and points come back grouped that way, in another order
+when the mesh was not already grouped. Gmsh stores data as doubles: integer
+data comes back as float. ``file_format="gmsh22"`` writes Gmsh 2.2, which
+keeps the order but not cell data other than the tags (meshio 5.3 cannot read
+Gmsh 2.2 ``$ElementData`` back). Messages meshio prints are turned into warnings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io as _stdio
+import os
+import re
+import shutil
+import tempfile
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import meshio
+import numpy as np
+
+from .mesh import TriMesh
+
+#: formats whose writers keep 2-D points as they are; the others get a zero z column
+_KEEPS_2D = {"xdmf", "medit", "gmsh", "gmsh22", "su2", "dolfin-xml"}
+#: formats that store triangles only: lines and their data are not written
+_TRIANGLES_ONLY = {"stl", "off", "obj"}
+#: cell data keys that hold Gmsh tags rather than data
+_GMSH_TAGS = ("gmsh:physical", "gmsh:geometrical")
+#: meshio's first guess for ``.msh`` is ANSYS; Gmsh is far more common
+_PREFERRED = {".msh": ["gmsh", "ansys"]}
+
+
+def _maps() -> tuple[Mapping[str, Any], Mapping[str, Any]]:
+    from meshio import _helpers  # the registries behind meshio.read / meshio.write
+
+    return _helpers.reader_map, _helpers._writer_map
+
+
+def formats(path: str | os.PathLike) -> list[str]:
+    """meshio format names that the file name's extension may mean, most likely first.
+
+    Raises ``ValueError`` for an extension meshio does not know.
+    """
+    p = Path(path)
+    ext, out = "", []
+    for suffix in reversed(p.suffixes):
+        ext = (suffix + ext).lower()
+        out = _PREFERRED.get(ext, meshio.extension_to_filetypes.get(ext, [])) + out
+    if not out:
+        known = ", ".join(sorted(meshio.extension_to_filetypes))
+        raise ValueError(
+            f"cannot tell the mesh format of {str(path)!r} from its extension; known: {known}"
+        )
+    return out
+
+
+def writer_names() -> list[str]:
+    """Every format name :func:`write` accepts as ``file_format``."""
+    return sorted(_maps()[1])
+
+
+@contextlib.contextmanager
+def _meshio_messages():
+    """Turn what meshio prints (rich console on stderr, plain prints) into warnings.
+
+    Python warnings raised inside are re-issued as they are; numpy overflow in
+    meshio's STL size check (a harmless uint32 product) is silenced.
+    """
+    buf = _stdio.StringIO()
+    with warnings.catch_warnings(record=True) as caught, np.errstate(over="ignore"):
+        warnings.simplefilter("always")
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+            yield
+    for w in caught:
+        warnings.warn(f"meshio: {w.message}", stacklevel=4)
+    text = " ".join(buf.getvalue().split())
+    for msg in re.split(r"Warning:\s*", text):
+        if msg.strip():
+            warnings.warn(f"meshio: {msg.strip()}", stacklevel=4)
+
+
+# -- reading ----------------------------------------------------------------------------
+def read(
+    path: str | os.PathLike, file_format: str | None = None, dim: int | None = None
+) -> TriMesh:
+    """Read a triangle mesh from any file meshio reads.
+
+    ``file_format`` is a meshio format name (default: from the extension;
+    ``.msh`` tries Gmsh, then ANSYS). ``dim=None`` drops an all-zero third
+    coordinate; ``dim=3`` keeps three coordinates, ``dim=2`` requires the third
+    to be zero. Raises ``FileNotFoundError``, or ``ValueError`` naming the
+    file and the problem (unreadable, no triangles, an invalid mesh).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {str(path)!r}")
+    readers = _maps()[0]
+    candidates = [file_format] if file_format else formats(path)
+    errors = []
+    for fmt in candidates:
+        if fmt not in readers:
+            raise ValueError(f"unknown mesh format {fmt!r}; known: {', '.join(sorted(readers))}")
+        try:
+            with _meshio_messages():
+                m = readers[fmt](str(path))
+            break
+        except Exception as exc:  # noqa: BLE001 -- meshio raises many types on bad files
+            why = str(exc).strip() or f"not a readable {fmt} file"
+            errors.append(f"as {fmt}: {why} ({type(exc).__name__})")
+    else:
+        raise ValueError(f"cannot read {str(path)!r} " + "; ".join(errors))
+    try:
+        return from_meshio(m, dim=dim)
+    except ValueError as exc:
+        raise ValueError(f"{str(path)!r}: {exc}") from None
+
+
+def _concat(blocks: list[int], data: Mapping[str, list], n: int, what: str) -> dict:
+    """Per-block data of ``blocks`` concatenated; keys not given for all ``n`` blocks
+    (meshio's Gmsh 4.1 reader skips blocks without a physical tag) are dropped."""
+    out = {}
+    for key, per_block in data.items():
+        if len(per_block) != n:
+            warnings.warn(
+                f"{what} {key!r} is not given for every block; it is dropped", stacklevel=4
+            )
+            continue
+        arrays = [np.asarray(per_block[i]) for i in blocks]
+        if len({a.shape[1:] for a in arrays}) > 1:
+            warnings.warn(f"{what} {key!r} has different shapes per block; dropped", stacklevel=4)
+            continue
+        out[key] = np.concatenate(arrays)
+    return out
+
+
+def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
+    """A :class:`~tripart.TriMesh` from a ``meshio.Mesh`` (see :func:`read`)."""
+    types = [c.type for c in m.cells]
+    tri_blocks = [i for i, t in enumerate(types) if t == "triangle"]
+    line_blocks = [i for i, t in enumerate(types) if t == "line"]
+    if not tri_blocks:
+        found = ", ".join(f"{t} ({n})" for t, n in _counts(m).items()) or "no cells at all"
+        raise ValueError(f"no triangle cells; found {found}")
+    dropped = {t: n for t, n in _counts(m).items() if t not in ("triangle", "line")}
+    if dropped:
+        names = ", ".join(f"{n} {t}" for t, n in dropped.items())
+        warnings.warn(f"cells other than triangles and lines are dropped: {names}", stacklevel=3)
+    points = np.asarray(m.points, dtype=np.float64)
+    if points.ndim == 2 and points.shape[1] == 3 and dim != 3:
+        if not np.any(points[:, 2]):
+            points = points[:, :2]
+        elif dim == 2:
+            raise ValueError("dim=2 asked for, but the points have non-zero z coordinates")
+    empty = np.empty((0, 2), dtype=np.int64)
+    return TriMesh(
+        points,
+        np.concatenate([m.cells[i].data for i in tri_blocks]),
+        point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
+        cell_data=_concat(tri_blocks, m.cell_data, len(types), "cell data"),
+        lines=np.concatenate([m.cells[i].data for i in line_blocks]) if line_blocks else empty,
+        line_data=_concat(line_blocks, m.cell_data, len(types), "line data") if line_blocks else {},
+        field_data=dict(m.field_data),
+    )
+
+
+def _counts(m: meshio.Mesh) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for c in m.cells:
+        out[c.type] = out.get(c.type, 0) + len(c.data)
+    return out
+
+
+# -- writing ----------------------------------------------------------------------------
+def output_format(path: str | os.PathLike, file_format: str | None = None) -> str:
+    """The meshio writer :func:`write` would use for ``path``; ``ValueError`` if none."""
+    writers = _maps()[1]
+    fmt = file_format or formats(path)[0]
+    if fmt not in writers:
+        raise ValueError(f"unknown output format {fmt!r}; known: {', '.join(sorted(writers))}")
+    return fmt
+
+
+def _fill(like: np.ndarray, n: int) -> np.ndarray:
+    value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
+    return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
+
+
+def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
+    """A ``meshio.Mesh`` for ``file_format``: triangles, then lines (see :func:`write`)."""
+    points = np.asarray(mesh.points)
+    if points.shape[1] == 2 and file_format not in _KEEPS_2D:
+        points = np.column_stack([points, np.zeros(len(points))])
+    lines = mesh.lines
+    if len(lines) and file_format in _TRIANGLES_ONLY:
+        warnings.warn(
+            f"{file_format} stores triangles only: {len(lines)} line cells and their "
+            "data are not written",
+            stacklevel=3,
+        )
+        lines = lines[:0]
+    if file_format in ("gmsh", "gmsh22"):
+        return _gmsh_mesh(mesh, points, lines)
+    cells = [("triangle", mesh.triangles)] + ([("line", lines)] if len(lines) else [])
+    cell_data = {}
+    for key in dict.fromkeys([*mesh.cell_data, *(mesh.line_data if len(lines) else {})]):
+        tri = mesh.cell_data.get(key)
+        lin = mesh.line_data.get(key) if len(lines) else None
+        if tri is None:
+            tri = _fill(lin, mesh.n_triangles)
+        if len(lines) and lin is None:
+            lin = _fill(tri, len(lines))
+        cell_data[key] = [tri] + ([lin] if len(lines) else [])
+    return meshio.Mesh(
+        points, cells, point_data=dict(mesh.point_data), cell_data=cell_data,
+        field_data=dict(mesh.field_data),
+    )  # fmt: skip
+
+
+def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
+    """Cells grouped by (physical, geometrical) tag, in order of first appearance.
+
+    Returns ``(rows, physical, geometrical)`` per group; a geometrical tag used
+    with two physical tags gets a fresh number for the second (Gmsh 4.1 gives
+    each entity one physical tag). Missing tags default to physical 0 and one
+    new geometrical tag.
+    """
+    phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
+    geom = data.get("gmsh:geometrical")
+    geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
+    pairs, first, inv = np.unique(np.c_[phys, geom], axis=0, return_index=True, return_inverse=True)
+    members = np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
+    groups, used, taken = [], set(), set(geom.tolist()) | {next_tag}
+    for g in np.argsort(first):  # loop over tag groups, not cells
+        p, t = (int(x) for x in pairs[g])
+        if t in used:
+            t = max(used | taken) + 1
+        used.add(t)
+        groups.append((members[g], p, t))
+    return groups
+
+
+def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray) -> meshio.Mesh:
+    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block."""
+    kinds = [("triangle", mesh.triangles, mesh.cell_data, 2)]
+    if len(lines):
+        kinds.append(("line", lines, mesh.line_data, 1))
+    cells, tags, data = [], {k: [] for k in _GMSH_TAGS}, {}
+    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data]) if k not in _GMSH_TAGS]
+    dim_tags = np.zeros((len(points), 2), dtype=np.int64)
+    dim_tags[:, 0] = 2
+    for ctype, conn, cdata, dim in kinds:
+        for rows, p, t in _gmsh_groups(len(conn), cdata, next_tag=1):
+            cells.append((ctype, conn[rows]))
+            tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
+            tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
+            dim_tags[conn[rows].ravel()] = (dim, t)
+            for key in keys:
+                src = cdata.get(key)
+                other = mesh.cell_data.get(key, mesh.line_data.get(key))
+                data.setdefault(key, []).append(
+                    src[rows] if src is not None else _fill(other, len(rows))
+                )
+    used = np.zeros(len(points), bool)
+    for _, conn in cells:
+        used[conn.ravel()] = True
+    dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
+    _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
+    field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
+    return meshio.Mesh(
+        points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
+        cell_data={**tags, **data}, field_data=field,
+    )  # fmt: skip
+
+
+def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
+    """Give every block's entity at least one of its nodes, taken from an entity that
+    has more than one (a curve of one segment between two corners has none left after
+    its neighbours claimed the corners). Loops over blocks and, for an entity left
+    without nodes, over its nodes; :func:`write` falls back to Gmsh 2.2 if it fails."""
+    dims = {"triangle": 2, "line": 1}
+    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
+    count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
+    for (ctype, conn), g in zip(cells, geom):
+        entity = (dims[ctype], int(g[0]))
+        if count.get(entity):
+            continue
+        for node in np.unique(conn).tolist():
+            owner = tuple(dim_tags[node].tolist())
+            if count[owner] > 1:
+                count[owner] -= 1
+                count[entity] = 1
+                dim_tags[node] = entity
+                break
+
+
+def _entities_covered(m: meshio.Mesh) -> bool:
+    """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
+    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
+    dims = {"triangle": 2, "line": 1}
+    return all(
+        (dims[c.type], int(g[0])) in node_entities
+        for c, g in zip(m.cells, m.cell_data["gmsh:geometrical"])
+    )
+
+
+def _ascii_safe(m: meshio.Mesh) -> None:
+    """Data as Python floats: meshio writes ASCII Gmsh data with ``repr``, which under
+    numpy 2 gives ``np.float64(...)``, a file nobody can read."""
+    for key, val in m.point_data.items():
+        if key != "gmsh:dim_tags":
+            m.point_data[key] = np.asarray(val, dtype=float).astype(object)
+    for key, blocks in m.cell_data.items():
+        if key not in _GMSH_TAGS:
+            m.cell_data[key] = [np.asarray(b, dtype=float).astype(object) for b in blocks]
+
+
+def _drop_element_data(m: meshio.Mesh) -> None:
+    """meshio 5.3 cannot read back Gmsh 2.2 ``$ElementData`` (it splits it by the
+    length of a tuple), so cell data other than the tags is not written."""
+    extra = [k for k in m.cell_data if k not in _GMSH_TAGS]
+    if extra:
+        warnings.warn(
+            f"Gmsh 2.2 output keeps only the physical and geometrical tags; cell data "
+            f"{', '.join(map(repr, extra))} is not written (write Gmsh 4.1 to keep it)",
+            stacklevel=3,
+        )
+        for k in extra:
+            del m.cell_data[k]
+
+
+def write(
+    path: str | os.PathLike, mesh: TriMesh, file_format: str | None = None, **kwargs: Any
+) -> Path:
+    """Write ``mesh`` to ``path`` atomically; returns the path written.
+
+    ``file_format`` is a meshio writer name (default: from the extension;
+    ``.msh`` is Gmsh 4.1 ASCII, ``gmsh22`` gives Gmsh 2.2). Extra keywords go
+    to meshio's writer. The file (and any companion file, such as XDMF's
+    ``.h5``) is written in a temporary directory beside ``path`` and renamed
+    into place only when complete. Raises ``ValueError`` if meshio cannot
+    write it; nothing is left behind.
+    """
+    path = Path(path)
+    fmt = output_format(path, file_format)
+    writer = _maps()[1][fmt]
+    m = to_meshio(mesh, fmt)
+    if fmt == "gmsh" and not _entities_covered(m):
+        warnings.warn(
+            "too few nodes to give every Gmsh 4.1 entity one; writing Gmsh 2.2 instead",
+            stacklevel=2,
+        )
+        fmt, writer = "gmsh22", _maps()[1]["gmsh22"]
+    if fmt == "gmsh22":
+        _drop_element_data(m)
+    if fmt in ("gmsh", "gmsh22"):
+        kwargs.setdefault("binary", False)
+        if not kwargs["binary"]:
+            _ascii_safe(m)
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise FileNotFoundError(f"output directory {str(parent)!r} does not exist")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
+    try:
+        target = tmp / path.name
+        try:
+            with _meshio_messages():
+                writer(str(target), m, **kwargs)
+        except Exception as exc:  # meshio raises many types when it cannot write
+            raise ValueError(
+                f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"
+            ) from exc
+        produced = sorted(tmp.iterdir(), key=lambda p: p.name == path.name)  # main file last
+        for f in produced:
+            os.replace(f, parent / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return path

@@ -1,0 +1,124 @@
+"""The built-in example meshes have the properties their docstrings promise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tripart import TriMesh
+from tripart.examples import EXAMPLES, disk, example, pentagon, sphere, square
+from tripart.geometry import signed_areas
+from tripart.quality import summary
+
+
+@pytest.mark.parametrize("name", list(EXAMPLES))
+def test_registry_entries_are_valid_deterministic_and_documented(name):
+    function, description = EXAMPLES[name]
+    a, b = example(name), function()
+    assert isinstance(a, TriMesh) and a.n_triangles > 0
+    TriMesh(a.points, a.triangles, lines=a.lines, line_data=a.line_data)  # validates
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.triangles, b.triangles)
+    assert description and "\n" not in description
+    assert function.__doc__ and len(function.__doc__) > 40
+    assert f"{a.n_triangles} triangles" in description or name == "pentagon"
+
+
+def test_unknown_example_lists_the_names():
+    with pytest.raises(ValueError, match="unknown example 'nope'; known examples: square, disk"):
+        example("nope")
+
+
+def _check_planar(m: TriMesh, n_tags: int) -> None:
+    """Counter-clockwise, and ``lines`` are exactly the boundary edges, tagged 1..n_tags
+    in counter-clockwise order."""
+    assert m.dim == 2
+    assert (signed_areas(m.xyz) > 0).all()
+    boundary = {tuple(e) for e in m.edges[m.boundary_edges].tolist()}
+    assert {tuple(sorted(line)) for line in m.lines.tolist()} == boundary
+    assert len(m.lines) == len(boundary)
+    np.testing.assert_array_equal(m.lines[1:, 0], m.lines[:-1, 1])  # one closed loop
+    assert m.lines[-1, 1] == m.lines[0, 0]
+    tags = m.line_data["boundary"]
+    assert tags.tolist() == sorted(tags.tolist()) and set(tags.tolist()) == set(
+        range(1, n_tags + 1)
+    )
+    # walking the loop keeps the domain on the left: the loop's signed area is positive
+    p = m.points[m.lines[:, 0]]
+    q = m.points[m.lines[:, 1]]
+    assert 0.5 * np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]) == pytest.approx(m.areas.sum())
+
+
+@pytest.mark.parametrize("n", [1, 3, 8])
+def test_square(n):
+    m = square(n)
+    assert m.n_triangles == 2 * n * n
+    assert m.areas.sum() == pytest.approx(1.0, rel=1e-14)
+    _check_planar(m, 4)
+    bottom = m.lines[m.line_data["boundary"] == 1]
+    assert (m.points[bottom.ravel(), 1] == 0).all()
+
+
+@pytest.mark.parametrize("n_boundary", [12, 24, 32, 64])
+def test_disk_is_good(n_boundary):
+    m = disk(n_boundary)
+    s = summary(m)
+    assert s.min_angle >= 25.0
+    assert s.mean_eta > 0.85
+    assert s.class_area["A"] == 1.0
+    r = np.linalg.norm(m.points, axis=1)
+    assert r.max() <= 1 + 1e-12
+    np.testing.assert_allclose(r[m.lines[:, 0]], 1.0, rtol=1e-14)
+    _check_planar(m, 1)
+    polygon = 0.5 * n_boundary * np.sin(2 * np.pi / n_boundary)
+    assert m.areas.sum() == pytest.approx(polygon, rel=1e-12)
+
+
+def test_default_disk_matches_its_description():
+    s = summary(disk())
+    assert s.triangles == 162 and round(s.min_angle, 1) == 42.7
+
+
+@pytest.mark.parametrize("n", [4, 5, 8])
+def test_pentagon_is_poor(n):
+    m = pentagon(n)
+    s = summary(m)
+    assert s.mean_eta <= 0.5
+    assert s.class_area["C"] >= 0.3
+    assert m.n_triangles == 3 * n
+    assert m.areas.sum() == pytest.approx(2.5 * np.sin(2 * np.pi / 5), rel=1e-12)
+    _check_planar(m, 5)
+
+
+def test_default_pentagon_matches_its_docstring():
+    s = summary(pentagon())
+    assert s.triangles == 12
+    assert s.mean_eta == pytest.approx(0.26, abs=0.005)
+    assert s.class_area["C"] == pytest.approx(0.86, abs=0.005)
+
+
+@pytest.mark.parametrize("subdivisions", [0, 1, 2, 3])
+def test_sphere_is_a_closed_outward_surface(subdivisions):
+    m = sphere(subdivisions)
+    assert m.dim == 3 and m.n_triangles == 20 * 4**subdivisions and len(m.lines) == 0
+    np.testing.assert_allclose(np.linalg.norm(m.points, axis=1), 1.0, rtol=1e-14)
+    counts = np.bincount(m.triangle_edges.ravel(), minlength=len(m.edges))
+    assert (counts == 2).all()  # closed: every edge in exactly two triangles
+    assert m.n_points - len(m.edges) + m.n_triangles == 2  # Euler characteristic
+    xyz = m.xyz
+    normal = np.cross(xyz[:, 1] - xyz[:, 0], xyz[:, 2] - xyz[:, 0])
+    assert (np.einsum("ij,ij->i", normal, xyz.mean(axis=1)) > 0).all()  # outward
+    # consistent orientation: each edge is walked once each way
+    t = m.triangles
+    directed = {
+        tuple(e) for e in np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]).tolist()
+    }
+    assert len(directed) == 3 * m.n_triangles
+
+
+@pytest.mark.parametrize(
+    "call", [lambda: square(0), lambda: disk(3), lambda: pentagon(1.5), lambda: sphere(9)]
+)
+def test_bad_sizes_are_value_errors(call):
+    with pytest.raises(ValueError, match="must be"):
+        call()
