@@ -1,11 +1,14 @@
 """tripart: longest-edge and self-similar partitions of triangles and triangle meshes."""
 
+from .adaptive import LocalRefineResult, LocalRefineStats, refine_local, refine_local_rounds
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, Scheme, get_scheme, partition
 from .refine import RefineResult, refine
 
 __all__ = [
     "CONFORMING",
+    "LocalRefineResult",
+    "LocalRefineStats",
     "SCHEMES",
     "RefineResult",
     "Scheme",
@@ -13,5 +16,7 @@ __all__ = [
     "get_scheme",
     "partition",
     "refine",
+    "refine_local",
+    "refine_local_rounds",
 ]
 __version__ = "0.1.0"

@@ -93,7 +93,7 @@ def pairwise_longer(sq: np.ndarray, tiebreak: np.ndarray | None = None) -> np.nd
     it is then evaluated only where lengths tie.
     """
     sq = np.asarray(sq, dtype=float)
-    nxt = sq[:, [1, 2, 0]]
+    nxt = np.take(sq, [1, 2, 0], axis=1)
     out = sq > nxt
     tie = sq == nxt
     if tie.any():

@@ -64,22 +64,49 @@ class Summary:
         )
 
 
+#: triangles per chunk in :func:`summary`, which bounds its temporary memory
+SUMMARY_CHUNK = 1 << 18
+
+
 def summary(mesh_or_xyz) -> Summary:
     """Quality summary of a :class:`~tripart.TriMesh` or of triangles ``(m, 3, d)``.
 
     Count, mean and minimum ``eta``, minimum and maximum angle (degrees), and
-    the share of the area in each class.
+    the share of the area in each class. Computed in chunks of
+    ``SUMMARY_CHUNK`` triangles, so the temporaries stay small on big meshes.
     """
-    xyz = mesh_or_xyz.xyz if hasattr(mesh_or_xyz, "xyz") else np.asarray(mesh_or_xyz, float)
-    if len(xyz) == 0:
+    if hasattr(mesh_or_xyz, "triangles"):
+        points, tris = mesh_or_xyz.points, mesh_or_xyz.triangles
+        m = len(tris)
+
+        def chunk(lo: int, hi: int) -> np.ndarray:
+            return np.take(points, tris[lo:hi], axis=0)
+    else:
+        xyz_all = np.asarray(mesh_or_xyz, dtype=float)
+        m = len(xyz_all)
+
+        def chunk(lo: int, hi: int) -> np.ndarray:
+            return xyz_all[lo:hi]
+
+    if m == 0:
         raise ValueError("cannot summarise an empty mesh (no triangles)")
-    e = eta(xyz)
-    ang = angles_deg(xyz)
+    eta_sum, eta_min, ang_min, ang_max = 0.0, np.inf, np.inf, -np.inf
+    class_area = dict.fromkeys(CLASS_BOUNDS, 0.0)
+    for lo in range(0, m, SUMMARY_CHUNK):  # chunks of triangles, each vectorized
+        xyz = chunk(lo, min(lo + SUMMARY_CHUNK, m))
+        e, ang, area = eta(xyz), angles_deg(xyz), areas(xyz)
+        eta_sum += float(e.sum())
+        eta_min = min(eta_min, float(e.min()))
+        ang_min, ang_max = min(ang_min, float(ang.min())), max(ang_max, float(ang.max()))
+        cls = quality_class(e)
+        for k in class_area:
+            class_area[k] += float(area[cls == k].sum())
+    total = sum(class_area.values())
     return Summary(
-        triangles=int(len(xyz)),
-        mean_eta=float(e.mean()),
-        min_eta=float(e.min()),
-        min_angle=float(ang.min()),
-        max_angle=float(ang.max()),
-        class_area=class_area_shares(e, areas(xyz)),
+        triangles=int(m),
+        mean_eta=eta_sum / m,
+        min_eta=eta_min,
+        min_angle=ang_min,
+        max_angle=ang_max,
+        class_area={k: (v / total if total > 0 else 0.0) for k, v in class_area.items()},
     )

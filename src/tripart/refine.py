@@ -190,20 +190,26 @@ def _conforming_nodes(
     n_div = scheme.edge_division
     first = interp.add_edges(mesh.edges, n_div)
     base = first + lab.edges * (n_div - 1)  # (m, 3): first point of each canonical edge
-    # canonical edge e runs from corner e to corner e+1: forward if that is upwards in ids
-    forward = lab.abc[:, [1, 2, 0]] > lab.abc
+    # canonical edge e runs from corner e to corner e+1: backward if that is downwards in ids
+    abc_all = lab.abc
+    backward = np.take(abc_all, [1, 2, 0], axis=1) < abc_all
     groups = []
     for k in np.unique(choice) if len(scheme.tables) > 1 else [0]:  # tables, not triangles
         children, e_idx, w, interior = _layout(scheme.tables[k])
         rows = np.flatnonzero(choice == k) if len(scheme.tables) > 1 else slice(None)
-        abc = lab.abc[rows]
+        abc = abc_all[rows]
+        nodes = np.empty((len(abc), 3 + len(e_idx) + len(interior)), dtype=np.int64)
+        nodes[:, :3] = abc
+        # k counted from the edge's first corner; from the lower id it is k, or n - k
         k_fwd = np.rint(w * n_div).astype(np.int64)
-        step = np.where(np.take(forward[rows], e_idx, axis=1), k_fwd - 1, n_div - 1 - k_fwd)
-        cols = [abc, np.take(base[rows], e_idx, axis=1) + step]
-        for node in interior:
+        edge_part = nodes[:, 3 : 3 + len(e_idx)]
+        edge_part[:] = np.take(base[rows], e_idx, axis=1)
+        edge_part += k_fwd - 1
+        edge_part += np.take(backward[rows], e_idx, axis=1) * (n_div - 2 * k_fwd)
+        for j, node in enumerate(interior):
             start = interp.add(abc, scheme.tables[k].weights[node][None, :])
-            cols.append((start + np.arange(len(abc)))[:, None])
-        groups.append((children, rows, np.concatenate(cols, axis=1)))
+            nodes[:, 3 + len(e_idx) + j] = start + np.arange(len(abc))
+        groups.append((children, rows, nodes))
     return groups
 
 

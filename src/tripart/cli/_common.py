@@ -11,9 +11,9 @@ from ..mesh import TriMesh
 from . import DataError, UsageError
 
 #: generous estimate of the peak memory per output triangle, by dimension: measured
-#: (tracemalloc, 7t-le) about 90 B while refining, 150 B while writing .vtu, and the
-#: peak, 265 B (2-D) and 540 B (3-D), in the quality summary of the output
-BYTES_PER_TRIANGLE = {2: 320, 3: 640}
+#: (tracemalloc, 7t-le) about 90 B while refining and 150 B while writing .vtu; the
+#: quality summary works in fixed-size chunks
+BYTES_PER_TRIANGLE = {2: 200, 3: 250}
 
 
 def add_input_arguments(parser: argparse.ArgumentParser) -> None:

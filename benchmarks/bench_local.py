@@ -1,0 +1,86 @@
+"""Local refinement of 10% of a random Delaunay mesh: tripart against scikit-fem.
+
+    python benchmarks/bench_local.py [--size 1000000] [--fraction 0.1] [--repeat 3]
+
+Both libraries refine the same mesh with the same marked triangles, in the same
+run, starting from a fresh mesh object each time (so edge numbering is part of
+the cost for both). Prints the best time of ``--repeat`` runs, the output
+triangles per second and tripart's throughput relative to scikit-fem's
+``MeshTri.refined(marked)`` (red-green-blue longest-edge refinement).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+from tripart import TriMesh
+from tripart.adaptive import refine_local
+
+
+def random_mesh(size: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """About ``size`` triangles: the Delaunay triangulation of ``size / 2`` random points."""
+    rng = np.random.default_rng(seed)
+    points = rng.random((max(size // 2, 3), 2))
+    return points, Delaunay(points).simplices.astype(np.int64)
+
+
+def best_of(repeat: int, run) -> tuple[float, int]:
+    """Best wall time of ``repeat`` calls of ``run() -> n_out``, and ``n_out``."""
+    best, n_out = np.inf, 0
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        n_out = run()
+        best = min(best, time.perf_counter() - t0)
+    return best, n_out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=1_000_000, help="triangles (about)")
+    ap.add_argument("--fraction", type=float, default=0.1, help="share of triangles marked")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per library (best is kept)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    points, triangles = random_mesh(args.size, args.seed)
+    m = len(triangles)
+    rng = np.random.default_rng(args.seed + 1)
+    marked = np.sort(rng.choice(m, int(args.fraction * m), replace=False))
+    print(f"mesh: {len(points)} points, {m} triangles; marked {len(marked)}")
+
+    rows = []
+    for family in ("bisect", "trisect"):
+
+        def run_tripart(family: str = family) -> int:
+            mesh = TriMesh(points, triangles, validate=False)
+            return refine_local(mesh, marked, family).mesh.n_triangles
+
+        rows.append((f"tripart {family}", *best_of(args.repeat, run_tripart)))
+    try:
+        from skfem import MeshTri
+    except ImportError:
+        MeshTri = None
+        print("scikit-fem is not installed (pip install tripart[bench]): no comparison")
+    if MeshTri is not None:
+        p_t, t_t = np.ascontiguousarray(points.T), np.ascontiguousarray(triangles.T)
+
+        def run_skfem() -> int:
+            return MeshTri(p_t, t_t).refined(marked).t.shape[1]
+
+        rows.append(("scikit-fem refined", *best_of(args.repeat, run_skfem)))
+
+    ref = rows[-1][2] / rows[-1][1] if MeshTri is not None else None
+    print(f"{'':20s} {'seconds':>9s} {'triangles out':>14s} {'Mtri/s':>8s} {'vs skfem':>9s}")
+    for name, sec, n_out in rows:
+        rate = n_out / sec
+        ratio = f"{rate / ref:8.1f}x" if ref else "       -"
+        print(f"{name:20s} {sec:9.3f} {n_out:14d} {rate / 1e6:8.2f} {ratio}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,430 @@
+"""Local refinement with guaranteed conformity (SPEC section 5).
+
+Marked triangles get all three edges split. The longest-edge closure then
+splits, for every triangle with any split edge, its longest edge too, until
+nothing changes; it always ends because it walks towards longer edges (the
+order is length, then the edge's global vertex ids, so neighbours agree).
+Every triangle is then cut by the table that matches its split edges:
+
+=================  ================  ==================
+split edges        ``bisect``        ``trisect``
+=================  ================  ==================
+AB (longest)       ``le``            ``3t-trisect``
+AB + BC            ``3t-se``         ``5t-trisect-se``
+AB + CA            ``3t-le``         ``5t-trisect-me``
+all three          ``4t-le``         ``7t-le``
+=================  ================  ==================
+
+The pattern of each table is read from its ``edge_divisions``, so this module
+and :mod:`tripart.partitions` cannot disagree. Only split edges get points
+(at 1/2, or 1/3 and 2/3, from the lower vertex id), unsplit triangles are
+copied unchanged, and data is carried as in global refinement.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from functools import reduce
+from operator import add
+
+import numpy as np
+
+from . import partitions as P
+from .mesh import TriMesh
+from .partitions import Table
+from .refine import _Interpolation, label
+
+#: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
+Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
+
+#: the tables each family may use; which pattern each one serves is read from its edges
+FAMILY_TABLES: dict[str, tuple[Table, ...]] = {
+    "bisect": (P.LE, P.T3_LE, P.T3_SE, P.T4_LE),
+    "trisect": (P.T3_TRISECT, P.T5_TRISECT_ME, P.T5_TRISECT_SE, P.T7_LE),
+}
+
+#: split patterns that can survive the closure: bit 0 = AB, bit 1 = BC, bit 2 = CA
+_PATTERNS = (0b001, 0b011, 0b101, 0b111)
+
+
+def pattern_code(divisions: Sequence[int]) -> int:
+    """Bit ``e`` set when canonical edge ``e`` (0 = AB, 1 = BC, 2 = CA) is split."""
+    return sum(1 << e for e, d in enumerate(divisions) if d > 1)
+
+
+def _pattern_tables(family: str) -> tuple[int, dict[int, Table]]:
+    """Edge division and ``{pattern code: table}`` of a family, checked against the tables."""
+    tables = FAMILY_TABLES[family]
+    divs = {d for t in tables for d in t.edge_divisions if d > 1}
+    if len(divs) != 1:
+        raise ValueError(f"family {family!r} mixes edge divisions {sorted(divs)}")
+    by_code: dict[int, Table] = {}
+    for t in tables:
+        code = pattern_code(t.edge_divisions)
+        if code in by_code:
+            raise ValueError(f"family {family!r} has two tables for split pattern {code:03b}")
+        by_code[code] = t
+    if sorted(by_code) != sorted(_PATTERNS):
+        raise ValueError(f"family {family!r} covers patterns {sorted(by_code)}, not {_PATTERNS}")
+    return divs.pop(), by_code
+
+
+PATTERN_TABLES: dict[str, tuple[int, dict[int, Table]]] = {
+    f: _pattern_tables(f) for f in FAMILY_TABLES
+}
+
+
+@dataclass(frozen=True)
+class LocalRefineStats:
+    """What one local refinement (or a sum of rounds) did.
+
+    ``n_marked``: distinct marked triangles; ``n_closure``: triangles refined
+    only to keep the mesh conforming; ``n_new_points``; ``closure_rounds``:
+    sweeps of the longest-edge propagation.
+    """
+
+    n_marked: int
+    n_closure: int
+    n_new_points: int
+    n_triangles_in: int
+    n_triangles_out: int
+    closure_rounds: int
+
+    @property
+    def n_refined(self) -> int:
+        """Triangles that were cut: marked plus closure."""
+        return self.n_marked + self.n_closure
+
+    def __add__(self, other: LocalRefineStats) -> LocalRefineStats:
+        """Totals of two consecutive rounds (triangles in of the first, out of the second)."""
+        return LocalRefineStats(
+            self.n_marked + other.n_marked,
+            self.n_closure + other.n_closure,
+            self.n_new_points + other.n_new_points,
+            self.n_triangles_in,
+            other.n_triangles_out,
+            self.closure_rounds + other.closure_rounds,
+        )
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "n_refined": self.n_refined}
+
+    def format(self) -> str:
+        """One line for humans."""
+        return (
+            f"marked {self.n_marked}, closure {self.n_closure} "
+            f"({self.closure_rounds} rounds), new points {self.n_new_points}, "
+            f"triangles {self.n_triangles_in} -> {self.n_triangles_out}"
+        )
+
+    def __str__(self) -> str:
+        return self.format()
+
+
+@dataclass(frozen=True, eq=False)
+class LocalRefineResult:
+    """A locally refined mesh, its parent map into the input mesh, and statistics.
+
+    ``parent[i]`` is the input triangle that output triangle ``i`` lies in;
+    ``split_edges``: ids (into the input mesh's ``edges``) of the edges that
+    were split (one round only; empty for several rounds); ``history``: the
+    statistics of each round, ``stats`` their sum.
+    """
+
+    mesh: TriMesh
+    parent: np.ndarray
+    family: str
+    stats: LocalRefineStats
+    split_edges: np.ndarray
+    history: tuple[LocalRefineStats, ...]
+
+
+def centroids(mesh: TriMesh) -> np.ndarray:
+    """Triangle centroids ``(m, d)``."""
+    p, t = mesh.points, mesh.triangles
+    return (p[t[:, 0]] + p[t[:, 1]] + p[t[:, 2]]) / 3.0
+
+
+def marked_mask(mesh: TriMesh, marked: Marked) -> np.ndarray:
+    """A boolean mask ``(m,)`` from a mask, an index array or a function of the centroids.
+
+    Raises ``ValueError`` for a mask of the wrong length, indices that are not
+    integers or are out of range, or a function that does not return a mask.
+    """
+    m = mesh.n_triangles
+    if callable(marked):
+        out = np.asarray(marked(centroids(mesh)))
+        if out.dtype != bool or out.shape != (m,):
+            raise ValueError(
+                f"the marking function must return a boolean mask of shape ({m},) "
+                f"(one entry per triangle), got dtype {out.dtype} and shape {out.shape}"
+            )
+        return out.copy()
+    arr = np.asarray(marked)
+    if arr.dtype == bool:
+        if arr.shape != (m,):
+            raise ValueError(
+                f"a boolean mask of marked triangles must have shape ({m},) "
+                f"(one entry per triangle), got shape {arr.shape}"
+            )
+        return arr.copy()
+    if arr.ndim != 1:
+        raise ValueError(f"marked triangle indices must be a 1-D array, got shape {arr.shape}")
+    mask = np.zeros(m, dtype=bool)
+    if arr.size == 0:
+        return mask
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(
+            "marked must be a boolean mask, integer triangle indices or a function of the "
+            f"centroids; got an array of dtype {arr.dtype}"
+        )
+    bad = (arr < 0) | (arr >= m)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"marked triangle index {int(arr[i])} (position {i}) is out of range: "
+            f"the mesh has {m} triangles ({int(bad.sum())} such indices)"
+        )
+    mask[arr] = True
+    return mask
+
+
+def _owners(tri_edges: np.ndarray, n_edges: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (at most two) triangles having each edge, ``-1`` for none, without a sort.
+
+    A scatter keeps one writer per edge, whichever it is; the rows whose write
+    was lost are then exactly the other owners.
+    """
+    tri = np.repeat(np.arange(len(tri_edges)), tri_edges.shape[1])
+    flat = tri_edges.ravel()
+    first = np.full(n_edges, -1, dtype=np.int64)
+    first[flat] = tri
+    lost = first[flat] != tri
+    second = np.full(n_edges, -1, dtype=np.int64)
+    second[flat[lost]] = tri[lost]
+    return first, second
+
+
+def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
+    """Split longest edges until every triangle with a split edge has its ``AB`` split.
+
+    ``cedges (m, 3)``: global ids of the canonical edges ``AB, BC, CA`` of each
+    triangle; ``split (E,)`` bool, updated in place. Works on the frontier of
+    newly split edges, as array operations; returns the number of sweeps.
+    """
+    ab = cedges[:, 0]
+    first, second = _owners(cedges[:, 1:], len(split))
+    frontier, rounds = np.flatnonzero(split), 0
+    while frontier.size:  # at most E rounds: each one splits a new, longer edge
+        t = np.concatenate([first[frontier], second[frontier]])
+        t = t[t >= 0]
+        target = ab[t]
+        target = target[~split[target]]
+        if target.size == 0:
+            break
+        split[target] = True
+        frontier = target  # repeats only cost a little work, never a wrong answer
+        rounds += 1
+    return rounds
+
+
+def _local_nodes(
+    lab, pos: np.ndarray, first: int, n_div: int, table: Table, rows: np.ndarray,
+    interp: _Interpolation,
+) -> np.ndarray:  # fmt: skip
+    """Node ids ``(r, p)`` of ``table`` on triangles ``rows``: corners, edge points, interior.
+
+    The points of split edge ``e`` are ``first + pos[e] (n_div - 1) + k - 1``, at
+    ``k / n_div`` from the edge's lower vertex id.
+    """
+    abc = np.take(lab.abc, rows, axis=0)
+    nodes = np.empty((len(rows), len(table.names)), dtype=np.int64)
+    nodes[:, :3] = abc
+    base: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for node, (e, b, w) in table.edge_nodes.items():
+        if e not in base:  # per edge: its first point, and whether it runs lo -> hi
+            start = first + pos[lab.edges[rows, e]] * (n_div - 1) - 1
+            base[e] = (start, abc[:, b] > abc[:, (b + 2) % 3])
+        start, forward = base[e]
+        k = round(w * n_div)  # k / n_div from corner (b + 2) % 3 towards corner b
+        nodes[:, node] = start + np.where(forward, k, n_div - k)
+    for node in table.interior_nodes:
+        nodes[:, node] = interp.add(abc, table.weights[node][None, :]) + np.arange(len(rows))
+    return nodes
+
+
+def _assemble(
+    mesh: TriMesh, lab, code: np.ndarray, by_code: dict[int, Table], pos: np.ndarray,
+    first: int, n_div: int, interp: _Interpolation,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Output triangles, the children of each input triangle contiguous and in input order.
+
+    Each group (pattern, and whether the labelling flips the orientation)
+    gathers its children with one ``take`` into the table (columns 1, 2 swapped
+    when flipped), then scatters them to their rows, each row as one 24-byte item.
+    """
+    n_kids = np.ones(8, dtype=np.int64)
+    for c, t in by_code.items():
+        n_kids[c] = t.n_children
+    counts = n_kids[code]
+    parent = np.repeat(np.arange(mesh.n_triangles), counts)
+    start = np.cumsum(counts) - counts
+    triangles = np.empty((len(parent), 3), dtype=np.int64)
+    rows_of = np.dtype((np.void, 3 * triangles.itemsize))  # a row as one item: fast scatter
+    out = triangles.view(rows_of).ravel()
+    same = np.flatnonzero(code == 0)
+    out[start[same]] = np.ascontiguousarray(mesh.triangles, np.int64).view(rows_of).ravel()[same]
+    group = code * 2 + lab.flipped
+    for c, table in by_code.items():  # loop over the four patterns, not triangles
+        for flip in (False, True):
+            rows = np.flatnonzero(group == 2 * c + flip)
+            if rows.size == 0:
+                continue
+            nodes = _local_nodes(lab, pos, first, n_div, table, rows, interp)
+            kids = table.children[:, [0, 2, 1]] if flip else table.children
+            block = np.take(nodes, kids.ravel(), axis=1)  # (r, 3 c), contiguous
+            at = start[rows, None] + np.arange(table.n_children)
+            out[at.ravel()] = block.view(rows_of).ravel()
+    return triangles, parent
+
+
+def _split_lines(
+    mesh: TriMesh, split: np.ndarray, pos: np.ndarray, first: int, n_div: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cut every line that lies on a split edge at that edge's points, in place in the order.
+
+    Returns the new lines and, for each, the index of the line it came from.
+    Lines that are not edges of the triangles are kept, with a warning.
+    """
+    lines = mesh.lines
+    if len(lines) == 0:
+        return lines, np.arange(0)
+    n = np.int64(mesh.n_points)
+    ekey = mesh.edges[:, 0] * n + mesh.edges[:, 1]
+    lo, hi = lines.min(axis=1), lines.max(axis=1)
+    eid = np.searchsorted(ekey, lo * n + hi).clip(max=max(len(ekey) - 1, 0))
+    found = ekey[eid] == lo * n + hi if len(ekey) else np.zeros(len(lines), bool)
+    if not found.all():
+        warnings.warn(
+            f"{int((~found).sum())} line cells are not edges of the triangles "
+            f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
+            stacklevel=3,
+        )
+    cut = np.flatnonzero(found & split[eid])
+    counts = np.ones(len(lines), dtype=np.int64)
+    counts[cut] = n_div
+    src = np.repeat(np.arange(len(lines)), counts)
+    start = np.cumsum(counts) - counts
+    out = np.empty((len(src), 2), dtype=np.int64)
+    out[start] = lines
+    chain = np.empty((len(cut), n_div + 1), dtype=np.int64)
+    chain[:, 0], chain[:, -1] = lines[cut, 0], lines[cut, 1]
+    forward = lines[cut, 0] == lo[cut]
+    for k in range(1, n_div):  # the edge's points, in the line's own direction
+        chain[:, k] = first + pos[eid[cut]] * (n_div - 1) + np.where(forward, k, n_div - k) - 1
+    at = start[cut, None] + np.arange(n_div)
+    out[at.ravel()] = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
+    return out, src
+
+
+def _check_family(family: str) -> None:
+    if family not in FAMILY_TABLES:
+        raise ValueError(f"unknown family {family!r}; use one of: {', '.join(FAMILY_TABLES)}")
+
+
+def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> LocalRefineResult:
+    """Refine the ``marked`` triangles of ``mesh``, and as few others as conformity needs.
+
+    ``marked``: a boolean mask ``(m,)``, triangle indices, or a function that
+    takes the centroids ``(m, d)`` and returns a boolean mask. ``family``:
+    ``"trisect"`` (thirds: ``3t-trisect``, ``5t-trisect-*``, ``7t-le``) or
+    ``"bisect"`` (halves: ``le``, ``3t-*``, ``4t-le``). A conforming input
+    gives a conforming output. Triangles with no split edge are copied as
+    they are; the children of each triangle are contiguous, in input order,
+    with the parent's orientation. Point data (floating point) is interpolated
+    linearly, cell data inherited, line cells on split edges cut at the new
+    points with their data.
+
+    >>> import tripart
+    >>> from tripart.adaptive import refine_local
+    >>> sq = tripart.TriMesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2], [0, 2, 3]])
+    >>> r = refine_local(sq, [0], family="bisect")
+    >>> r.parent.tolist(), r.stats.n_closure
+    ([0, 0, 0, 0, 1, 1], 1)
+    """
+    _check_family(family)
+    mask = marked_mask(mesh, marked)
+    n_div, by_code = PATTERN_TABLES[family]
+    lab = label(mesh)
+    edges = mesh.edges
+    split = np.zeros(len(edges), dtype=bool)
+    split[lab.edges[mask].ravel()] = True
+    rounds = longest_edge_closure(lab.edges, split)
+
+    code = split[lab.edges]  # (m, 3) bool
+    code = code[:, 0] + 2 * code[:, 1].astype(np.int8) + 4 * code[:, 2].astype(np.int8)
+    split_ids = np.flatnonzero(split)
+    pos = np.full(len(edges), -1, dtype=np.int64)
+    pos[split_ids] = np.arange(len(split_ids))
+    interp = _Interpolation(mesh.n_points)
+    first = interp.add_edges(edges[split_ids], n_div)
+
+    triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div, interp)
+
+    points = interp(mesh.points)
+    point_data = {}
+    for key, val in mesh.point_data.items():
+        if np.issubdtype(val.dtype, np.inexact):
+            point_data[key] = interp(val)
+        else:
+            warnings.warn(
+                f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
+                "interpolated to the new points; it is dropped",
+                stacklevel=2,
+            )
+    cell_data = {key: val[parent] for key, val in mesh.cell_data.items()}
+    lines, src = _split_lines(mesh, split, pos, first, n_div)
+    line_data = {key: val[src] for key, val in mesh.line_data.items()}
+    out = TriMesh(
+        points, triangles, point_data, cell_data, lines, line_data, mesh.field_data,
+        validate=False,
+    )  # fmt: skip
+    n_marked = int(mask.sum())
+    stats = LocalRefineStats(
+        n_marked=n_marked,
+        n_closure=int(np.count_nonzero(code)) - n_marked,
+        n_new_points=len(points) - mesh.n_points,
+        n_triangles_in=mesh.n_triangles,
+        n_triangles_out=len(triangles),
+        closure_rounds=rounds,
+    )
+    return LocalRefineResult(out, parent, family, stats, split_ids, (stats,))
+
+
+def refine_local_rounds(
+    mesh: TriMesh, marked: Marked, rounds: int = 1, family: str = "trisect"
+) -> LocalRefineResult:
+    """Repeat :func:`refine_local` ``rounds`` times.
+
+    A marking function is called again on the centroids of each new mesh; a
+    fixed mask or index array marks, in later rounds, every descendant of the
+    triangles it marks in ``mesh``. The result's ``parent`` maps into ``mesh``,
+    ``history`` holds the statistics of each round and ``stats`` their sum.
+    """
+    _check_family(family)
+    if int(rounds) != rounds or rounds < 0:
+        raise ValueError(f"rounds must be a whole number >= 0, got {rounds!r}")
+    fixed = None if callable(marked) else marked_mask(mesh, marked)
+    parent = np.arange(mesh.n_triangles)
+    history: list[LocalRefineStats] = []
+    split_ids = np.arange(0)
+    for _ in range(int(rounds)):
+        step = refine_local(mesh, marked if fixed is None else fixed[parent], family)
+        mesh, parent, split_ids = step.mesh, parent[step.parent], step.split_edges
+        history.append(step.stats)
+    n = len(parent)
+    total = reduce(add, history) if history else LocalRefineStats(0, 0, 0, n, n, 0)
+    split_ids = split_ids if len(history) == 1 else np.arange(0)
+    return LocalRefineResult(mesh, parent, family, total, split_ids, tuple(history))
