@@ -426,9 +426,7 @@ def get_scheme(name: str | Scheme) -> Scheme:
     try:
         return SCHEMES[name]
     except KeyError:
-        raise ValueError(
-            f"unknown scheme {name!r}; known schemes: {', '.join(SCHEMES)}"
-        ) from None
+        raise ValueError(f"unknown scheme {name!r}; known schemes: {', '.join(SCHEMES)}") from None
 
 
 def partition(scheme: str | Scheme, triangle: np.ndarray) -> np.ndarray:

@@ -304,7 +304,9 @@ def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> Refi
     cell_data = {key: val[parent] for key, val in mesh.cell_data.items()}
     if soup:
         if len(mesh.lines):
-            warnings.warn("soup mode does not share edge points: line cells are dropped", stacklevel=3)
+            warnings.warn(
+                "soup mode does not share edge points: line cells are dropped", stacklevel=3
+            )
         lines, src = np.empty((0, 2), dtype=np.int64), np.arange(0)
     else:
         lines, src = _split_lines(mesh, s.edge_division)

@@ -1,0 +1,128 @@
+"""Marking for ``tripart refine --local``: by box, by index file, by cell tag."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+import numpy as np
+
+from ..adaptive import centroids, refine_local
+from ..mesh import TriMesh
+from . import DataError, UsageError
+
+
+def read_marked_file(path: str, n_triangles: int) -> np.ndarray:
+    """Triangle indices from a text file, one per line (blank lines and ``#`` comments ok)."""
+    indices = []
+    try:
+        with open(path, encoding="utf-8") as f:
+            for lineno, line in enumerate(f, 1):
+                text = line.split("#", 1)[0].strip()
+                if not text:
+                    continue
+                try:
+                    value = int(text)
+                except ValueError:
+                    raise DataError(
+                        f"{path}, line {lineno}: not a triangle index: {text!r}"
+                    ) from None
+                if not 0 <= value < n_triangles:
+                    raise DataError(
+                        f"{path}, line {lineno}: triangle index {value} is out of range "
+                        f"(the mesh has {n_triangles} triangles)"
+                    )
+                indices.append(value)
+    except OSError as exc:
+        raise DataError(f"cannot read the mark file {path!r}: {exc.strerror}") from None
+    return np.array(indices, dtype=np.int64)
+
+
+def tag_array(mesh: TriMesh, key: str | None) -> tuple[str, np.ndarray]:
+    """The cell data array that holds tags: ``key``, or ``gmsh:physical``, or the only
+    integer one."""
+    if key is not None:
+        if key not in mesh.cell_data:
+            raise DataError(
+                f"no cell data {key!r}; the mesh has: {', '.join(mesh.cell_data) or 'none'}"
+            )
+        return key, mesh.cell_data[key]
+    if "gmsh:physical" in mesh.cell_data:
+        return "gmsh:physical", mesh.cell_data["gmsh:physical"]
+    ints = [k for k, v in mesh.cell_data.items() if np.issubdtype(v.dtype, np.integer)]
+    if len(ints) != 1:
+        raise DataError(
+            "say which cell data holds the tags with --tag-key; integer cell data: "
+            + (", ".join(ints) or "none")
+        )
+    return ints[0], mesh.cell_data[ints[0]]
+
+
+def tag_value(mesh: TriMesh, tag: str) -> int:
+    """A tag given as a number, or as a Gmsh physical name (looked up in field_data)."""
+    try:
+        return int(tag)
+    except ValueError:
+        pass
+    if tag in mesh.field_data:
+        return int(np.asarray(mesh.field_data[tag]).ravel()[0])
+    names = ", ".join(mesh.field_data) or "none"
+    raise DataError(f"--mark-cells {tag!r} is neither a number nor a physical name ({names})")
+
+
+Marker = Callable[[TriMesh, np.ndarray], np.ndarray]
+
+
+def make_marker(mesh: TriMesh, args: argparse.Namespace) -> Marker:
+    """Check the marking options against ``mesh`` and return ``marker(mesh, parent) -> mask``.
+
+    ``parent`` maps the current mesh's triangles into the input mesh, so an
+    index file marks, in later rounds, the descendants of the listed triangles.
+    """
+    if args.mark_file:
+        fixed = np.zeros(mesh.n_triangles, dtype=bool)
+        fixed[read_marked_file(args.mark_file, mesh.n_triangles)] = True
+        return lambda m, parent: fixed[parent]
+    if args.mark_cells:
+        key, tags = tag_array(mesh, args.tag_key)
+        value = tag_value(mesh, args.mark_cells)
+        if not np.any(tags == value):
+            raise DataError(f"no triangle has {key} = {value}")
+        return lambda m, parent: m.cell_data[key] == value
+    xmin, ymin, xmax, ymax = args.mark_box
+    if xmin > xmax or ymin > ymax:
+        raise UsageError(f"--mark-box needs XMIN <= XMAX and YMIN <= YMAX, got {args.mark_box}")
+
+    def in_box(m: TriMesh, parent: np.ndarray) -> np.ndarray:
+        c = centroids(m)
+        return (c[:, 0] >= xmin) & (c[:, 0] <= xmax) & (c[:, 1] >= ymin) & (c[:, 1] <= ymax)
+
+    return in_box
+
+
+def local_rounds(
+    mesh: TriMesh,
+    marker: Marker,
+    rounds: int,
+    family: str,
+    check_memory: Callable[[int], None],
+    max_triangles: int | None = None,
+) -> TriMesh:
+    """Run ``rounds`` rounds of marking and local refinement, printing each round.
+
+    Before a round, ``check_memory(n)`` refuses it if its output could exceed
+    ``n`` triangles (every triangle cut by the family's largest pattern); after
+    it, a mesh larger than ``max_triangles`` stops the run with a ``DataError``.
+    """
+    parent = np.arange(mesh.n_triangles)
+    for r in range(1, rounds + 1):
+        check_memory(mesh.n_triangles * (7 if family == "trisect" else 4))
+        step = refine_local(mesh, marker(mesh, parent), family)
+        mesh, parent = step.mesh, parent[step.parent]
+        print(f"round {r}: {step.stats.format()}")
+        if max_triangles is not None and mesh.n_triangles > max_triangles:
+            raise DataError(
+                f"round {r} made {mesh.n_triangles:,} triangles, over the limit of "
+                f"--max-triangles {max_triangles:,}; nothing written"
+            )
+    return mesh
