@@ -102,62 +102,55 @@ def _gather_children(nodes: np.ndarray, children: np.ndarray, flipped: np.ndarra
     return out.reshape(-1, 3)
 
 
-def _block_len(ids: np.ndarray, weights: np.ndarray) -> int:
-    return len(ids) * (int(weights[0]) - 1) if weights.ndim == 1 else len(ids)
-
-
 class _Interpolation:
     """New point values as fixed linear combinations of old ones (exact for P1 fields).
 
     Applied to coordinates and to every floating point data array alike, so
-    points and data can never disagree.
+    points and data can never disagree. Two kinds of block: the points at
+    ``k / n`` of every edge of a list (``add_edges``), and points that are a
+    weighted sum of a few old points each (``add``).
     """
 
     def __init__(self, n_old: int):
         self.n_old = n_old
-        self.blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (ids (r, k), weights (r|1, k))
         self.n_new = 0
+        self._edge_blocks: list[tuple[int, np.ndarray, int]] = []  # (start, edges (E, 2), n)
+        self._sum_blocks: list[tuple[int, np.ndarray, np.ndarray]] = []  # (start, ids, weights)
 
     def add(self, ids: np.ndarray, weights: np.ndarray) -> int:
-        """Append ``len(ids)`` points, each ``sum_j weights[:, j] * v[ids[:, j]]``.
-
-        Returns the global index of the first new point.
-        """
+        """Append ``len(ids)`` points, each ``sum_j weights[:, j] * v[ids[:, j]]``
+        (``weights`` of shape ``(r, k)`` or ``(1, k)``). Returns the index of the first."""
         first = self.n_old + self.n_new
-        self.blocks.append((ids, weights))
-        self.n_new += _block_len(ids, weights)
+        self._sum_blocks.append((first, ids, weights))
+        self.n_new += len(ids)
         return first
 
     def add_edges(self, edges: np.ndarray, n_div: int) -> int:
-        """Append the points at ``k / n_div`` (k = 1 .. n_div-1) of every edge, edge by edge."""
-        return self.add(edges, np.array([n_div]))
+        """Append the points at ``k / n_div`` (``k = 1 .. n_div - 1``) from ``edges[:, 0]``
+        to ``edges[:, 1]``, edge by edge. Returns the index of the first."""
+        first = self.n_old + self.n_new
+        self._edge_blocks.append((first, edges, n_div))
+        self.n_new += len(edges) * (n_div - 1)
+        return first
 
     def __call__(self, values: np.ndarray) -> np.ndarray:
         values = np.asarray(values)
-        n_out = self.n_old + sum(_block_len(ids, w) for ids, w in self.blocks)
-        out = np.empty((n_out,) + values.shape[1:], dtype=np.result_type(values, 0.0))
+        out = np.empty((self.n_old + self.n_new,) + values.shape[1:], np.result_type(values, 0.0))
         out[: self.n_old] = values
-        pos = self.n_old
-        for ids, w in self.blocks:
-            if w.ndim == 1:  # edge block: n_div - 1 points per edge
-                n_div = int(w[0])
-                lo = np.take(values, ids[:, 0], axis=0)
-                d = np.take(values, ids[:, 1], axis=0) - lo
-                block = out[pos : pos + len(ids) * (n_div - 1)].reshape(
-                    (len(ids), n_div - 1) + values.shape[1:]
-                )
-                for k in range(1, n_div):
-                    np.multiply(d, k / n_div, out=block[:, k - 1])
-                    block[:, k - 1] += lo
-                pos += block.shape[0] * block.shape[1]
-                continue
+        for start, edges, n_div in self._edge_blocks:
+            lo = np.take(values, edges[:, 0], axis=0)
+            d = np.take(values, edges[:, 1], axis=0) - lo
+            block = out[start : start + len(edges) * (n_div - 1)]
+            block = block.reshape((len(edges), n_div - 1) + values.shape[1:])
+            for k in range(1, n_div):
+                np.multiply(d, k / n_div, out=block[:, k - 1])
+                block[:, k - 1] += lo
+        for start, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
-            # accumulate column by column: no (r, k, ...) temporary
-            acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)
-            for j in range(1, ids.shape[1]):
+            acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
+            for j in range(1, ids.shape[1]):  # (r, k, ...) temporary
                 acc += w[:, j] * np.take(values, ids[:, j], axis=0)
-            out[pos : pos + len(ids)] = acc
-            pos += len(ids)
+            out[start : start + len(ids)] = acc
         return out
 
 
