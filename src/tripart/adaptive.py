@@ -23,7 +23,6 @@ copied unchanged, and data is carried as in global refinement.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from functools import reduce
@@ -34,7 +33,7 @@ import numpy as np
 from . import partitions as P
 from .mesh import TriMesh
 from .partitions import Table
-from .refine import _Interpolation, label
+from .refine import _Interpolation, assemble, label, split_lines
 
 #: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
 Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
@@ -290,45 +289,6 @@ def _assemble(
     return triangles, parent
 
 
-def _split_lines(
-    mesh: TriMesh, split: np.ndarray, pos: np.ndarray, first: int, n_div: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Cut every line that lies on a split edge at that edge's points, in place in the order.
-
-    Returns the new lines and, for each, the index of the line it came from.
-    Lines that are not edges of the triangles are kept, with a warning.
-    """
-    lines = mesh.lines
-    if len(lines) == 0:
-        return lines, np.arange(0)
-    n = np.int64(mesh.n_points)
-    ekey = mesh.edges[:, 0] * n + mesh.edges[:, 1]
-    lo, hi = lines.min(axis=1), lines.max(axis=1)
-    eid = np.searchsorted(ekey, lo * n + hi).clip(max=max(len(ekey) - 1, 0))
-    found = ekey[eid] == lo * n + hi if len(ekey) else np.zeros(len(lines), bool)
-    if not found.all():
-        warnings.warn(
-            f"{int((~found).sum())} line cells are not edges of the triangles "
-            f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
-            stacklevel=3,
-        )
-    cut = np.flatnonzero(found & split[eid])
-    counts = np.ones(len(lines), dtype=np.int64)
-    counts[cut] = n_div
-    src = np.repeat(np.arange(len(lines)), counts)
-    start = np.cumsum(counts) - counts
-    out = np.empty((len(src), 2), dtype=np.int64)
-    out[start] = lines
-    chain = np.empty((len(cut), n_div + 1), dtype=np.int64)
-    chain[:, 0], chain[:, -1] = lines[cut, 0], lines[cut, 1]
-    forward = lines[cut, 0] == lo[cut]
-    for k in range(1, n_div):  # the edge's points, in the line's own direction
-        chain[:, k] = first + pos[eid[cut]] * (n_div - 1) + np.where(forward, k, n_div - k) - 1
-    at = start[cut, None] + np.arange(n_div)
-    out[at.ravel()] = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
-    return out, src
-
-
 def _check_family(family: str) -> None:
     if family not in FAMILY_TABLES:
         raise ValueError(f"unknown family {family!r}; use one of: {', '.join(FAMILY_TABLES)}")
@@ -373,29 +333,13 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
 
     triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div, interp)
 
-    points = interp(mesh.points)
-    point_data = {}
-    for key, val in mesh.point_data.items():
-        if np.issubdtype(val.dtype, np.inexact):
-            point_data[key] = interp(val)
-        else:
-            warnings.warn(
-                f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
-                "interpolated to the new points; it is dropped",
-                stacklevel=2,
-            )
-    cell_data = {key: val[parent] for key, val in mesh.cell_data.items()}
-    lines, src = _split_lines(mesh, split, pos, first, n_div)
-    line_data = {key: val[src] for key, val in mesh.line_data.items()}
-    out = TriMesh(
-        points, triangles, point_data, cell_data, lines, line_data, mesh.field_data,
-        validate=False,
-    )  # fmt: skip
+    lines, src = split_lines(mesh, split, pos, first, n_div)
+    out = assemble(mesh, interp, triangles, parent, lines, src)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(
         n_marked=n_marked,
         n_closure=int(np.count_nonzero(code)) - n_marked,
-        n_new_points=len(points) - mesh.n_points,
+        n_new_points=out.n_points - mesh.n_points,
         n_triangles_in=mesh.n_triangles,
         n_triangles_out=len(triangles),
         closure_rounds=rounds,

@@ -223,36 +223,75 @@ def _soup_nodes(
     return groups
 
 
-def _split_lines(mesh: TriMesh, n_div: int) -> tuple[np.ndarray, np.ndarray]:
-    """Split every line that is a mesh edge into ``n_div`` segments at the edge points.
+def split_lines(
+    mesh: TriMesh, split: np.ndarray, pos: np.ndarray, first: int, n_div: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cut every line that lies on a split edge at that edge's points, in place in the order.
 
-    Returns the new lines and, for each, the index of the line it came from.
-    Lines that are not edges of the triangles are kept as they are, with a warning.
+    ``split (E,)`` flags the split edges of ``mesh``; split edge ``e`` has its
+    ``n_div - 1`` points at ``first + pos[e] * (n_div - 1) + (k - 1)``, ``k``
+    counted from its lower vertex id. Returns the new lines and, for each, the
+    index of the line it came from. Lines that are not edges of the triangles
+    are kept as they are, with a warning.
     """
     lines = mesh.lines
+    if len(lines) == 0:
+        return lines, np.arange(0)
     n = np.int64(mesh.n_points)
     ekey = mesh.edges[:, 0] * n + mesh.edges[:, 1]
     lo, hi = lines.min(axis=1), lines.max(axis=1)
-    pos = np.searchsorted(ekey, lo * n + hi).clip(max=max(len(ekey) - 1, 0))
-    found = ekey[pos] == lo * n + hi if len(ekey) else np.zeros(len(lines), bool)
+    eid = np.searchsorted(ekey, lo * n + hi).clip(max=max(len(ekey) - 1, 0))
+    found = ekey[eid] == lo * n + hi if len(ekey) else np.zeros(len(lines), bool)
     if not found.all():
         warnings.warn(
             f"{int((~found).sum())} line cells are not edges of the triangles "
             f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
             stacklevel=3,
         )
-    f = np.flatnonzero(found)
-    chain = np.empty((len(f), n_div + 1), dtype=np.int64)
-    chain[:, 0], chain[:, -1] = lines[f, 0], lines[f, 1]
-    forward = lines[f, 0] == lo[f]
+    cut = np.flatnonzero(found & split[eid])
+    counts = np.ones(len(lines), dtype=np.int64)
+    counts[cut] = n_div
+    src = np.repeat(np.arange(len(lines)), counts)
+    start = np.cumsum(counts) - counts
+    out = np.empty((len(src), 2), dtype=np.int64)
+    out[start] = lines
+    chain = np.empty((len(cut), n_div + 1), dtype=np.int64)
+    chain[:, 0], chain[:, -1] = lines[cut, 0], lines[cut, 1]
+    forward = lines[cut, 0] == lo[cut]
     for k in range(1, n_div):  # the edge's points, in the line's own direction
-        kk = np.where(forward, k, n_div - k)
-        chain[:, k] = mesh.n_points + pos[f] * (n_div - 1) + kk - 1
-    segs = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
-    rest = np.flatnonzero(~found)
-    new = np.concatenate([segs, lines[rest]])
-    src = np.concatenate([np.repeat(f, n_div), rest])
-    return new, src
+        chain[:, k] = first + pos[eid[cut]] * (n_div - 1) + np.where(forward, k, n_div - k) - 1
+    at = start[cut, None] + np.arange(n_div)
+    out[at.ravel()] = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
+    return out, src
+
+
+def assemble(
+    mesh: TriMesh,
+    interp: _Interpolation,
+    triangles: np.ndarray,
+    parent: np.ndarray,
+    lines: np.ndarray,
+    line_parent: np.ndarray,
+) -> TriMesh:
+    """The refined mesh with the data carried over: point data interpolated by ``interp``
+    (floating point arrays; others dropped with a warning), cell data inherited through
+    ``parent``, line data through ``line_parent``."""
+    point_data = {}
+    for key, val in mesh.point_data.items():
+        if np.issubdtype(val.dtype, np.inexact):
+            point_data[key] = interp(val)
+        else:
+            warnings.warn(
+                f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
+                "interpolated to the new points; it is dropped",
+                stacklevel=4,
+            )
+    cell_data = {key: np.take(val, parent, axis=0) for key, val in mesh.cell_data.items()}
+    line_data = {key: np.take(val, line_parent, axis=0) for key, val in mesh.line_data.items()}
+    return TriMesh(
+        interp(mesh.points), triangles, point_data, cell_data, lines, line_data,
+        mesh.field_data, validate=False,
+    )  # fmt: skip
 
 
 def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> RefineResult:
@@ -283,18 +322,6 @@ def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> Refi
             triangles[at.ravel()] = kids
     del groups
 
-    points = interp(mesh.points)
-    point_data = {}
-    for key, val in mesh.point_data.items():
-        if np.issubdtype(val.dtype, np.inexact):
-            point_data[key] = interp(val)
-        else:
-            warnings.warn(
-                f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
-                "interpolated to the new points; it is dropped",
-                stacklevel=3,
-            )
-    cell_data = {key: val[parent] for key, val in mesh.cell_data.items()}
     if soup:
         if len(mesh.lines):
             warnings.warn(
@@ -302,12 +329,12 @@ def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> Refi
             )
         lines, src = np.empty((0, 2), dtype=np.int64), np.arange(0)
     else:
-        lines, src = _split_lines(mesh, s.edge_division)
-    line_data = {key: val[src] for key, val in mesh.line_data.items()}
-    out = TriMesh(
-        points, triangles, point_data, cell_data, lines, line_data, mesh.field_data,
-        validate=False,
-    )  # fmt: skip
+        n_edges = len(mesh.edges)
+        lines, src = split_lines(
+            mesh, np.ones(n_edges, dtype=bool), np.arange(n_edges), mesh.n_points,
+            s.edge_division,
+        )  # fmt: skip
+    out = assemble(mesh, interp, triangles, parent, lines, src)
     return RefineResult(out, parent, s.name, 1)
 
 
