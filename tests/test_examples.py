@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tripart import TriMesh
-from tripart.examples import EXAMPLES, disk, example, pentagon, sphere, square
+from tripart.examples import EXAMPLES, delaunay, disk, example, pentagon, sphere, square
 from tripart.geometry import signed_areas
 from tripart.quality import summary
 
@@ -77,6 +77,20 @@ def test_disk_is_good(n_boundary):
 def test_default_disk_matches_its_description():
     s = summary(disk())
     assert s.triangles == 162 and round(s.min_angle, 1) == 42.7
+
+
+def test_delaunay_is_the_shipped_good_mesh():
+    m = delaunay()
+    s = summary(m)
+    assert (s.triangles, m.n_points, len(m.lines)) == (1218, 649, 78)
+    assert s.min_angle >= 30.0  # Triangle's q30 constraint
+    assert s.mean_eta > 0.9 and s.class_area["A"] == 1.0
+    _check_planar(m, 1)
+    # the boundary points lie on the 40-gon inscribed in the unit circle
+    r = np.linalg.norm(m.points[m.lines[:, 0]], axis=1)
+    assert r.max() <= 1 + 1e-12 and r.min() >= np.cos(np.pi / 40) - 1e-12
+    polygon = 20 * np.sin(2 * np.pi / 40)
+    assert m.areas.sum() == pytest.approx(polygon, rel=1e-12)
 
 
 @pytest.mark.parametrize("n", [4, 5, 8])

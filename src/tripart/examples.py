@@ -1,4 +1,4 @@
-"""Built-in example meshes: a good and a poor planar mesh, a square, and a closed surface.
+"""Built-in example meshes: good and poor planar meshes, a square, and a closed surface.
 
 Every planar example is counter-clockwise and has its boundary as ``lines``
 with ``line_data["boundary"]``, an integer tag per side (1, 2, ... going
@@ -9,6 +9,7 @@ All are deterministic.
 from __future__ import annotations
 
 from collections.abc import Callable
+from importlib import resources
 
 import numpy as np
 from scipy.spatial import Delaunay
@@ -82,6 +83,34 @@ def disk(n_boundary: int = 32) -> TriMesh:
     return TriMesh(points, triangles, lines=lines, line_data={"boundary": np.ones(nb, int)})
 
 
+def delaunay() -> TriMesh:
+    """The good-quality Delaunay mesh of the refinement study, shipped as a data file.
+
+    A 40-gon inscribed in the unit circle, meshed by Shewchuk's Triangle (the
+    ``triangle`` package, switches ``pq30a0.004``: every angle at least 30
+    degrees, every area at most 0.004) by ``scripts/make_study_meshes.py``:
+    649 points, 1218 triangles, minimum angle about 30.1 degrees, mean ``eta``
+    about 0.91, all of the area in class A. Triangle also split the polygon's
+    sides, so the boundary has 78 segments, tag 1 on all of them, ordered
+    counter-clockwise here.
+    """
+    data = resources.files("tripart").joinpath("data", "delaunay.npz")
+    with data.open("rb") as fh, np.load(fh) as z:
+        points, triangles = z["points"], z["triangles"]
+        lines, tags = z["lines"], z["line_tags"]
+    # the disk is star-shaped about the origin: order the segments by the angle of their
+    # midpoints, and turn each one so that the domain is on its left
+    p, q = points[lines[:, 0]], points[lines[:, 1]]
+    turn = p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0] < 0
+    lines = np.where(turn[:, None], lines[:, ::-1], lines)
+    mid = 0.5 * (p + q)
+    order = np.argsort(np.arctan2(mid[:, 1], mid[:, 0]))
+    return TriMesh(
+        points, _ccw(points, triangles), lines=lines[order],
+        line_data={"boundary": tags[order].astype(np.int64)},
+    )  # fmt: skip
+
+
 def pentagon(n: int = 4) -> TriMesh:
     """A regular pentagon (circumradius 1), meshed poorly on purpose.
 
@@ -148,6 +177,10 @@ def sphere(subdivisions: int = 2) -> TriMesh:
 EXAMPLES: dict[str, tuple[Callable[[], TriMesh], str]] = {
     "square": (square, "unit square, structured 8 x 8 grid cut by diagonals (128 triangles)"),
     "disk": (disk, "unit disk, good-quality Delaunay mesh (162 triangles, min angle 42.7 deg)"),
+    "delaunay": (
+        delaunay,
+        "unit disk (40-gon), Triangle quality mesh, min angle 30 deg (1218 triangles): study mesh",
+    ),
     "pentagon": (pentagon, "regular pentagon, poor fan of 12 thin triangles (mean eta 0.26)"),
     "sphere": (sphere, "unit sphere surface in 3-D, subdivided icosahedron (320 triangles)"),
 }

@@ -13,7 +13,10 @@ import sys
 import warnings
 
 #: subcommand modules, in the order ``tripart --help`` lists them
-COMMANDS = ("refine", "quality", "schemes", "examples", "chain", "closure", "sweep", "regions")
+COMMANDS = (
+    "refine", "quality", "schemes", "examples", "chain", "closure", "sweep", "regions", "study",
+    "paper",
+)  # fmt: skip
 
 
 class UsageError(Exception):

@@ -1,0 +1,92 @@
+"""``tripart paper``: the whole analysis as one report (Markdown, HTML, CSV, JSON, PNG)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..report import DEFAULT_TRIANGLES, PaperSettings, paper_steps, parse_triangle, write_paper
+from ..study import DEFAULT_MAX_TRIANGLES
+from ._common import positive_int, whole_number
+from .study import budget, progress_bar
+
+#: (resolution, samples, levels) by default and with --quick
+DEFAULTS = (300, 1_000_000, 3)
+QUICK = (60, 20_000, 2)
+
+DESCRIPTION = f"""\
+Run the whole 7T-LE analysis and write a report into DIR: report.md and a
+self-contained report.html (figures as PNG files beside it, tables inline),
+report.json, and the data as CSV and JSON. Sections: a gallery of every
+partition on an obtuse and an acute triangle; the chains of dissimilar
+triangles of a few triangles (4T-LE and 7T-LE) with tables, angle plots and
+diagram trajectories; the sweeps over the geometric diagram; the regions R_R
+and R_N, tn1's smallest-angle zones and the hybrid zones; the refinement study
+on the built-in meshes delaunay and pentagon. Every text states numbers of
+this run.
+
+Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
+(about a minute or less on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}.
+Default chain triangles: {"; ".join(label for label, _ in DEFAULT_TRIANGLES)}.
+"""
+
+
+def triangle_type(text: str):
+    """argparse type of ``--triangle G,B,A``."""
+    try:
+        return parse_triangle(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "paper", help="run the whole analysis and write a report (Markdown + HTML)",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )  # fmt: skip
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the report")
+    p.add_argument(
+        "--triangle", type=triangle_type, action="append", metavar="G,B,A",
+        help="a chain triangle by its three angles in degrees, e.g. 120,40,20; repeat it for "
+        "more; replaces the default triangles",
+    )  # fmt: skip
+    p.add_argument(
+        "--resolution", type=positive_int, metavar="N",
+        help="sweep grid cells per axis (and of the regions map)",
+    )  # fmt: skip
+    p.add_argument("--samples", type=positive_int, metavar="N", help="Monte-Carlo samples")
+    p.add_argument("--levels", type=whole_number, metavar="L", help="levels of the study")
+    p.add_argument(
+        "--quick", action="store_true", help="smaller defaults, for a first look in seconds"
+    )
+    p.add_argument("--seed", type=whole_number, default=0, help="Monte-Carlo seed (default 0)")
+    p.add_argument(
+        "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
+        help="size budget of the study: no level above N triangles (default: %(default)s)",
+    )  # fmt: skip
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    resolution, samples, levels = QUICK if args.quick else DEFAULTS
+    kwargs = {}
+    if args.triangle:
+        kwargs["triangles"] = tuple(args.triangle)
+    settings = PaperSettings(
+        resolution=args.resolution or resolution,
+        samples=args.samples or samples,
+        levels=levels if args.levels is None else args.levels,
+        seed=args.seed,
+        max_triangles=budget(args.max_triangles, 2),
+        **kwargs,
+    )
+    steps = paper_steps(settings)
+    with progress_bar(len(steps), "paper", False) as bar:
+
+        def step(name: str) -> None:
+            bar.set_postfix_str(f"{name} done")
+            bar.update(1)
+
+        files = write_paper(args.output, settings, progress=step)
+    html, md = files[1], files[0]
+    print(f"wrote: {html} and {md}, with {len(files) - 2} figures and data files beside them")
+    return 0

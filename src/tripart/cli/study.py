@@ -1,0 +1,136 @@
+"""``tripart study``: quality level after level under every conforming scheme."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .. import io
+from ..examples import EXAMPLES, example
+from ..mesh import TriMesh
+from ..partitions import CONFORMING, SCHEMES
+from ..study import DEFAULT_MAX_TRIANGLES, run_study
+from . import DataError, UsageError
+from ._common import BYTES_PER_TRIANGLE, available_memory, positive_int, whole_number
+
+DESCRIPTION = f"""\
+The refinement study: apply each global scheme to a mesh level after level and
+report, for every level 0..L, the number of triangles, mean and minimum eta,
+minimum angle and the share of the area in the quality classes A (eta > 0.6),
+B (0.3 < eta <= 0.6) and C (eta <= 0.3). The same numbers as 'tripart quality'
+on the refined meshes.
+
+A level that could exceed --max-triangles (or the available memory) is not
+computed: that scheme stops there with a note. With -o DIR, also writes
+DIR/NAME-study.csv, DIR/NAME-study.json and the figures NAME-mean-eta.png,
+NAME-classes.png, NAME-eta-histograms.png and NAME-meshes.png.
+
+Conforming schemes: {", ".join(CONFORMING)}.
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "study", help="quality per refinement level for every conforming scheme",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )  # fmt: skip
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--mesh", metavar="FILE", help="a mesh file, any format meshio reads")
+    src.add_argument(
+        "--example", metavar="NAME", choices=list(EXAMPLES),
+        help=f"a built-in mesh: {', '.join(EXAMPLES)} (the study meshes: delaunay, pentagon)",
+    )  # fmt: skip
+    p.add_argument(
+        "--schemes", metavar="LIST", default=",".join(CONFORMING),
+        help="comma-separated conforming schemes (default: all of them)",
+    )  # fmt: skip
+    p.add_argument(
+        "-l", "--levels", type=whole_number, default=3,
+        help="refinement levels after level 0 (default: %(default)s)",
+    )  # fmt: skip
+    p.add_argument("-o", "--output", metavar="DIR", help="also write CSV, JSON and figures here")
+    p.add_argument(
+        "--json", action="store_true",
+        help="print JSON (keys: mesh, schemes -> {scheme: [{level, triangles, mean_eta, "
+        "min_eta, min_angle, max_angle, class_area}]}, notes) instead of the table",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
+        help="size budget: no level with more than N triangles (default: %(default)s)",
+    )  # fmt: skip
+    p.set_defaults(func=run)
+
+
+def parse_schemes(text: str) -> list[str]:
+    """The ``--schemes`` list: known, conforming, not repeated (``UsageError`` otherwise)."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise UsageError("--schemes: no scheme given")
+    for name in names:
+        if name not in SCHEMES:
+            raise UsageError(f"--schemes: unknown scheme {name!r}; known: {', '.join(SCHEMES)}")
+        if not SCHEMES[name].conforming:
+            raise UsageError(
+                f"--schemes: {name!r} cannot refine a mesh conformingly: {SCHEMES[name].refusal}"
+            )
+    if len(set(names)) != len(names):
+        raise UsageError(f"--schemes: a scheme is repeated in {text!r}")
+    return names
+
+
+def budget(max_triangles: int, dim: int) -> int:
+    """``max_triangles``, lowered to what fits in the available memory."""
+    memory = available_memory()
+    if memory is None:
+        return max_triangles
+    return max(1, min(max_triangles, memory // BYTES_PER_TRIANGLE[dim]))
+
+
+def load(args: argparse.Namespace) -> tuple[TriMesh, str]:
+    """The mesh of ``--mesh`` or ``--example`` and its name in the study."""
+    if args.example is not None:
+        return example(args.example), args.example
+    try:
+        return io.read(args.mesh), Path(args.mesh).stem
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
+
+
+def progress_bar(total: int, desc: str, quiet: bool):
+    """A tqdm bar on stderr, disabled when ``quiet`` or stderr is not a terminal."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total, desc=desc, unit="step", file=sys.stderr, leave=False,
+        disable=quiet or not sys.stderr.isatty(),
+    )  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    names = parse_schemes(args.schemes)
+    mesh, name = load(args)
+    limit = budget(args.max_triangles, mesh.dim)
+    with progress_bar(len(names) * args.levels, f"study {name}", args.json) as bar:
+
+        def step(scheme: str, level: int) -> None:
+            bar.set_postfix_str(f"{scheme} level {level}")
+            bar.update(1)
+
+        result = run_study(
+            mesh, names, args.levels, mesh_name=name, max_triangles=limit, progress=step
+        )
+    files = []
+    if args.output:
+        with progress_bar(4, "figures", args.json) as bar:
+            from ..study_report import write_study
+
+            files = write_study(result, args.output, progress=lambda _: bar.update(1))
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return 0
+    print(result.format_table())
+    for f in files:
+        print(f"wrote: {f}")
+    return 0
