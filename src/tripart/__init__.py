@@ -7,9 +7,9 @@ from .refine import RefineResult, refine
 
 __all__ = [
     "CONFORMING",
+    "SCHEMES",
     "LocalRefineResult",
     "LocalRefineStats",
-    "SCHEMES",
     "RefineResult",
     "Scheme",
     "TriMesh",

@@ -40,11 +40,3 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
-
-
-def save_figure_atomic(fig, path: str | os.PathLike, dpi: int = 110) -> Path:
-    """Save a matplotlib figure to ``path`` atomically (format from the suffix)."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
-    return path

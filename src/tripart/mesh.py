@@ -219,7 +219,9 @@ def _check_arrays(pts: np.ndarray, tri: np.ndarray, lines: np.ndarray) -> None:
         )
     if tri.ndim != 2 or tri.shape[1] != 3:
         raise ValueError(f"triangles must have shape (m, 3), got {tri.shape}")
-    for name, idx in (("triangle", tri), ("line", lines.reshape(-1, 2) if lines.size else lines)):
+    if lines.size and (lines.ndim != 2 or lines.shape[1] != 2):
+        raise ValueError(f"lines must have shape (k, 2), got {lines.shape}")
+    for name, idx in (("triangle", tri), ("line", lines)):
         if idx.size == 0:
             continue
         if not np.issubdtype(idx.dtype, np.integer):
@@ -234,8 +236,6 @@ def _check_arrays(pts: np.ndarray, tri: np.ndarray, lines: np.ndarray) -> None:
                 f"{name} {i} has vertex index out of range {idx[i].tolist()} "
                 f"(there are {len(pts)} points)"
             )
-    if lines.size and (lines.ndim != 2 or lines.shape[1] != 2):
-        raise ValueError(f"lines must have shape (k, 2), got {lines.shape}")
 
 
 def _check_triangles(pts: np.ndarray, tri: np.ndarray) -> None:

@@ -409,7 +409,8 @@ SCHEMES: dict[str, Scheme] = {
             refusal=(
                 "it mixes bisection (4T-LE, 4T-similar) with trisection (7T-LE), so "
                 "neighbouring triangles cut their shared edge at different points and "
-                "leave hanging nodes; use soup mode (--soup) for shape statistics"
+                "leave hanging nodes; only soup mode (independent triangles, for shape "
+                "statistics) allows it"
             ),
         ),
     )

@@ -7,16 +7,15 @@ figures themselves; nothing here saves or shows.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._files import atomic_path
 from .partitions import get_scheme, partition
 from .shapes.apex import B_MAX, DiagramGrid, apex, half_diagram_grid, triangle
 from .shapes.chains import Chain, Sweep
@@ -72,16 +71,8 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` atomically (a temporary file in the same folder, then a
     rename); the format comes from the suffix (``.png``, ``.pdf``, ``.svg``, ...)."""
     path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
     return path
 
 
@@ -275,6 +266,7 @@ def plot_chain_angles(chains: Sequence[Chain], ax: Axes | None = None) -> Axes:
         ax.plot(it, ang[:, 0], "s-", color=color, ms=4, label=f"{ch.scheme.upper()} largest")
         ax.plot(it, ang[:, 2], "o--", color=color, ms=4, label=f"{ch.scheme.upper()} smallest")
     ax.set_xlabel("iteration")
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_ylabel("angle (degrees)")
     ax.set_ylim(0, 180)
     ax.axhline(60, color="0.7", lw=0.8, zorder=0)

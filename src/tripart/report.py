@@ -22,13 +22,14 @@ import numpy as np
 
 from . import __version__
 from ._document import Document, referenced_files
-from ._files import save_figure_atomic, write_text_atomic
+from ._files import write_text_atomic
 from .examples import example
 from .partitions import CONFORMING, SCHEMES, partition
+from .plot import save_figure
 from .shapes import MAPS, apex, apex_angles, apex_from_angles, chain, closure, regions, sweep
 from .shapes.classes import unique_classes
 from .study import DEFAULT_MAX_TRIANGLES, run_study
-from .study_report import _pct, study_captions, write_study
+from .study_report import REPORT_DPI, _pct, study_captions, write_study
 
 __all__ = [
     "DEFAULT_TRIANGLES",
@@ -139,7 +140,7 @@ def _gallery(doc: Document, out: Path, data: dict) -> None:
         for ax in axs[len(SCHEMES) :]:
             ax.set_axis_off()
         fig.suptitle(f"Every partition on the {kind} triangle {_angles(apex(tri))}")
-        save_figure_atomic(fig, out / f"gallery-{kind}.png")
+        save_figure(fig, out / f"gallery-{kind}.png", dpi=REPORT_DPI)
         for name, (c, k) in counts.items():
             rows[name] += [str(c), str(k)]
         data[kind] = {"vertices": verts, "children": counts}
@@ -174,7 +175,7 @@ def _chains(doc: Document, out: Path, settings: PaperSettings, data: list) -> No
         doc.h3(f"Triangle {i}: {label} {_angles(p)}", f"chain-{i}")
         fig = plot_chains(list(chains.values()), fig=new_figure((13, 4.8)))
         fig.axes[1].xaxis.get_major_locator().set_params(integer=True)
-        save_figure_atomic(fig, out / f"chain-{i}.png")
+        save_figure(fig, out / f"chain-{i}.png", dpi=REPORT_DPI)
         facts = []
         for s, ch in chains.items():
             cl = closures[s]
@@ -274,7 +275,7 @@ def _sweeps(doc: Document, out: Path, settings: PaperSettings, data: dict) -> No
     }  # fmt: skip
     for name, quantity in SWEEP_FIGURES.items():
         fig = plot_sweep(list(sweeps.values()), quantity, fig=new_figure((13, 4.6)))
-        save_figure_atomic(fig, out / f"{name}.png")
+        save_figure(fig, out / f"{name}.png", dpi=REPORT_DPI)
         doc.figure(f"{name}.png", caps[name])
 
     def stats(sw) -> list[str]:
@@ -312,7 +313,7 @@ def _regions(doc: Document, out: Path, settings: PaperSettings) -> dict:
     ex, mc, se = reg.exact, reg.mc, reg.se
     doc.h2("Regions of the diagram", "regions")
     fig = plot_regions(max(settings.resolution, 100), fig=new_figure((14, 6.2)))
-    save_figure_atomic(fig, out / "regions.png")
+    save_figure(fig, out / "regions.png", dpi=REPORT_DPI)
     z = abs(mc["R_R"] - ex["R_R"]) / se["R_R"] if se["R_R"] > 0 else 0.0
     zones = d["tn1_smallest_angle_share_exact"]
     hyb = d["hybrid_zone_share"]

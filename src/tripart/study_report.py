@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._files import save_figure_atomic, write_text_atomic
-from .plot import draw_mesh, new_figure
+from ._files import write_text_atomic
+from .plot import draw_mesh, new_figure, save_figure
 from .quality import eta
 from .refine import refine_once
 from .study import StudyResult
@@ -28,6 +28,8 @@ DETAIL_LIMIT = 200
 #: about this many initial triangles fall in the detail window
 DETAIL_TRIANGLES = 40
 DETAIL_NOTE = "Only the blue window is shown after refinement, with the initial edges thick. "
+#: resolution of the report's figures
+REPORT_DPI = 110
 CLASS_COLORS = {"A": "#4daf4a", "B": "#ff9f1c", "C": "#e41a1c"}
 #: line styles per scheme, in order: lines that coincide stay visible (nested markers)
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -206,7 +208,7 @@ def write_study(
         "meshes": lambda: plot_meshes(result),
     }
     for name, make in figures.items():
-        files.append(save_figure_atomic(make(), out / f"{stem}-{name}.png"))
+        files.append(save_figure(make(), out / f"{stem}-{name}.png", dpi=REPORT_DPI))
         if progress is not None:
             progress(name)
     return files
