@@ -51,7 +51,7 @@ def test_quick_start_commands():
 
 
 def test_refine_example_command(tmp_path, monkeypatch, capsys):
-    (command,) = [b for b in blocks("bash") if b.startswith("tripart refine")]
+    (command,) = [b for b in blocks("bash") if b.startswith("tripart refine --example pentagon")]
     argv = shlex.split(command)
     assert argv[:2] == ["tripart", "refine"] and "--example" in argv and "pentagon" in argv
     monkeypatch.chdir(tmp_path)
@@ -141,3 +141,14 @@ def test_cli_section_lists_the_commands_and_examples():
 @pytest.mark.parametrize("title", ["Shape analysis", "Local refinement", "The refinement study"])
 def test_sections_for_later_work_exist(title):
     assert section(title).strip()
+
+
+def test_local_refinement_command(tmp_path, monkeypatch, capsys):
+    (block,) = [b for b in blocks("bash") if "--local" in b]
+    first = block.splitlines()[0]
+    argv = shlex.split(first)
+    monkeypatch.chdir(tmp_path)
+    assert main(argv[1:]) == 0
+    out = capsys.readouterr().out
+    assert "round 3: marked" in out
+    assert (tmp_path / argv[argv.index("-o") + 1]).exists()
