@@ -92,13 +92,15 @@ def _gather_children(nodes: np.ndarray, children: np.ndarray, flipped: np.ndarra
     """Children ``(r * c, 3)`` as global node ids, reversed where ``flipped``.
 
     One ``np.take`` gathers every child of every triangle (much faster than
-    fancy indexing); flipped rows are gathered again with columns 1 and 2 of
-    each child swapped, so every child keeps its parent's orientation.
+    fancy indexing); then, in flipped rows, the second and third vertex of each
+    child swap places, so every child keeps its parent's orientation.
     """
     out = np.take(nodes, children.ravel(), axis=1)
-    rows = np.flatnonzero(flipped)
-    if len(rows):
-        out[rows] = np.take(np.take(nodes, rows, axis=0), children[:, [0, 2, 1]].ravel(), axis=1)
+    kids = out.reshape(len(nodes), len(children), 3)
+    f = flipped[:, None]
+    second = np.take(nodes, children[:, 1], axis=1)
+    np.copyto(kids[:, :, 1], kids[:, :, 2], where=f)
+    np.copyto(kids[:, :, 2], second, where=f)
     return out.reshape(-1, 3)
 
 
