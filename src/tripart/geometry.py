@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: a triangle counts as zero-area when its area is at most this fraction of its
+#: longest edge squared (a flat triangle has 0; an equilateral one has 0.433)
+ZERO_AREA_RTOL = 1e-14
+
 #: local edges of a triangle: edge i joins vertex EDGES[i, 0] to EDGES[i, 1]
 EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 

@@ -10,11 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import areas, squared_edge_lengths
-
-#: a triangle counts as zero-area when its area is at most this fraction of its
-#: longest edge squared (a flat triangle has 0; an equilateral one has 0.433)
-ZERO_AREA_RTOL = 1e-14
+from .geometry import ZERO_AREA_RTOL, areas, squared_edge_lengths
 
 
 def _frozen(a: np.ndarray, copy: bool = False) -> np.ndarray:

@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .geometry import canonical_vertices
+from .geometry import ZERO_AREA_RTOL, areas, canonical_vertices, squared_edge_lengths
 
 #: named points as barycentric weights on (A, B, C) (SPEC section 1)
 NAMED_POINTS: dict[str, tuple[float, float, float]] = {
@@ -338,8 +338,6 @@ class Scheme:
         if xyz.ndim != 3 or xyz.shape[1] != 3 or xyz.shape[2] not in (2, 3):
             raise ValueError(f"expected triangles of shape (m, 3, 2|3), got {xyz.shape}")
         abc, flipped = canonical_vertices(xyz)
-        from .geometry import squared_edge_lengths
-
         choice = self.select(squared_edge_lengths(abc))
         counts = np.array([t.n_children for t in self.tables])[choice]
         start = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -437,7 +435,11 @@ def partition(scheme: str | Scheme, triangle: np.ndarray) -> np.ndarray:
     (7, 3, 2)
     """
     tri = np.asarray(triangle, dtype=float)
-    if tri.ndim != 2 or tri.shape[0] != 3:
+    if tri.ndim != 2 or tri.shape[0] != 3 or tri.shape[1] not in (2, 3):
         raise ValueError(f"a triangle is a (3, 2) or (3, 3) array, got shape {tri.shape}")
+    if not np.isfinite(tri).all():
+        raise ValueError(f"the triangle has a non-finite coordinate: {tri.tolist()}")
+    if areas(tri) <= ZERO_AREA_RTOL * squared_edge_lengths(tri).max():
+        raise ValueError(f"the triangle has zero area: {tri.tolist()}")
     children, _ = get_scheme(scheme).apply(tri[None])
     return children

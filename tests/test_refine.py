@@ -1,0 +1,276 @@
+"""Global refinement (SPEC section 4): every conforming scheme on every test mesh.
+
+Counts, area, orientation, conformity, parent map, determinism, and the data
+carried over (point data interpolated, cell data inherited, lines split with
+their tags), at levels 1 and 2; then soup mode and the refusals.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+
+import numpy as np
+import pytest
+from meshes import (
+    SPEC_CHILDREN,
+    assert_conforming,
+    barycentric,
+    euler_characteristic,
+    named_meshes,
+    normals,
+    same_orientation,
+    spec_choice,
+    with_boundary_lines,
+)
+
+from tripart import CONFORMING, SCHEMES, TriMesh, refine
+from tripart.geometry import areas
+from tripart.refine import predicted_triangles
+
+MESHES = named_meshes()
+LEVELS = (1, 2)
+CASES = [(s, m) for s in CONFORMING for m in MESHES]
+IDS = [f"{s}-{m}" for s, m in CASES]
+
+
+def linear(points: np.ndarray) -> np.ndarray:
+    """A P1 field: 0.5 + 2x - 3y (+ 0.25z)."""
+    g = np.array([2.0, -3.0, 0.25])[: points.shape[1]]
+    return 0.5 + points @ g
+
+
+def decorated(name: str) -> TriMesh:
+    """The test mesh with a linear scalar and vector field, cell data and tagged lines."""
+    m = with_boundary_lines(MESHES[name], interior=2)
+    pts = m.points
+    return TriMesh(
+        pts, m.triangles,
+        {"f": linear(pts), "grad": np.c_[linear(pts), -linear(pts)]},
+        {"id": np.arange(m.n_triangles), "w": np.c_[np.arange(m.n_triangles) * 0.5, m.areas]},
+        m.lines, m.line_data,
+    )  # fmt: skip
+
+
+@functools.cache
+def refined(scheme: str, mesh: str, levels: int):
+    return refine(decorated(mesh), scheme, levels=levels)
+
+
+def expected_counts(scheme: str, mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Children per triangle by the SPEC, and where a zone boundary makes it ambiguous."""
+    base, near = spec_choice(scheme, mesh.xyz)
+    return np.array([SPEC_CHILDREN[b] for b in base]), near
+
+
+def check_counts(scheme: str, mesh: TriMesh, parent: np.ndarray) -> None:
+    want, near = expected_counts(scheme, mesh)
+    got = np.bincount(parent, minlength=mesh.n_triangles)
+    allowed = {t.n_children for t in SCHEMES[scheme].tables}
+    assert (got[~near] == want[~near]).all()
+    assert np.isin(got[near], list(allowed)).all()
+
+
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_triangle_counts(scheme: str, mesh: str) -> None:
+    r1, r2 = refined(scheme, mesh, 1), refined(scheme, mesh, 2)
+    check_counts(scheme, decorated(mesh), r1.parent)
+    step = refine(r1.mesh, scheme)  # level 2 is level 1 applied twice
+    check_counts(scheme, r1.mesh, step.parent)
+    np.testing.assert_array_equal(r2.mesh.triangles, step.mesh.triangles)
+    np.testing.assert_array_equal(r2.mesh.points, step.mesh.points)
+    np.testing.assert_array_equal(r2.parent, r1.parent[step.parent])
+    assert r2.mesh.n_triangles <= predicted_triangles(MESHES[mesh], scheme, 2)
+    assert (r1.scheme, r1.levels, r2.levels) == (scheme, 1, 2)
+
+
+@pytest.mark.parametrize("levels", LEVELS)
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_area_orientation_parent_map(scheme: str, mesh: str, levels: int) -> None:
+    m, r = MESHES[mesh], refined(scheme, mesh, levels)
+    kids, par = r.mesh.xyz, m.xyz[r.parent]
+    a = areas(kids)
+    assert np.isclose(a.sum(), m.areas.sum(), rtol=1e-12, atol=0)
+    per = np.bincount(r.parent, weights=a, minlength=m.n_triangles)
+    np.testing.assert_allclose(per, m.areas, rtol=1e-12, atol=0)
+    assert same_orientation(kids, par).all(), "a child reverses its parent's orientation"
+    if m.dim == 2:
+        assert (np.sign(normals(kids)) == np.sign(normals(par))).all()
+    lam, off = barycentric(kids, np.broadcast_to(par[:, None], kids.shape[:2] + par.shape[1:]))
+    assert lam.min() >= -1e-9 and off.max() <= 1e-9, "a child is not inside its parent"
+    assert (a > 1e-6 * m.areas[r.parent]).all(), "a flat child"
+    TriMesh(r.mesh.points, r.mesh.triangles)  # a valid mesh by the strict checks
+
+
+@pytest.mark.parametrize("levels", LEVELS)
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_conforming(scheme: str, mesh: str, levels: int) -> None:
+    m, out = MESHES[mesh], refined(scheme, mesh, levels).mesh
+    assert_conforming(out, m)
+    assert euler_characteristic(out) == euler_characteristic(m)
+    if mesh == "icosphere":
+        assert euler_characteristic(out) == 2 and len(out.boundary_edges) == 0
+
+
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_each_triangle_gets_the_scheme(scheme: str, mesh: str) -> None:
+    """Where a triangle has no exact tie in its edge lengths the global and the local
+    labelling agree, so its children are those of the single-triangle partition."""
+    m, r = MESHES[mesh], refined(scheme, mesh, 1)
+    kids, parent = SCHEMES[scheme].apply(m.xyz)
+    np.testing.assert_array_equal(parent, r.parent)
+    sq = np.sort(m.edge_squared_lengths[m.triangle_edges], axis=1)
+    tie_free = ((np.diff(sq, axis=1) > 0).all(axis=1))[parent]
+    got = r.mesh.xyz
+    np.testing.assert_allclose(got[tie_free], kids[tie_free], rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_deterministic(scheme: str, mesh: str) -> None:
+    a, b = refine(decorated(mesh), scheme, levels=2), refine(decorated(mesh), scheme, levels=2)
+    for x, y in [(a.mesh.points, b.mesh.points), (a.mesh.triangles, b.mesh.triangles),
+                 (a.parent, b.parent), (a.mesh.lines, b.mesh.lines)]:  # fmt: skip
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("levels", LEVELS)
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_data_carried(scheme: str, mesh: str, levels: int) -> None:
+    src, r = decorated(mesh), refined(scheme, mesh, levels)
+    out = r.mesh
+    f = linear(out.points)
+    tol = 1e-12 * np.abs(f).max()
+    np.testing.assert_allclose(out.point_data["f"], f, rtol=0, atol=tol)
+    np.testing.assert_allclose(out.point_data["grad"], np.c_[f, -f], rtol=0, atol=tol)
+    np.testing.assert_array_equal(out.cell_data["id"], r.parent)
+    np.testing.assert_array_equal(out.cell_data["w"], src.cell_data["w"][r.parent])
+    check_lines(src, out, SCHEMES[scheme].edge_division ** levels)
+
+
+def check_lines(src: TriMesh, out: TriMesh, parts: int) -> None:
+    """Each line is cut into ``parts`` segments that keep its tag, lie on it in its
+    direction, are edges of the refined mesh, and chain from its start to its end."""
+    assert len(out.lines) == len(src.lines) * parts
+    orig = out.line_data["orig"]
+    np.testing.assert_array_equal(out.line_data["tag"], src.line_data["tag"][orig])
+    np.testing.assert_array_equal(np.bincount(orig), np.full(len(src.lines), parts))
+    p0, p1 = src.points[src.lines[orig, 0]], src.points[src.lines[orig, 1]]
+    d = p1 - p0
+    q0, q1 = out.points[out.lines[:, 0]], out.points[out.lines[:, 1]]
+    s0, s1 = [((q - p0) * d).sum(-1) / (d * d).sum(-1) for q in (q0, q1)]
+    for q, s in ((q0, s0), (q1, s1)):
+        off = np.linalg.norm(q - p0 - s[:, None] * d, axis=1)
+        assert off.max() <= 1e-12 * np.abs(src.points).max(), "a segment leaves its line"
+    assert (s1 > s0).all(), "a segment runs against its line"
+    assert (s0 >= -1e-12).all() and (s1 <= 1 + 1e-12).all()
+    n = out.n_points
+    ekeys = out.edges[:, 0] * n + out.edges[:, 1]
+    lkeys = out.lines.min(axis=1) * n + out.lines.max(axis=1)
+    assert np.isin(lkeys, ekeys).all(), "a segment is not an edge of the refined mesh"
+    order = np.lexsort((s0, orig))
+    seg = out.lines[order].reshape(len(src.lines), parts, 2)
+    np.testing.assert_array_equal(seg[:, :-1, 1], seg[:, 1:, 0])  # consecutive segments meet
+    np.testing.assert_array_equal(seg[:, 0, 0], src.lines[:, 0])
+    np.testing.assert_array_equal(seg[:, -1, 1], src.lines[:, 1])
+
+
+def test_lines_that_are_not_edges_are_kept_with_a_warning() -> None:
+    m = MESHES["structured/"]
+    mesh = TriMesh(m.points, m.triangles, lines=[[0, 2], [0, 1]], line_data={"tag": [7, 8]})
+    with pytest.warns(UserWarning, match="not edges"):
+        out = refine(mesh, "4t-le").mesh
+    assert [0, 2] in out.lines.tolist() and 7 in out.line_data["tag"].tolist()
+    assert len(out.lines) == 3
+
+
+def test_integer_point_data_is_dropped_with_a_warning() -> None:
+    m = MESHES["fan"]
+    mesh = TriMesh(m.points, m.triangles, point_data={"k": np.arange(m.n_points)})
+    with pytest.warns(UserWarning, match="'k'"):
+        out = refine(mesh, "7t-le").mesh
+    assert "k" not in out.point_data
+
+
+# ----------------------------------------------------------------------------
+# soup mode, refusals, arguments
+# ----------------------------------------------------------------------------
+SOUP_MESHES = ("delaunay2-mixed", "icosphere", "right-isosceles/")
+
+
+@pytest.mark.parametrize("mesh", SOUP_MESHES)
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_soup_accepts_every_scheme(scheme: str, mesh: str) -> None:
+    m = decorated(mesh)
+    with pytest.warns(UserWarning, match="line cells are dropped"):
+        r = refine(m, scheme, levels=2, soup=True)
+    with pytest.warns(UserWarning):
+        r1 = refine(m, scheme, soup=True)
+    check_counts(scheme, m, r1.parent)
+    kids, par = r.mesh.xyz, m.xyz[r.parent]
+    np.testing.assert_allclose(
+        np.bincount(r.parent, weights=areas(kids), minlength=len(m)), m.areas, rtol=1e-12
+    )
+    assert same_orientation(kids, par).all()
+    lam, off = barycentric(kids, np.broadcast_to(par[:, None], kids.shape[:2] + par.shape[1:]))
+    assert lam.min() >= -1e-9 and off.max() <= 1e-9
+    f = linear(r.mesh.points)
+    np.testing.assert_allclose(r.mesh.point_data["f"], f, rtol=0, atol=1e-12 * np.abs(f).max())
+    np.testing.assert_array_equal(r.mesh.cell_data["id"], r.parent)
+    # soup: every new point belongs to the children of one triangle only
+    t = r1.mesh.triangles
+    pairs = np.unique(np.c_[t.ravel(), np.repeat(r1.parent, 3)], axis=0)
+    new = pairs[pairs[:, 0] >= m.n_points, 0]
+    assert len(new) == len(np.unique(new))
+
+
+@pytest.mark.parametrize("scheme", [s for s in SCHEMES if s not in CONFORMING])
+def test_conforming_mode_refuses_non_conforming_schemes(scheme: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(repr(scheme))) as err:
+        refine(MESHES["fan"], scheme)
+    msg = str(err.value)
+    assert "hanging nodes" in msg and "soup" in msg
+    if scheme == "hybrid-paper":
+        assert "bisection" in msg and "trisection" in msg
+
+
+def test_levels_zero_is_the_input() -> None:
+    m = decorated("fan")
+    r = refine(m, "7t-le", levels=0)
+    np.testing.assert_array_equal(r.mesh.triangles, m.triangles)
+    np.testing.assert_array_equal(r.parent, np.arange(m.n_triangles))
+
+
+@pytest.mark.parametrize("levels", [-1, 1.5, "2"])
+def test_bad_levels(levels: object) -> None:
+    with pytest.raises((ValueError, TypeError), match="levels"):
+        refine(MESHES["fan"], "7t-le", levels=levels)
+
+
+def test_unknown_scheme_lists_the_known_ones() -> None:
+    with pytest.raises(ValueError, match="unknown scheme 'nope'.*7t-le"):
+        refine(MESHES["fan"], "nope")
+
+
+def test_trimesh_refined_is_refine() -> None:
+    m = MESHES["delaunay1"]
+    got = m.refined("9t-similar", levels=2).triangles
+    np.testing.assert_array_equal(got, refine(m, "9t-similar", levels=2).mesh.triangles)
+
+
+@pytest.mark.parametrize("scheme, mesh", CASES, ids=IDS)
+def test_independent_of_vertex_rotation(scheme: str, mesh: str) -> None:
+    """Ties are broken by the edges' global ids, not by local positions: rotating the
+    vertex order of the triangles gives the same points and the same children."""
+    m = MESHES[mesh]
+    shift = np.arange(m.n_triangles) % 3
+    rot = np.take_along_axis(m.triangles, (np.arange(3) + shift[:, None]) % 3, axis=1)
+    a, b = refine(m, scheme, levels=2), refine(TriMesh(m.points, rot), scheme, levels=2)
+    np.testing.assert_array_equal(a.mesh.points, b.mesh.points)
+    np.testing.assert_array_equal(a.parent, b.parent)
+
+    def keys(t: np.ndarray) -> np.ndarray:
+        r = np.argmin(t, axis=1)[:, None]
+        t = np.take_along_axis(t, (np.arange(3) + r) % 3, axis=1)
+        return t[np.lexsort(t.T[::-1])]
+
+    np.testing.assert_array_equal(keys(a.mesh.triangles), keys(b.mesh.triangles))
