@@ -274,3 +274,26 @@ def test_independent_of_vertex_rotation(scheme: str, mesh: str) -> None:
         return t[np.lexsort(t.T[::-1])]
 
     np.testing.assert_array_equal(keys(a.mesh.triangles), keys(b.mesh.triangles))
+
+
+@pytest.mark.filterwarnings("ignore:soup mode does not share edge points")
+@pytest.mark.parametrize("soup", [False, True])
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_threads_do_not_change_the_result(scheme: str, soup: bool) -> None:
+    """Blocks on threads number points and children exactly as one block does."""
+    if not soup and not SCHEMES[scheme].conforming:
+        pytest.skip("soup only")
+    m = decorated("delaunay0")
+    one = refine(m, scheme, levels=2, soup=soup, workers=1)
+    for workers in (2, 3, 7):
+        many = refine(m, scheme, levels=2, soup=soup, workers=workers)
+        np.testing.assert_array_equal(many.mesh.triangles, one.mesh.triangles)
+        np.testing.assert_array_equal(many.mesh.points, one.mesh.points)
+        np.testing.assert_array_equal(many.parent, one.parent)
+        for key in one.mesh.point_data:
+            np.testing.assert_array_equal(many.mesh.point_data[key], one.mesh.point_data[key])
+
+
+def test_workers_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        refine(decorated("fan"), "7t-le", workers=0)

@@ -10,8 +10,12 @@ boundary lines split at the new points and keep their tags.
 
 from __future__ import annotations
 
+import itertools
+import os
 import warnings
-from dataclasses import dataclass
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,15 +63,16 @@ _VERTEX_CASES = _cases((0, 1, 2), (1, 0, 2))  # local vertices of A, B, C
 _EDGE_CASES = _cases((0, 1, 2), (0, 2, 1))  # local edges AB, BC, CA
 
 
-def label(mesh: TriMesh) -> Labelling:
+def label(mesh: TriMesh, rows: slice = slice(None)) -> Labelling:
     """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
 
     The squared length of each *edge* is computed once and shared by the
     triangles on it, and equal lengths are ordered by the key ``lo * n + hi``
     of the edge's vertex ids: the rule depends only on the edge, so two
-    neighbours always agree which of their edges is longest.
+    neighbours always agree which of their edges is longest. ``rows`` labels
+    a slice of the triangles only.
     """
-    tri, tri_edges = mesh.triangles, mesh.triangle_edges
+    tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
     sq = np.take(mesh.edge_squared_lengths, tri_edges)
     edges = mesh.edges
 
@@ -88,14 +93,16 @@ def label(mesh: TriMesh) -> Labelling:
     return Labelling(abc, cedges, csq, ~keep)
 
 
-def _gather_children(nodes: np.ndarray, children: np.ndarray, flipped: np.ndarray) -> np.ndarray:
+def _gather_children(
+    nodes: np.ndarray, children: np.ndarray, flipped: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
     """Children ``(r * c, 3)`` as global node ids, reversed where ``flipped``.
 
     One ``np.take`` gathers every child of every triangle (much faster than
     fancy indexing); then, in flipped rows, the second and third vertex of each
     child swap places, so every child keeps its parent's orientation.
     """
-    out = np.take(nodes, children.ravel(), axis=1)
+    out = np.take(nodes, children.ravel(), axis=1, out=out)
     kids = out.reshape(len(nodes), len(children), 3)
     f = flipped[:, None]
     second = np.take(nodes, children[:, 1], axis=1)
@@ -117,15 +124,25 @@ class _Interpolation:
         self.n_old = n_old
         self.n_new = 0
         self._edge_blocks: list[tuple[int, np.ndarray, int]] = []  # (start, edges (E, 2), n)
-        self._sum_blocks: list[tuple[int, np.ndarray, np.ndarray]] = []  # (start, ids, weights)
+        # (where: a start index or an array of indices, ids, weights)
+        self._sum_blocks: list[tuple[int | np.ndarray, np.ndarray, np.ndarray]] = []
 
     def add(self, ids: np.ndarray, weights: np.ndarray) -> int:
         """Append ``len(ids)`` points, each ``sum_j weights[:, j] * v[ids[:, j]]``
         (``weights`` of shape ``(r, k)`` or ``(1, k)``). Returns the index of the first."""
-        first = self.n_old + self.n_new
+        first = self.reserve(len(ids))
         self._sum_blocks.append((first, ids, weights))
-        self.n_new += len(ids)
         return first
+
+    def reserve(self, n: int) -> int:
+        """Append ``n`` points to be defined by :meth:`add_at`; returns the first index."""
+        first = self.n_old + self.n_new
+        self.n_new += int(n)
+        return first
+
+    def add_at(self, where: np.ndarray, ids: np.ndarray, weights: np.ndarray) -> None:
+        """Define reserved points ``where`` as in :meth:`add`."""
+        self._sum_blocks.append((where, ids, weights))
 
     def add_edges(self, edges: np.ndarray, n_div: int) -> int:
         """Append the points at ``k / n_div`` (``k = 1 .. n_div - 1``) from ``edges[:, 0]``
@@ -152,77 +169,125 @@ class _Interpolation:
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
             for j in range(1, ids.shape[1]):  # (r, k, ...) temporary
                 acc += w[:, j] * np.take(values, ids[:, j], axis=0)
-            out[start : start + len(ids)] = acc
+            if isinstance(start, np.ndarray):
+                out[start] = acc
+            else:
+                out[start : start + len(ids)] = acc
         return out
 
 
-def _layout(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Node columns in the order corners, edge points, interior points.
+def _layout(table: Table, soup: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """Node columns in the order corners, shared edge points, new points of each triangle.
 
-    Returns the children renumbered to that order, and for the edge points
-    their canonical edges, their parameter ``k`` (in ``1 .. n-1``, counted from
-    the edge's first corner) as fractions ``w``, and the interior nodes.
+    Returns the children renumbered to that order; for the shared edge points
+    their canonical edges and their parameters (fractions of the edge from its
+    first corner); and the nodes that each triangle gets on its own (interior
+    points; in soup mode every node but the corners).
     """
-    edge = sorted(table.edge_nodes)
-    interior = list(table.interior_nodes)
-    order = [0, 1, 2] + edge + interior
+    edge = [] if soup else sorted(table.edge_nodes)
+    new = list(range(3, len(table.names))) if soup else list(table.interior_nodes)
+    order = [0, 1, 2] + edge + new
     renumber = np.empty(len(order), dtype=np.int64)
     renumber[order] = np.arange(len(order))
     e_idx = np.array([table.edge_nodes[k][0] for k in edge], dtype=np.int64)
     w = np.array([table.edge_nodes[k][2] for k in edge])
-    return renumber[table.children], e_idx, w, np.array(interior, dtype=np.int64)
+    return renumber[table.children], e_idx, w, new
 
 
-def _conforming_nodes(
-    mesh: TriMesh, lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
-) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``(children, rows, nodes)`` per table: edge points shared by all triangles on the edge.
+@dataclass(eq=False)
+class _Chunk:
+    """A contiguous block of triangles, refined on its own thread."""
+
+    rows: slice  # input triangles of the block
+    lab: Labelling
+    choice: np.ndarray
+    out: slice = field(default_factory=lambda: slice(0))  # output triangles of the block
+    groups: list = field(default_factory=list)  # (table, rows in block, layout, own points)
+
+
+def _plan(chunk: _Chunk, scheme: Scheme, soup: bool, interp: _Interpolation, at: int) -> int:
+    """Number the block's output triangles from ``at`` and its own new points; returns the end.
+
+    Serial and cheap: it only reserves index ranges with ``interp``, in block
+    order. A triangle's own new points (interior points; in soup mode all but
+    the corners) are numbered triangle by triangle, so neither the numbering of
+    points nor that of children depends on how the triangles were blocked.
+    """
+    tables = np.unique(chunk.choice) if len(scheme.tables) > 1 else np.array([0])
+    layouts = {int(k): _layout(scheme.tables[k], soup) for k in tables}
+    n_new = np.zeros(len(scheme.tables), dtype=np.int64)
+    n_kids = np.array([t.n_children for t in scheme.tables])
+    for k, layout in layouts.items():
+        n_new[k] = len(layout[3])
+    per = n_new[chunk.choice]  # own points of each triangle
+    own = np.cumsum(per) - per  # the first of them, counted from the block's first
+    first = interp.reserve(int(per.sum()))
+    n_out = int(n_kids[chunk.choice].sum())
+    for k, layout in layouts.items():  # loop over tables, not triangles
+        table = scheme.tables[k]
+        rows = np.flatnonzero(chunk.choice == k) if len(tables) > 1 else slice(None)
+        abc = chunk.lab.abc[rows]
+        where = []
+        for j, node in enumerate(layout[3]):
+            pos = first + own[rows] + j
+            interp.add_at(pos, abc, table.weights[node][None, :])
+            where.append(pos)
+        chunk.groups.append((table, rows, layout, where))
+    chunk.out = slice(at, at + n_out)
+    return at + n_out
+
+
+def _build(
+    chunk: _Chunk, scheme: Scheme, first: int, triangles: np.ndarray, parent: np.ndarray
+) -> None:
+    """Write the block's children and parents into their rows of the output arrays.
 
     Edge ``e``'s points are ``first + (n - 1) e + (k - 1)``, at ``k / n`` of the
     way from its lower to its higher vertex id, so both triangles on an edge
     name its points alike.
     """
-    n_div = scheme.edge_division
-    first = interp.add_edges(mesh.edges, n_div)
+    lab, n_div = chunk.lab, scheme.edge_division
+    out, par = triangles[chunk.out], parent[chunk.out]
+    m = len(chunk.choice)
     base = first + lab.edges * (n_div - 1)  # (m, 3): first point of each canonical edge
     # canonical edge e runs from corner e to corner e+1: backward if that is downwards in ids
-    abc_all = lab.abc
-    backward = np.take(abc_all, [1, 2, 0], axis=1) < abc_all
-    groups = []
-    for k in np.unique(choice) if len(scheme.tables) > 1 else [0]:  # tables, not triangles
-        children, e_idx, w, interior = _layout(scheme.tables[k])
-        rows = np.flatnonzero(choice == k) if len(scheme.tables) > 1 else slice(None)
-        abc = abc_all[rows]
-        nodes = np.empty((len(abc), 3 + len(e_idx) + len(interior)), dtype=np.int64)
-        nodes[:, :3] = abc
-        # k counted from the edge's first corner; from the lower id it is k, or n - k
-        k_fwd = np.rint(w * n_div).astype(np.int64)
-        edge_part = nodes[:, 3 : 3 + len(e_idx)]
-        edge_part[:] = np.take(base[rows], e_idx, axis=1)
-        edge_part += k_fwd - 1
-        edge_part += np.take(backward[rows], e_idx, axis=1) * (n_div - 2 * k_fwd)
-        for j, node in enumerate(interior):
-            start = interp.add(abc, scheme.tables[k].weights[node][None, :])
-            nodes[:, 3 + len(e_idx) + j] = start + np.arange(len(abc))
-        groups.append((children, rows, nodes))
-    return groups
-
-
-def _soup_nodes(
-    lab: Labelling, scheme: Scheme, choice: np.ndarray, interp: _Interpolation
-) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``(children, rows, nodes)`` per table, every triangle with its own new points."""
-    groups = []
-    for k in np.unique(choice):
-        table = scheme.tables[k]
-        rows = np.flatnonzero(choice == k)
+    backward = np.take(lab.abc, [1, 2, 0], axis=1) < lab.abc
+    single = len(chunk.groups) == 1
+    if not single:
+        counts = np.array([t.n_children for t in scheme.tables])[chunk.choice]
+        start = np.cumsum(counts) - counts
+    for table, rows, (children, e_idx, w, new), where in chunk.groups:
         abc = lab.abc[rows]
-        cols = [abc]
-        for node in range(3, len(table.names)):
-            start = interp.add(abc, table.weights[node][None, :])
-            cols.append((start + np.arange(len(rows)))[:, None])
-        groups.append((table.children, rows, np.concatenate(cols, axis=1)))
-    return groups
+        nodes = np.empty((len(abc), 3 + len(e_idx) + len(new)), dtype=np.int64)
+        nodes[:, :3] = abc
+        if len(e_idx):
+            # k counted from the edge's first corner; from the lower id it is k, or n - k
+            k_fwd = np.rint(w * n_div).astype(np.int64)
+            edge_part = nodes[:, 3 : 3 + len(e_idx)]
+            edge_part[:] = np.take(base[rows], e_idx, axis=1)
+            edge_part += k_fwd - 1
+            edge_part += np.take(backward[rows], e_idx, axis=1) * (n_div - 2 * k_fwd)
+        for j, pos in enumerate(where):
+            nodes[:, 3 + len(e_idx) + j] = pos
+        c = table.n_children
+        if single:
+            _gather_children(nodes, children, lab.flipped, out.reshape(m, 3 * c))
+            par[:] = np.repeat(np.arange(chunk.rows.start, chunk.rows.stop), c)
+        else:
+            at = (start[rows, None] + np.arange(c)).ravel()
+            out[at] = _gather_children(nodes, children, lab.flipped[rows])
+            par[at] = np.repeat(chunk.rows.start + rows, c)
+
+
+def default_workers(n_triangles: int) -> int:
+    """Threads for a mesh of this size: one below 100,000 triangles, else up to 4 cores."""
+    if n_triangles < 100_000:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(4, cores))
 
 
 def split_lines(
@@ -274,6 +339,7 @@ def assemble(
     parent: np.ndarray,
     lines: np.ndarray,
     line_parent: np.ndarray,
+    points: np.ndarray | None = None,
 ) -> TriMesh:
     """The refined mesh with the data carried over: point data interpolated by ``interp``
     (floating point arrays; others dropped with a warning), cell data inherited through
@@ -291,39 +357,44 @@ def assemble(
     cell_data = {key: np.take(val, parent, axis=0) for key, val in mesh.cell_data.items()}
     line_data = {key: np.take(val, line_parent, axis=0) for key, val in mesh.line_data.items()}
     return TriMesh(
-        interp(mesh.points), triangles, point_data, cell_data, lines, line_data,
+        interp(mesh.points) if points is None else points, triangles, point_data, cell_data, lines, line_data,
         mesh.field_data, validate=False,
     )  # fmt: skip
 
 
-def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> RefineResult:
+def refine_once(
+    mesh: TriMesh, scheme: str | Scheme, soup: bool = False, workers: int | None = None
+) -> RefineResult:
     """One level of global refinement; see :func:`refine`."""
     s = get_scheme(scheme)
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
-    lab = label(mesh)
-    choice = s.select(lab.sq)
+    m = mesh.n_triangles
+    n_workers = default_workers(m) if workers is None else int(workers)
+    if n_workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers!r}")
+    _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
+    bounds = np.linspace(0, m, n_workers + 1).astype(np.int64)
+    blocks = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
     interp = _Interpolation(mesh.n_points)
-    if soup:
-        groups = _soup_nodes(lab, s, choice, interp)
-    else:
-        groups = _conforming_nodes(mesh, lab, s, choice, interp)
+    first = interp.add_edges(mesh.edges, s.edge_division) if not soup else mesh.n_points
+    with ThreadPoolExecutor(n_workers) if n_workers > 1 else nullcontext() as pool:
+        run = pool.map if pool is not None else map
 
-    if len(groups) == 1 and len(groups[0][2]) == mesh.n_triangles:
-        children, rows, nodes = groups[0]
-        parent = np.repeat(np.arange(mesh.n_triangles), len(children))
-        triangles = _gather_children(nodes, children, lab.flipped)
-    else:
-        counts = np.array([t.n_children for t in s.tables])[choice]
-        parent = np.repeat(np.arange(mesh.n_triangles), counts)
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        triangles = np.empty((len(parent), 3), dtype=np.int64)
-        for children, rows, nodes in groups:
-            kids = _gather_children(nodes, children, lab.flipped[rows])
-            at = start[rows, None] + np.arange(len(children))
-            triangles[at.ravel()] = kids
-    del groups
+        def labelled(rows: slice) -> _Chunk:
+            lab = label(mesh, rows)
+            return _Chunk(rows, lab, s.select(lab.sq))
 
+        chunks = list(run(labelled, blocks))
+        n_out = 0
+        for chunk in chunks:  # serial: numbers the output rows and the new points in order
+            n_out = _plan(chunk, s, soup, interp, n_out)
+        triangles = np.empty((n_out, 3), dtype=np.int64)
+        parent = np.empty(n_out, dtype=np.int64)
+        points = pool.submit(interp, mesh.points) if pool is not None else None
+        list(run(lambda c: _build(c, s, first, triangles, parent), chunks))
+        points = interp(mesh.points) if points is None else points.result()
+    del chunks
     if soup:
         if len(mesh.lines):
             warnings.warn(
@@ -336,12 +407,16 @@ def refine_once(mesh: TriMesh, scheme: str | Scheme, soup: bool = False) -> Refi
             mesh, np.ones(n_edges, dtype=bool), np.arange(n_edges), mesh.n_points,
             s.edge_division,
         )  # fmt: skip
-    out = assemble(mesh, interp, triangles, parent, lines, src)
+    out = assemble(mesh, interp, triangles, parent, lines, src, points)
     return RefineResult(out, parent, s.name, 1)
 
 
 def refine(
-    mesh: TriMesh, scheme: str | Scheme = "7t-le", levels: int = 1, soup: bool = False
+    mesh: TriMesh,
+    scheme: str | Scheme = "7t-le",
+    levels: int = 1,
+    soup: bool = False,
+    workers: int | None = None,
 ) -> RefineResult:
     """Refine every triangle of ``mesh`` by ``scheme``, ``levels`` times.
 
@@ -356,6 +431,10 @@ def refine(
     contiguous, in the order of the scheme's table, with the parent's
     orientation.
 
+    The triangles are processed in ``workers`` contiguous blocks, one thread
+    each (numpy releases the GIL); the default is one block below 100,000
+    triangles, else one per core up to 4. The result does not depend on it.
+
     >>> import tripart
     >>> r = tripart.refine(tripart.TriMesh([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]]), "7t-le")
     >>> r.mesh.n_triangles, r.parent.tolist()
@@ -368,7 +447,7 @@ def refine(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent = np.arange(mesh.n_triangles)
     for level in range(int(levels)):
-        step = refine_once(mesh, s, soup=soup)
+        step = refine_once(mesh, s, soup=soup, workers=workers)
         mesh, parent = step.mesh, step.parent if level == 0 else np.take(parent, step.parent)
     return RefineResult(mesh, parent, s.name, int(levels))
 
