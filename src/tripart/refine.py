@@ -3,9 +3,11 @@
 One level is: label every triangle canonically (longest edge by the length of
 the *edge*, ties by its global vertex ids, so neighbours agree), give each
 edge its points once (halves or thirds, at the same place whichever way the
-edge is walked), then gather every child with one fancy index into the
+edge is walked), then gather every child with one ``np.take`` through the
 scheme's table. Point data is interpolated linearly, cell data inherited,
-boundary lines split at the new points and keep their tags.
+boundary lines split at the new points and keep their tags. Big meshes are
+cut into contiguous blocks of triangles, labelled and gathered on threads;
+the numbering is fixed before, so the result does not depend on the blocks.
 """
 
 from __future__ import annotations
