@@ -59,16 +59,20 @@ def unique_edges(triangles: np.ndarray, n_points: int) -> tuple[np.ndarray, np.n
     kbits = max(int(n * n - 1).bit_length(), 1)
     if m == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty((0, 3), dtype=np.int64)
-    if hbits + kbits <= 63:
-        packed = key << hbits
+    if hbits + kbits <= 63:  # in place where it can be: big meshes, few temporaries
+        packed = key
+        packed <<= hbits
         packed |= np.arange(3 * m, dtype=np.int64)
         packed.sort()
         skey = packed >> hbits
         new = np.empty(len(skey), dtype=bool)
         new[0] = True
         np.not_equal(skey[1:], skey[:-1], out=new[1:])
-        inv = np.empty(3 * m, dtype=np.int64)
-        inv[packed & ((np.int64(1) << hbits) - 1)] = np.cumsum(new) - 1
+        half_edge = np.bitwise_and(packed, (np.int64(1) << hbits) - 1, out=packed)
+        edge_id = np.cumsum(new, dtype=np.int64)
+        edge_id -= 1
+        inv = nxt.reshape(-1)  # the buffer is free again
+        inv[half_edge] = edge_id
         ukey = skey[new]
     else:
         ukey, inv = np.unique(key, return_inverse=True)
