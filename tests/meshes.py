@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
 from tripart import TriMesh
+from tripart.examples import sphere
 
 SQ3 = np.sqrt(3.0)
 
@@ -93,29 +94,8 @@ def fan(n: int = 7) -> TriMesh:
 
 
 def icosphere(subdivisions: int = 1) -> TriMesh:
-    """Closed 3-D surface: icosahedron, edges split at midpoints pushed to the unit sphere."""
-    p = (1 + np.sqrt(5)) / 2
-    pts = np.array(
-        [[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
-         [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], dtype=float,
-    )  # fmt: skip
-    tri = np.array(
-        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]],
-    )  # fmt: skip
-    for _ in range(subdivisions):
-        m = TriMesh(pts, tri)
-        mid = pts[m.edges].mean(axis=1)
-        pts = np.concatenate([pts, mid])
-        e = len(m.points) + m.triangle_edges  # midpoint of local edge i
-        t = m.triangles
-        tri = np.concatenate(
-            [np.c_[t[:, 0], e[:, 0], e[:, 2]], np.c_[t[:, 1], e[:, 1], e[:, 0]],
-             np.c_[t[:, 2], e[:, 2], e[:, 1]], e],
-        )  # fmt: skip
-    pts = pts / np.linalg.norm(pts, axis=1, keepdims=True)
-    return TriMesh(pts, tri)
+    """Closed 3-D surface: the built-in sphere (an icosahedron split at edge midpoints)."""
+    return sphere(subdivisions)
 
 
 def bent_strip(n: int = 6) -> TriMesh:
