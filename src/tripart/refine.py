@@ -104,7 +104,8 @@ def _gather_children(
     fancy indexing); then, in flipped rows, the second and third vertex of each
     child swap places, so every child keeps its parent's orientation.
     """
-    out = np.take(nodes, children.ravel(), axis=1, out=out)
+    # mode="clip": the indices are valid, and "raise" would buffer the output
+    out = np.take(nodes, children.ravel(), axis=1, out=out, mode="clip")
     kids = out.reshape(len(nodes), len(children), 3)
     f = flipped[:, None]
     second = np.take(nodes, children[:, 1], axis=1)
@@ -274,7 +275,7 @@ def _build(
         c = table.n_children
         if single:
             _gather_children(nodes, children, lab.flipped, out.reshape(m, 3 * c))
-            par[:] = np.repeat(np.arange(chunk.rows.start, chunk.rows.stop), c)
+            par.reshape(m, c)[:] = np.arange(chunk.rows.start, chunk.rows.stop)[:, None]
         else:
             at = (start[rows, None] + np.arange(c)).ravel()
             out[at] = _gather_children(nodes, children, lab.flipped[rows])
