@@ -179,3 +179,27 @@ def test_boundary_edges_counts() -> None:
 def test_points_must_be_2d_or_3d_message_mentions_points() -> None:
     with pytest.raises(ValueError, match=re.escape("points must have shape (n, 2) or (n, 3)")):
         TriMesh(np.zeros((3, 2, 1)), [[0, 1, 2]])
+
+
+def test_edge_numbering_threads_and_fallback_agree() -> None:
+    """Packed sort on 1..5 threads and the np.unique fallback number edges alike."""
+    from scipy.spatial import Delaunay
+
+    from tripart.mesh import unique_edges
+
+    pts = np.random.default_rng(3).random((400, 2))
+    tri = Delaunay(pts).simplices
+    nxt = tri[:, [1, 2, 0]]
+    key = (np.minimum(tri, nxt) * len(pts) + np.maximum(tri, nxt)).ravel()
+    ukey, inv = np.unique(key, return_inverse=True)
+    for workers in (1, 2, 5):
+        edges, tri_edges = unique_edges(tri, len(pts), workers=workers)
+        np.testing.assert_array_equal(edges[:, 0] * len(pts) + edges[:, 1], ukey)
+        np.testing.assert_array_equal(tri_edges.ravel(), inv)
+    # so many points that key and half-edge number no longer fit in 63 bits together
+    big = tri + 2**28
+    edges, tri_edges = unique_edges(big, 2**28 + len(pts))
+    np.testing.assert_array_equal(tri_edges.ravel(), inv)
+    np.testing.assert_array_equal(edges - 2**28, np.c_[ukey // len(pts), ukey % len(pts)])
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        unique_edges(tri, len(pts), workers=0)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ._threads import blocks, check_workers, run
 from .geometry import ZERO_AREA_RTOL, areas, squared_edge_lengths
 
 
@@ -34,7 +35,9 @@ def _frozen_data(
     return MappingProxyType(out)
 
 
-def unique_edges(triangles: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+def unique_edges(
+    triangles: np.ndarray, n_points: int, workers: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Number the edges of a triangle array by integer keys.
 
     Returns ``edges (E, 2)`` with ``edges[:, 0] < edges[:, 1]``, sorted by
@@ -44,41 +47,71 @@ def unique_edges(triangles: np.ndarray, n_points: int) -> tuple[np.ndarray, np.n
     The key ``lo * n + hi`` turns the rows into one integer. When the key and
     the half-edge number fit together in 63 bits they are packed into one
     int64 and sorted as values (a vectorized sort, several times faster than
-    an argsort); otherwise ``np.unique(key, return_inverse=True)``. Both are an
-    order of magnitude faster than ``np.unique(axis=0)`` on pairs.
+    an argsort), and the passes before and after the sort run in row blocks on
+    ``workers`` threads; otherwise ``np.unique(key, return_inverse=True)``.
+    Both are an order of magnitude faster than ``np.unique(axis=0)`` on pairs.
     """
     t = np.asarray(triangles, dtype=np.int64)
-    m = len(t)
-    nxt = np.take(t, [1, 2, 0], axis=1)
-    key = np.minimum(t, nxt)
-    key *= np.int64(n_points)
-    key += np.maximum(t, nxt, out=nxt)
-    key = key.ravel()
-    n = np.int64(max(n_points, 1))
-    hbits = max(int(3 * m - 1).bit_length(), 1)
-    kbits = max(int(n * n - 1).bit_length(), 1)
+    m, n = len(t), np.int64(max(n_points, 1))
     if m == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty((0, 3), dtype=np.int64)
-    if hbits + kbits <= 63:  # in place where it can be: big meshes, few temporaries
-        packed = key
-        packed <<= hbits
-        packed |= np.arange(3 * m, dtype=np.int64)
-        packed.sort()
-        skey = packed >> hbits
-        new = np.empty(len(skey), dtype=bool)
-        new[0] = True
-        np.not_equal(skey[1:], skey[:-1], out=new[1:])
-        half_edge = np.bitwise_and(packed, (np.int64(1) << hbits) - 1, out=packed)
-        edge_id = np.cumsum(new, dtype=np.int64)
-        edge_id -= 1
-        inv = nxt.reshape(-1)  # the buffer is free again
-        inv[half_edge] = edge_id
-        ukey = skey[new]
+    hbits = max(int(3 * m - 1).bit_length(), 1)
+    kbits = max(int(n * n - 1).bit_length(), 1)
+    if hbits + kbits > 63:
+        nxt = np.take(t, [1, 2, 0], axis=1)
+        key = np.minimum(t, nxt) * n + np.maximum(t, nxt)
+        ukey, inv = np.unique(key.ravel(), return_inverse=True)
     else:
-        ukey, inv = np.unique(key, return_inverse=True)
+        ukey, inv = _packed_unique(t, n, hbits, check_workers(workers, m))
     edges = np.empty((len(ukey), 2), dtype=np.int64)
     np.divmod(ukey, n, out=(edges[:, 0], edges[:, 1]))
     return edges, inv.reshape(-1, 3)
+
+
+def _packed_unique(
+    t: np.ndarray, n: np.int64, hbits: int, workers: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unique keys and inverse by sorting ``key << hbits | half-edge`` as values."""
+    m = len(t)
+    packed = np.empty(3 * m, dtype=np.int64)
+
+    def keys(rows: slice) -> None:  # the packed keys of a block of triangles
+        tt = t[rows]
+        nxt = np.take(tt, [1, 2, 0], axis=1)
+        out = packed[3 * rows.start : 3 * rows.stop].reshape(-1, 3)
+        np.minimum(tt, nxt, out=out)
+        out *= n
+        out += np.maximum(tt, nxt, out=nxt)
+        out <<= hbits
+        out |= np.arange(3 * rows.start, 3 * rows.stop, dtype=np.int64).reshape(-1, 3)
+
+    run(keys, blocks(m, workers), workers)
+    packed.sort()
+    skey = np.empty_like(packed)
+    new = np.empty(len(packed), dtype=bool)
+    parts = blocks(len(packed), workers)
+
+    def split(part: slice) -> None:  # key and half-edge of a block of the sorted values
+        np.right_shift(packed[part], hbits, out=skey[part])
+        packed[part] &= (np.int64(1) << hbits) - 1
+
+    def first_of_run(part: slice) -> None:  # does a new key start here?
+        a, b = part.start, part.stop
+        if b > a:
+            new[a] = a == 0 or skey[a] != skey[a - 1]
+            np.not_equal(skey[a + 1 : b], skey[a : b - 1], out=new[a + 1 : b])
+
+    run(split, parts, workers)
+    run(first_of_run, parts, workers)
+    edge_id = np.cumsum(new, dtype=np.int64)
+    edge_id -= 1
+    inv = np.empty(len(packed), dtype=np.int64)
+
+    def scatter(part: slice) -> None:
+        inv[packed[part]] = edge_id[part]
+
+    run(scatter, parts, workers)
+    return skey[new], inv
 
 
 @dataclass(frozen=True, eq=False)

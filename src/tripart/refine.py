@@ -12,8 +12,6 @@ the numbering is fixed before, so the result does not depend on the blocks.
 
 from __future__ import annotations
 
-import itertools
-import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
@@ -21,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._threads import blocks, check_workers
 from .geometry import canonical_from_comparisons, pairwise_longer
 from .mesh import TriMesh
 from .partitions import Scheme, Table, get_scheme
@@ -282,17 +281,6 @@ def _build(
             par[at] = np.repeat(chunk.rows.start + rows, c)
 
 
-def default_workers(n_triangles: int) -> int:
-    """Threads for a mesh of this size: one below 100,000 triangles, else up to 4 cores."""
-    if n_triangles < 100_000:
-        return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(4, cores))
-
-
 def split_lines(
     mesh: TriMesh, split: np.ndarray, pos: np.ndarray, first: int, n_div: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -373,12 +361,9 @@ def refine_once(
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     m = mesh.n_triangles
-    n_workers = default_workers(m) if workers is None else int(workers)
-    if n_workers < 1:
-        raise ValueError(f"workers must be at least 1, got {workers!r}")
+    n_workers = check_workers(workers, m)
     _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
-    bounds = np.linspace(0, m, n_workers + 1).astype(np.int64)
-    blocks = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+    parts = blocks(m, n_workers)
     interp = _Interpolation(mesh.n_points)
     first = interp.add_edges(mesh.edges, s.edge_division) if not soup else mesh.n_points
     with ThreadPoolExecutor(n_workers) if n_workers > 1 else nullcontext() as pool:
@@ -388,7 +373,7 @@ def refine_once(
             lab = label(mesh, rows)
             return _Chunk(rows, lab, s.select(lab.sq))
 
-        chunks = list(run(labelled, blocks))
+        chunks = list(run(labelled, parts))
         n_out = 0
         for chunk in chunks:  # serial: numbers the output rows and the new points in order
             n_out = _plan(chunk, s, soup, interp, n_out)
