@@ -107,7 +107,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6])
     ap.add_argument("--kinds", nargs="+", default=["structured", "delaunay"])
     ap.add_argument("--schemes", nargs="+", default=list(tripart.CONFORMING))
-    ap.add_argument("--repeat", type=int, default=2, help="runs per case; best time kept")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per case; best time kept")
     ap.add_argument("--no-peers", action="store_true", help="skip scikit-fem and matplotlib")
     args = ap.parse_args(argv)
     warm_up()
