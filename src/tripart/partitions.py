@@ -239,17 +239,23 @@ class _Delaunay7:
         sq = np.asarray(sq, dtype=float)
         state = np.zeros(len(sq), dtype=np.int64)
         active = np.arange(len(sq))
+        coef = self.coef.astype(float)
         for _ in range(64):
             if active.size == 0:
                 return state
             s, x = state[active], sq[active]
-            c = self.coef[s]  # (a, 6, 3)
-            val = np.einsum("aek,ak->ae", c, x)
-            scale = np.einsum("aek,ak->ae", np.abs(c), x)
-            illegal = (val > rtol * scale) & (self.flip_to[s] >= 0)
-            moving = illegal.any(axis=1)
-            first = np.argmax(illegal, axis=1)
-            state[active[moving]] = self.flip_to[s[moving], first[moving]]
+            moving = np.zeros(len(active), dtype=bool)
+            states = np.unique(s)
+            for k in states:  # loop over the triangulations in use, not triangles
+                rows = None if len(states) == 1 else np.flatnonzero(s == k)
+                xk = x if rows is None else x[rows]
+                val, scale = xk @ coef[k].T, xk @ np.abs(coef[k]).T  # (r, 6) incircle signs
+                illegal = (val > rtol * scale) & (self.flip_to[k] >= 0)
+                mv = illegal.any(axis=1)
+                to = self.flip_to[k][np.argmax(illegal, axis=1)[mv]]
+                at = np.flatnonzero(mv) if rows is None else rows[mv]
+                state[active[at]] = to
+                moving[at] = True
             active = active[moving]
         raise RuntimeError("7t-d: Lawson flips did not converge")  # pragma: no cover
 

@@ -239,6 +239,10 @@ def _plan(chunk: _Chunk, scheme: Scheme, soup: bool, interp: _Interpolation, at:
     return at + n_out
 
 
+#: one output triangle (three int64) as a single item, for fast row scatters
+_ROW = np.dtype((np.void, 3 * np.dtype(np.int64).itemsize))
+
+
 def _build(
     chunk: _Chunk, scheme: Scheme, first: int, triangles: np.ndarray, parent: np.ndarray
 ) -> None:
@@ -275,9 +279,10 @@ def _build(
         if single:
             _gather_children(nodes, children, lab.flipped, out.reshape(m, 3 * c))
             par.reshape(m, c)[:] = np.arange(chunk.rows.start, chunk.rows.stop)[:, None]
-        else:
+        else:  # scatter whole rows, each as one 24-byte item: much faster than (k, 3) ints
             at = (start[rows, None] + np.arange(c)).ravel()
-            out[at] = _gather_children(nodes, children, lab.flipped[rows])
+            kids = _gather_children(nodes, children, lab.flipped[rows])
+            out.view(_ROW).ravel()[at] = kids.view(_ROW).ravel()
             par[at] = np.repeat(chunk.rows.start + rows, c)
 
 
