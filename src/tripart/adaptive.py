@@ -33,7 +33,7 @@ import numpy as np
 from . import partitions as P
 from .mesh import TriMesh
 from .partitions import Table
-from .refine import _Interpolation, assemble, label, split_lines
+from .refine import _Interpolation, _layout, assemble, edge_point_ids, label, split_lines
 
 #: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
 Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
@@ -230,33 +230,28 @@ def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
 
 
 def _local_nodes(
-    lab, pos: np.ndarray, first: int, n_div: int, table: Table, rows: np.ndarray,
-    interp: _Interpolation,
-) -> np.ndarray:  # fmt: skip
-    """Node ids ``(r, p)`` of ``table`` on triangles ``rows``: corners, edge points, interior.
+    lab, pos: np.ndarray, first: int, n_div: int, table: Table, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Node ids ``(r, p)`` of ``table`` on triangles ``rows`` (corners, then edge points),
+    and the table's children renumbered to that order.
 
-    The points of split edge ``e`` are ``first + pos[e] (n_div - 1) + k - 1``, at
-    ``k / n_div`` from the edge's lower vertex id.
+    Split edge ``e`` has its points in block ``pos[e]`` (see
+    :func:`tripart.refine.edge_point_ids`).
     """
+    children, e_idx, w, interior = _layout(table, soup=False)
+    if interior:  # pragma: no cover - no local pattern has interior points
+        raise ValueError(f"local refinement cannot use a table with interior points: {table}")
     abc = np.take(lab.abc, rows, axis=0)
-    nodes = np.empty((len(rows), len(table.names)), dtype=np.int64)
+    nodes = np.empty((len(rows), 3 + len(e_idx)), dtype=np.int64)
     nodes[:, :3] = abc
-    base: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for node, (e, b, w) in table.edge_nodes.items():
-        if e not in base:  # per edge: its first point, and whether it runs lo -> hi
-            start = first + pos[lab.edges[rows, e]] * (n_div - 1) - 1
-            base[e] = (start, abc[:, b] > abc[:, (b + 2) % 3])
-        start, forward = base[e]
-        k = round(w * n_div)  # k / n_div from corner (b + 2) % 3 towards corner b
-        nodes[:, node] = start + np.where(forward, k, n_div - k)
-    for node in table.interior_nodes:
-        nodes[:, node] = interp.add(abc, table.weights[node][None, :]) + np.arange(len(rows))
-    return nodes
+    blocks = np.take(pos, np.take(lab.edges, rows, axis=0))
+    edge_point_ids(abc, blocks, e_idx, w, first, n_div, nodes[:, 3:])
+    return nodes, children
 
 
 def _assemble(
     mesh: TriMesh, lab, code: np.ndarray, by_code: dict[int, Table], pos: np.ndarray,
-    first: int, n_div: int, interp: _Interpolation,
+    first: int, n_div: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Output triangles, the children of each input triangle contiguous and in input order.
 
@@ -281,8 +276,8 @@ def _assemble(
             rows = np.flatnonzero(group == 2 * c + flip)
             if rows.size == 0:
                 continue
-            nodes = _local_nodes(lab, pos, first, n_div, table, rows, interp)
-            kids = table.children[:, [0, 2, 1]] if flip else table.children
+            nodes, children = _local_nodes(lab, pos, first, n_div, table, rows)
+            kids = children[:, [0, 2, 1]] if flip else children
             block = np.take(nodes, kids.ravel(), axis=1)  # (r, 3 c), contiguous
             at = start[rows, None] + np.arange(table.n_children)
             out[at.ravel()] = block.view(rows_of).ravel()
@@ -331,7 +326,7 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     interp = _Interpolation(mesh.n_points)
     first = interp.add_edges(edges[split_ids], n_div)
 
-    triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div, interp)
+    triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div)
 
     lines, src = split_lines(mesh, split, pos, first, n_div)
     out = assemble(mesh, interp, triangles, parent, lines, src)

@@ -196,6 +196,35 @@ def _layout(table: Table, soup: bool) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return renumber[table.children], e_idx, w, new
 
 
+def edge_point_ids(
+    abc: np.ndarray,
+    blocks: np.ndarray,
+    e_idx: np.ndarray,
+    w: np.ndarray,
+    first: int,
+    n_div: int,
+    out: np.ndarray,
+) -> np.ndarray:
+    """Global ids of the edge points of a table, for triangles with corners ``abc (r, 3)``.
+
+    Edge points live in blocks of ``n_div - 1``, one block per split edge: the
+    point at ``k / n_div`` from the edge's lower vertex id is
+    ``first + (n_div - 1) * block + (k - 1)``; ``blocks (r, 3)`` gives the block
+    of each canonical edge ``AB, BC, CA``. Node ``j`` of the table lies on
+    canonical edge ``e_idx[j]`` at fraction ``w[j]`` from that edge's first
+    corner; both triangles on an edge name its points alike. Written to
+    ``out (r, len(e_idx))`` and returned.
+    """
+    # canonical edge e runs from corner e to corner e+1: backward if that is downwards in ids
+    backward = np.take(abc, [1, 2, 0], axis=1) < abc
+    k_fwd = np.rint(w * n_div).astype(np.int64)  # from the lower id it is k, or n - k
+    out[:] = np.take(blocks, e_idx, axis=1)
+    out *= n_div - 1
+    out += first + k_fwd - 1
+    out += np.take(backward, e_idx, axis=1) * (n_div - 2 * k_fwd)
+    return out
+
+
 @dataclass(eq=False)
 class _Chunk:
     """A contiguous block of triangles, refined on its own thread."""
@@ -248,16 +277,12 @@ def _build(
 ) -> None:
     """Write the block's children and parents into their rows of the output arrays.
 
-    Edge ``e``'s points are ``first + (n - 1) e + (k - 1)``, at ``k / n`` of the
-    way from its lower to its higher vertex id, so both triangles on an edge
-    name its points alike.
+    Every edge is split: edge ``e``'s points are block ``e`` (see
+    :func:`edge_point_ids`).
     """
     lab, n_div = chunk.lab, scheme.edge_division
     out, par = triangles[chunk.out], parent[chunk.out]
     m = len(chunk.choice)
-    base = first + lab.edges * (n_div - 1)  # (m, 3): first point of each canonical edge
-    # canonical edge e runs from corner e to corner e+1: backward if that is downwards in ids
-    backward = np.take(lab.abc, [1, 2, 0], axis=1) < lab.abc
     single = len(chunk.groups) == 1
     if not single:
         counts = np.array([t.n_children for t in scheme.tables])[chunk.choice]
@@ -267,12 +292,9 @@ def _build(
         nodes = np.empty((len(abc), 3 + len(e_idx) + len(new)), dtype=np.int64)
         nodes[:, :3] = abc
         if len(e_idx):
-            # k counted from the edge's first corner; from the lower id it is k, or n - k
-            k_fwd = np.rint(w * n_div).astype(np.int64)
-            edge_part = nodes[:, 3 : 3 + len(e_idx)]
-            edge_part[:] = np.take(base[rows], e_idx, axis=1)
-            edge_part += k_fwd - 1
-            edge_part += np.take(backward[rows], e_idx, axis=1) * (n_div - 2 * k_fwd)
+            edge_point_ids(
+                abc, lab.edges[rows], e_idx, w, first, n_div, nodes[:, 3 : 3 + len(e_idx)]
+            )
         for j, pos in enumerate(where):
             nodes[:, 3 + len(e_idx) + j] = pos
         c = table.n_children
