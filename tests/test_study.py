@@ -161,7 +161,7 @@ def test_cli_mesh_file_and_budget_note(tmp_path, capsys):
      (["--example", "pentagon", "--levels", "-1"], 2, "must be 0 or more"),
      (["--mesh", "missing.vtu"], 1, "no such file")],
 )  # fmt: skip
-def test_cli_errors_are_one_line(capsys, tmp_path, monkeypatch, argv, code, message):
+def test_cli_failures_are_one_line(capsys, tmp_path, monkeypatch, argv, code, message):
     monkeypatch.chdir(tmp_path)
     got, out, err = run(capsys, "study", *argv)
     assert got == code and out == ""

@@ -54,21 +54,6 @@ def signed_areas(xyz: np.ndarray) -> np.ndarray:
     return 0.5 * doubled_area_vector(xyz)
 
 
-def angles_from_squared_lengths(sq: np.ndarray) -> np.ndarray:
-    """Interior angles in radians, ``(..., 3)``, from squared edge lengths ``(..., 3)``.
-
-    Angle ``i`` sits at vertex ``i``, between local edges ``i`` and ``i - 1``;
-    it is opposite edge ``i + 1``. Uses the law of cosines with clipping, which
-    is accurate to about 1e-8 rad for the flattest triangles tripart accepts.
-    """
-    sq = np.asarray(sq, dtype=float)
-    a = sq  # edge i
-    b = np.roll(sq, 1, axis=-1)  # edge i-1
-    c = np.roll(sq, -1, axis=-1)  # opposite edge i+1
-    cos = (a + b - c) / (2.0 * np.sqrt(a * b))
-    return np.arccos(np.clip(cos, -1.0, 1.0))
-
-
 def angles(xyz: np.ndarray) -> np.ndarray:
     """Interior angles in radians at the three vertices, ``(..., 3)``.
 
