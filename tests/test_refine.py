@@ -297,3 +297,15 @@ def test_threads_do_not_change_the_result(scheme: str, soup: bool) -> None:
 def test_workers_must_be_positive() -> None:
     with pytest.raises(ValueError, match="workers must be at least 1"):
         refine(decorated("fan"), "7t-le", workers=0)
+
+
+def test_labelling_on_threads_is_the_same() -> None:
+    from tripart.refine import label
+
+    m = MESHES["delaunay0"]
+    one = label(m)
+    for workers, rows in ((2, slice(None)), (3, slice(2, m.n_triangles - 1))):
+        many, ref = label(m, rows, workers=workers), label(m, rows)
+        for name in ("abc", "edges", "sq", "flipped"):
+            np.testing.assert_array_equal(getattr(many, name), getattr(ref, name))
+    np.testing.assert_array_equal(label(m, workers=2).abc, one.abc)

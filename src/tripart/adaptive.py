@@ -31,6 +31,7 @@ from operator import add
 import numpy as np
 
 from . import partitions as P
+from ._threads import check_workers
 from .mesh import TriMesh
 from .partitions import Table
 from .refine import _Interpolation, _layout, assemble, edge_point_ids, label, split_lines
@@ -312,7 +313,7 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     _check_family(family)
     mask = marked_mask(mesh, marked)
     n_div, by_code = PATTERN_TABLES[family]
-    lab = label(mesh)
+    lab = label(mesh, workers=check_workers(None, mesh.n_triangles))
     edges = mesh.edges
     split = np.zeros(len(edges), dtype=bool)
     split[lab.edges[mask].ravel()] = True

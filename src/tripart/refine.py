@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._threads import blocks, check_workers
+from ._threads import blocks, check_workers, run
 from .geometry import canonical_from_comparisons, pairwise_longer
 from .mesh import TriMesh
 from .partitions import Scheme, Table, get_scheme
@@ -64,15 +64,31 @@ _VERTEX_CASES = _cases((0, 1, 2), (1, 0, 2))  # local vertices of A, B, C
 _EDGE_CASES = _cases((0, 1, 2), (0, 2, 1))  # local edges AB, BC, CA
 
 
-def label(mesh: TriMesh, rows: slice = slice(None)) -> Labelling:
+def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelling:
     """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
 
     The squared length of each *edge* is computed once and shared by the
     triangles on it, and equal lengths are ordered by the key ``lo * n + hi``
     of the edge's vertex ids: the rule depends only on the edge, so two
     neighbours always agree which of their edges is longest. ``rows`` labels
-    a slice of the triangles only.
+    a slice of the triangles only; ``workers > 1`` labels blocks of it on threads.
     """
+    if workers > 1:
+        _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
+        start, stop, _step = rows.indices(mesh.n_triangles)
+        m = stop - start
+        out = Labelling(
+            np.empty((m, 3), np.int64), np.empty((m, 3), np.int64), np.empty((m, 3)),
+            np.empty(m, bool),
+        )  # fmt: skip
+
+        def part(b: slice) -> None:
+            lab = label(mesh, slice(start + b.start, start + b.stop))
+            for name in ("abc", "edges", "sq", "flipped"):
+                getattr(out, name)[b] = getattr(lab, name)
+
+        run(part, blocks(m, workers), workers)
+        return out
     tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
     sq = np.take(mesh.edge_squared_lengths, tri_edges)
     edges = mesh.edges
@@ -394,20 +410,20 @@ def refine_once(
     interp = _Interpolation(mesh.n_points)
     first = interp.add_edges(mesh.edges, s.edge_division) if not soup else mesh.n_points
     with ThreadPoolExecutor(n_workers) if n_workers > 1 else nullcontext() as pool:
-        run = pool.map if pool is not None else map
+        pmap = pool.map if pool is not None else map
 
         def labelled(rows: slice) -> _Chunk:
             lab = label(mesh, rows)
             return _Chunk(rows, lab, s.select(lab.sq))
 
-        chunks = list(run(labelled, parts))
+        chunks = list(pmap(labelled, parts))
         n_out = 0
         for chunk in chunks:  # serial: numbers the output rows and the new points in order
             n_out = _plan(chunk, s, soup, interp, n_out)
         triangles = np.empty((n_out, 3), dtype=np.int64)
         parent = np.empty(n_out, dtype=np.int64)
         points = pool.submit(interp, mesh.points) if pool is not None else None
-        list(run(lambda c: _build(c, s, first, triangles, parent), chunks))
+        list(pmap(lambda c: _build(c, s, first, triangles, parent), chunks))
         points = interp(mesh.points) if points is None else points.result()
     del chunks
     if soup:
