@@ -75,7 +75,7 @@ def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelli
     """
     if workers > 1:
         _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
-        start, stop, _step = rows.indices(mesh.n_triangles)
+        start, stop, _ = rows.indices(mesh.n_triangles)
         m = stop - start
         out = Labelling(
             np.empty((m, 3), np.int64), np.empty((m, 3), np.int64), np.empty((m, 3)),
@@ -134,23 +134,15 @@ class _Interpolation:
 
     Applied to coordinates and to every floating point data array alike, so
     points and data can never disagree. Two kinds of block: the points at
-    ``k / n`` of every edge of a list (``add_edges``), and points that are a
-    weighted sum of a few old points each (``add``).
+    ``k / n`` of every edge of a list (``add_edges``), and reserved points
+    that are a weighted sum of a few old points each (``reserve``, ``add_at``).
     """
 
     def __init__(self, n_old: int):
         self.n_old = n_old
         self.n_new = 0
         self._edge_blocks: list[tuple[int, np.ndarray, int]] = []  # (start, edges (E, 2), n)
-        # (where: a start index or an array of indices, ids, weights)
-        self._sum_blocks: list[tuple[int | np.ndarray, np.ndarray, np.ndarray]] = []
-
-    def add(self, ids: np.ndarray, weights: np.ndarray) -> int:
-        """Append ``len(ids)`` points, each ``sum_j weights[:, j] * v[ids[:, j]]``
-        (``weights`` of shape ``(r, k)`` or ``(1, k)``). Returns the index of the first."""
-        first = self.reserve(len(ids))
-        self._sum_blocks.append((first, ids, weights))
-        return first
+        self._sum_blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # where, ids, w
 
     def reserve(self, n: int) -> int:
         """Append ``n`` points to be defined by :meth:`add_at`; returns the first index."""
@@ -159,7 +151,8 @@ class _Interpolation:
         return first
 
     def add_at(self, where: np.ndarray, ids: np.ndarray, weights: np.ndarray) -> None:
-        """Define reserved points ``where`` as in :meth:`add`."""
+        """Define reserved points ``where (r,)``, each ``sum_j weights[:, j] * v[ids[:, j]]``
+        (``weights`` of shape ``(r, k)`` or ``(1, k)``)."""
         self._sum_blocks.append((where, ids, weights))
 
     def add_edges(self, edges: np.ndarray, n_div: int) -> int:
@@ -182,15 +175,12 @@ class _Interpolation:
             for k in range(1, n_div):
                 np.multiply(d, k / n_div, out=block[:, k - 1])
                 block[:, k - 1] += lo
-        for start, ids, w in self._sum_blocks:
+        for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
             for j in range(1, ids.shape[1]):  # (r, k, ...) temporary
                 acc += w[:, j] * np.take(values, ids[:, j], axis=0)
-            if isinstance(start, np.ndarray):
-                out[start] = acc
-            else:
-                out[start : start + len(ids)] = acc
+            out[where] = acc
         return out
 
 
