@@ -33,8 +33,11 @@ import numpy as np
 from . import partitions as P
 from ._threads import check_workers
 from .mesh import TriMesh
+from .ids import assemble, forward, node_ids, split_lines
+from .interpolation import Interpolation
+from .kernel import VERTEX_SWAP, apply_tables
+from .labelling import label
 from .partitions import Table
-from .refine import _Interpolation, _layout, assemble, edge_point_ids, label, split_lines
 
 #: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
 Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
@@ -192,19 +195,20 @@ def marked_mask(mesh: TriMesh, marked: Marked) -> np.ndarray:
 
 
 def _owners(tri_edges: np.ndarray, n_edges: int) -> tuple[np.ndarray, np.ndarray]:
-    """The (at most two) triangles having each edge, ``-1`` for none, without a sort.
-
-    A scatter keeps one writer per edge, whichever it is; the rows whose write
-    was lost are then exactly the other owners.
-    """
-    tri = np.repeat(np.arange(len(tri_edges)), tri_edges.shape[1])
+    """Every triangle on each edge, as CSR: ``(start (E + 1,), tri)``, the triangles on edge
+    ``e`` being ``tri[start[e]:start[e + 1]]``; any number of them (non-manifold edges too)."""
     flat = tri_edges.ravel()
-    first = np.full(n_edges, -1, dtype=np.int64)
-    first[flat] = tri
-    lost = first[flat] != tri
-    second = np.full(n_edges, -1, dtype=np.int64)
-    second[flat[lost]] = tri[lost]
-    return first, second
+    order = np.argsort(flat, kind="stable")
+    start = np.zeros(n_edges + 1, dtype=np.int64)
+    np.cumsum(np.bincount(flat, minlength=n_edges), out=start[1:])
+    return start, order // tri_edges.shape[1]
+
+
+def _on_edges(start: np.ndarray, tri: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """All triangles on ``edges``, from the CSR of :func:`_owners` (no loop over edges)."""
+    counts = start[edges + 1] - start[edges]
+    first = np.repeat(start[edges] - (np.cumsum(counts) - counts), counts)
+    return tri[first + np.arange(int(counts.sum()))]
 
 
 def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
@@ -215,39 +219,17 @@ def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
     newly split edges, as array operations; returns the number of sweeps.
     """
     ab = cedges[:, 0]
-    first, second = _owners(cedges[:, 1:], len(split))
+    start, tri = _owners(cedges[:, 1:], len(split))
     frontier, rounds = np.flatnonzero(split), 0
     while frontier.size:  # at most E rounds: each one splits a new, longer edge
-        t = np.concatenate([first[frontier], second[frontier]])
-        t = t[t >= 0]
-        target = ab[t]
+        target = ab[_on_edges(start, tri, frontier)]  # every owner, however many
         target = target[~split[target]]
         if target.size == 0:
             break
         split[target] = True
-        frontier = target  # repeats only cost a little work, never a wrong answer
+        frontier = np.unique(target)
         rounds += 1
     return rounds
-
-
-def _local_nodes(
-    lab, pos: np.ndarray, first: int, n_div: int, table: Table, rows: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Node ids ``(r, p)`` of ``table`` on triangles ``rows`` (corners, then edge points),
-    and the table's children renumbered to that order.
-
-    Split edge ``e`` has its points in block ``pos[e]`` (see
-    :func:`tripart.refine.edge_point_ids`).
-    """
-    children, e_idx, w, interior = _layout(table, soup=False)
-    if interior:  # pragma: no cover - no local pattern has interior points
-        raise ValueError(f"local refinement cannot use a table with interior points: {table}")
-    abc = np.take(lab.abc, rows, axis=0)
-    nodes = np.empty((len(rows), 3 + len(e_idx)), dtype=np.int64)
-    nodes[:, :3] = abc
-    blocks = np.take(pos, np.take(lab.edges, rows, axis=0))
-    edge_point_ids(abc, blocks, e_idx, w, first, n_div, nodes[:, 3:])
-    return nodes, children
 
 
 def _assemble(
@@ -256,32 +238,38 @@ def _assemble(
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Output triangles, the children of each input triangle contiguous and in input order.
 
-    Each group (pattern, and whether the labelling flips the orientation)
-    gathers its children with one ``take`` into the table (columns 1, 2 swapped
-    when flipped), then scatters them to their rows, each row as one 24-byte item.
+    The pattern code of each triangle picks its table; the one kernel gathers
+    the children of every table (triangles with no split edge are copied as
+    they are, through a one-child table of their own vertices). Rows start as
+    ``-1``, and a row still ``-1`` after the gather is an internal error,
+    never an index in the output.
     """
-    n_kids = np.ones(8, dtype=np.int64)
-    for c, t in by_code.items():
-        n_kids[c] = t.n_children
-    counts = n_kids[code]
+    tables: list[Table | None] = [None] + [by_code[c] for c in sorted(by_code)]
+    table_of = np.zeros(8, dtype=np.int64)
+    for i, c in enumerate(sorted(by_code), start=1):
+        table_of[c] = i
+    if not np.isin(code, [0, *by_code]).all():
+        bad = int(np.flatnonzero(~np.isin(code, [0, *by_code]))[0])
+        raise RuntimeError(f"internal error: triangle {bad} has split pattern {code[bad]:03b}")
+    choice = table_of[code]
+    columns = [np.array([[0, 1, 2]])] + [t.children for t in tables[1:]]
+    counts = np.array([len(c) for c in columns])[choice]
     parent = np.repeat(np.arange(mesh.n_triangles), counts)
-    start = np.cumsum(counts) - counts
-    triangles = np.empty((len(parent), 3), dtype=np.int64)
-    rows_of = np.dtype((np.void, 3 * triangles.itemsize))  # a row as one item: fast scatter
-    out = triangles.view(rows_of).ravel()
-    same = np.flatnonzero(code == 0)
-    out[start[same]] = np.ascontiguousarray(mesh.triangles, np.int64).view(rows_of).ravel()[same]
-    group = code * 2 + lab.flipped
-    for c, table in by_code.items():  # loop over the four patterns, not triangles
-        for flip in (False, True):
-            rows = np.flatnonzero(group == 2 * c + flip)
-            if rows.size == 0:
-                continue
-            nodes, children = _local_nodes(lab, pos, first, n_div, table, rows)
-            kids = children[:, [0, 2, 1]] if flip else children
-            block = np.take(nodes, kids.ravel(), axis=1)  # (r, 3 c), contiguous
-            at = start[rows, None] + np.arange(table.n_children)
-            out[at.ravel()] = block.view(rows_of).ravel()
+    triangles = np.full((len(parent), 3), -1, dtype=np.int64)
+    fwd_all = forward(lab.abc)
+    flipped = np.where(choice == 0, False, lab.flipped)
+
+    def nodes(k: int, rows) -> np.ndarray:
+        if k == 0:  # unsplit: the triangle as it is
+            return mesh.triangles[rows]
+        abc = lab.abc[rows]
+        blocks = np.take(pos, lab.edges[rows])
+        return node_ids(tables[k], abc, blocks, fwd_all[rows], first, n_div, None)
+
+    if len(parent):
+        apply_tables(choice, columns, flipped, nodes, triangles, VERTEX_SWAP)
+        if triangles.min() < 0:
+            raise RuntimeError("internal error: an output triangle was not written")
     return triangles, parent
 
 
@@ -324,12 +312,12 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     split_ids = np.flatnonzero(split)
     pos = np.full(len(edges), -1, dtype=np.int64)
     pos[split_ids] = np.arange(len(split_ids))
-    interp = _Interpolation(mesh.n_points)
+    interp = Interpolation(mesh.n_points)
     first = interp.add_edges(edges[split_ids], n_div)
 
     triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div)
 
-    lines, src = split_lines(mesh, split, pos, first, n_div)
+    lines, src, _ = split_lines(mesh, pos, first, n_div)
     out = assemble(mesh, interp, triangles, parent, lines, src)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(

@@ -35,6 +35,14 @@ def _frozen_data(
     return MappingProxyType(out)
 
 
+#: bits available to the packed sort key (tests lower it to exercise the bucketed path)
+_KEY_BITS = 63
+
+
+def _bits(x: int) -> int:
+    return max(int(x).bit_length(), 1)
+
+
 def unique_edges(
     triangles: np.ndarray, n_points: int, workers: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -44,25 +52,64 @@ def unique_edges(
     ``(lo, hi)``, and ``tri_edges (m, 3)``: the edge id of local edge ``i``
     (vertex ``i`` to ``i + 1``) of each triangle.
 
-    The key ``lo * n + hi`` turns the rows into one integer. When the key and
-    the half-edge number fit together in 63 bits they are packed into one
-    int64 and sorted as values (a vectorized sort, several times faster than
-    an argsort), and the passes before and after the sort run in row blocks on
-    ``workers`` threads; otherwise ``np.unique(key, return_inverse=True)``.
-    Both are an order of magnitude faster than ``np.unique(axis=0)`` on pairs.
+    The key ``lo * n + hi`` turns the rows into one integer; packed with the
+    half-edge number into one int64 it is sorted as values (a vectorized
+    sort, several times faster than an argsort), with the passes before and
+    after the sort in row blocks on ``workers`` threads. When key and
+    half-edge number do not fit 63 bits together (past about 2e6 triangles),
+    the half-edges are first distributed by the high bits of ``lo`` into
+    buckets (a stable counting sort on a small integer), and each bucket is
+    sorted the same way with the key relative to the bucket: the same result,
+    at any size, with no slower fallback.
     """
     t = np.asarray(triangles, dtype=np.int64)
     m, n = len(t), np.int64(max(n_points, 1))
     if m == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty((0, 3), dtype=np.int64)
-    hbits = max(int(3 * m - 1).bit_length(), 1)
-    kbits = max(int(n * n - 1).bit_length(), 1)
-    if hbits + kbits > 63:
-        nxt = np.take(t, [1, 2, 0], axis=1)
-        key = np.minimum(t, nxt) * n + np.maximum(t, nxt)
-        ukey, inv = np.unique(key.ravel(), return_inverse=True)
-    else:
+    hbits = _bits(3 * m - 1)
+    kbits = _bits(int(n) * int(n) - 1)
+    if hbits + kbits <= _KEY_BITS:
         ukey, inv = _packed_unique(t, n, hbits, check_workers(workers, m))
+        edges = np.empty((len(ukey), 2), dtype=np.int64)
+        np.divmod(ukey, n, out=(edges[:, 0], edges[:, 1]))
+        return edges, inv.reshape(-1, 3)
+    return _bucketed_unique(t, n)
+
+
+def _bucketed_unique(t: np.ndarray, n: np.int64) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unique_edges` by buckets of ``lo``: each bucket's key fits the packed sort."""
+    nxt = np.take(t, [1, 2, 0], axis=1)
+    lo, hi = np.minimum(t, nxt).ravel(), np.maximum(t, nxt).ravel()
+    del nxt
+    shift = _bits(int(n) - 1)
+    while True:  # fewer, wider buckets first: as few as the packed key allows
+        counts = np.bincount(lo >> shift)
+        fits = _bits((1 << shift) * int(n) - 1) + _bits(int(counts.max()) - 1) <= _KEY_BITS
+        if fits or shift == 0:
+            break
+        shift -= 1
+    if not fits:
+        raise ValueError(f"too many points ({int(n)}) to number the edges by 63-bit keys")
+    bucket = lo >> shift
+    order = np.argsort(bucket.astype(np.min_scalar_type(len(counts))), kind="stable")
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    hbits = _bits(int(counts.max()) - 1)
+    keys, inv, n_edges = [], np.empty(len(lo), dtype=np.int64), 0
+    for b in np.flatnonzero(counts):  # a loop over a few buckets, not over edges
+        half = order[bounds[b] : bounds[b + 1]]
+        key = (lo[half] - (np.int64(b) << shift)) * n + hi[half]
+        key <<= hbits
+        key |= np.arange(len(half), dtype=np.int64)
+        key.sort()
+        local = key & ((np.int64(1) << hbits) - 1)
+        key >>= hbits
+        new = np.empty(len(key), dtype=bool)
+        new[0] = True
+        np.not_equal(key[1:], key[:-1], out=new[1:])
+        inv[half[local]] = n_edges + np.cumsum(new) - 1
+        keys.append(key[new] + (np.int64(b) << shift) * n)
+        n_edges += int(new.sum())
+    ukey = np.concatenate(keys)
     edges = np.empty((len(ukey), 2), dtype=np.int64)
     np.divmod(ukey, n, out=(edges[:, 0], edges[:, 1]))
     return edges, inv.reshape(-1, 3)
@@ -182,15 +229,87 @@ class TriMesh:
         """Vertex coordinates of every triangle, ``(m, 3, d)``."""
         return self.points[self.triangles]
 
+    @classmethod
+    def _trusted(
+        cls,
+        points: np.ndarray,
+        triangles: np.ndarray,
+        point_data: Mapping[str, np.ndarray] | None = None,
+        cell_data: Mapping[str, np.ndarray] | None = None,
+        lines: np.ndarray | None = None,
+        line_data: Mapping[str, np.ndarray] | None = None,
+        field_data: Mapping[str, Any] | None = None,
+        topology: Any = None,
+        line_edges: np.ndarray | None = None,
+    ) -> TriMesh:
+        """A mesh from tripart's own arrays, valid by construction: no checks, no copies.
+
+        ``topology``: the known ``(edges, triangle_edges)``, or a function
+        returning them when first asked for (then no sort ever numbers this
+        mesh's edges); ``line_edges``: the edge id of every line (-1: none).
+        """
+        mesh = cls(
+            points, triangles, point_data or {}, cell_data or {},
+            np.empty((0, 2), dtype=np.int64) if lines is None else lines, line_data or {},
+            field_data or {}, validate=False,
+        )  # fmt: skip
+        if topology is not None:
+            mesh.__dict__["_topology_source"] = topology
+        if line_edges is not None:
+            mesh.__dict__["line_edges"] = _frozen(line_edges)
+        return mesh
+
     @cached_property
     def _edges(self) -> tuple[np.ndarray, np.ndarray]:
-        edges, tri_edges = unique_edges(self.triangles, self.n_points)
+        src = self.__dict__.pop("_topology_source", None)
+        if src is None:
+            edges, tri_edges = unique_edges(self.triangles, self.n_points)
+            self.__dict__["_edges_sorted"] = True
+        else:
+            edges, tri_edges = src() if callable(src) else src
         return _frozen(edges), _frozen(tri_edges)
 
     @property
     def edges(self) -> np.ndarray:
-        """Unique edges ``(E, 2)``, lower vertex id first, sorted."""
+        """Unique edges ``(E, 2)``, lower vertex id first.
+
+        Sorted for a mesh built from arrays; a refined mesh keeps the numbering
+        its refinement gave by formula (SPEC 5.2): segment ``k`` of parent edge
+        ``e`` is edge ``n_div * e + k``, then the inner edges triangle by triangle.
+        """
         return self._edges[0]
+
+    @cached_property
+    def line_edges(self) -> np.ndarray:
+        """The edge id of every line ``(k,)``; ``-1`` for a line that is not an edge."""
+        lines, edges = self.lines, self.edges
+        if len(lines) == 0 or len(edges) == 0:
+            return _frozen(np.full(len(lines), -1, dtype=np.int64))
+        n = np.int64(self.n_points)
+        ekey = edges[:, 0] * n + edges[:, 1]
+        order = None if self.__dict__.get("_edges_sorted") else np.argsort(ekey, kind="stable")
+        skey = ekey if order is None else ekey[order]
+        lkey = lines.min(axis=1) * n + lines.max(axis=1)
+        at = np.searchsorted(skey, lkey).clip(max=len(skey) - 1)
+        found = skey[at] == lkey
+        eid = at if order is None else order[at]
+        return _frozen(np.where(found, eid, -1))
+
+    @cached_property
+    def edge_triangle_counts(self) -> np.ndarray:
+        """Number of triangles on every edge ``(E,)``: 1 on the boundary, 2 inside, more
+        on a non-manifold edge."""
+        return _frozen(np.bincount(self.triangle_edges.ravel(), minlength=len(self.edges)))
+
+    @property
+    def n_nonmanifold_edges(self) -> int:
+        """Edges shared by three or more triangles."""
+        return int(np.count_nonzero(self.edge_triangle_counts > 2))
+
+    @property
+    def is_manifold(self) -> bool:
+        """No edge is shared by more than two triangles (an edge-manifold mesh)."""
+        return self.n_nonmanifold_edges == 0
 
     @property
     def triangle_edges(self) -> np.ndarray:
@@ -211,8 +330,7 @@ class TriMesh:
     @cached_property
     def boundary_edges(self) -> np.ndarray:
         """Ids of edges that belong to exactly one triangle."""
-        count = np.bincount(self.triangle_edges.ravel(), minlength=len(self.edges))
-        return _frozen(np.flatnonzero(count == 1))
+        return _frozen(np.flatnonzero(self.edge_triangle_counts == 1))
 
     # -- new values ------------------------------------------------------------------
     def with_point_data(self, **data: np.ndarray) -> TriMesh:
@@ -226,8 +344,19 @@ class TriMesh:
         return replace(self, cell_data={**self.cell_data, **new}, validate=False)
 
     def refined(self, scheme: str = "7t-le", levels: int = 1, soup: bool = False) -> TriMesh:
-        """The mesh refined globally; see :func:`tripart.refine` for the parent map."""
+        """The mesh refined globally; see :func:`tripart.refine` for the parent map.
+
+        ``mesh.refined(2)`` (scikit-fem's habit for two levels) is an error that
+        says to write ``mesh.refined(levels=2)``.
+        """
         from .refine import refine
+
+        if not isinstance(scheme, str) and not hasattr(scheme, "tables"):
+            raise TypeError(
+                f"the first argument of refined() is the scheme name, got {scheme!r}; "
+                f"for {scheme!r} levels write mesh.refined(levels={scheme!r}) "
+                f"or mesh.refined('7t-le', {scheme!r})"
+            )
 
         return refine(self, scheme, levels=levels, soup=soup).mesh
 

@@ -21,100 +21,11 @@ from functools import cached_property
 import numpy as np
 
 from .geometry import ZERO_AREA_RTOL, areas, canonical_vertices, squared_edge_lengths
+from .kernel import apply_tables
+from .tables import CANONICAL_EDGES, NAMED_POINTS, Table
 
-#: named points as barycentric weights on (A, B, C) (SPEC section 1)
-NAMED_POINTS: dict[str, tuple[float, float, float]] = {
-    "A": (1.0, 0.0, 0.0),
-    "B": (0.0, 1.0, 0.0),
-    "C": (0.0, 0.0, 1.0),
-    "M": (1 / 2, 1 / 2, 0.0),
-    "Mbc": (0.0, 1 / 2, 1 / 2),
-    "Mac": (1 / 2, 0.0, 1 / 2),
-    "P1": (2 / 3, 1 / 3, 0.0),
-    "P2": (1 / 3, 2 / 3, 0.0),
-    "Q1": (0.0, 2 / 3, 1 / 3),
-    "Q2": (0.0, 1 / 3, 2 / 3),
-    "R1": (1 / 3, 0.0, 2 / 3),
-    "R2": (2 / 3, 0.0, 1 / 3),
-    "G": (1 / 3, 1 / 3, 1 / 3),
-}
-
-#: canonical edges as corner pairs: 0 = AB (longest), 1 = BC (shortest), 2 = CA (middle)
-CANONICAL_EDGES = ((0, 1), (1, 2), (2, 0))
-
-
-@dataclass(frozen=True, eq=False)
-class Table:
-    """One partition of the canonically labelled triangle ``A B C``.
-
-    ``names`` lists the nodes (``A``, ``B``, ``C`` first), ``children`` the
-    child triangles as triples of node numbers, each counter-clockwise when
-    ``A B C`` is.
-    """
-
-    names: tuple[str, ...]
-    children: np.ndarray
-
-    @classmethod
-    def from_names(cls, triples: list[tuple[str, str, str]]) -> Table:
-        names = ["A", "B", "C"]
-        for t in triples:
-            for n in t:
-                if n not in names:
-                    names.append(n)
-        index = {n: i for i, n in enumerate(names)}
-        children = np.array([[index[n] for n in t] for t in triples], dtype=np.int64)
-        children.setflags(write=False)
-        return cls(tuple(names), children)
-
-    @cached_property
-    def weights(self) -> np.ndarray:
-        """Barycentric weights of the nodes on ``(A, B, C)``, ``(p, 3)``."""
-        w = np.array([NAMED_POINTS[n] for n in self.names])
-        w.setflags(write=False)
-        return w
-
-    @property
-    def n_children(self) -> int:
-        return len(self.children)
-
-    @cached_property
-    def edge_nodes(self) -> dict[int, tuple[int, int, float]]:
-        """Nodes on an edge: ``{node: (canonical edge, corner, weight on that corner)}``.
-
-        The corner named is the edge's second end (``B`` for ``AB``, ``C`` for
-        ``BC``, ``A`` for ``CA``), so the node is at that fraction of the edge.
-        """
-        out = {}
-        for k, w in enumerate(self.weights):
-            support = tuple(np.flatnonzero(w))
-            if len(support) != 2:
-                continue
-            for e, (a, b) in enumerate(CANONICAL_EDGES):
-                if set(support) == {a, b}:
-                    out[k] = (e, b, float(w[b]))
-        return out
-
-    @cached_property
-    def interior_nodes(self) -> tuple[int, ...]:
-        return tuple(k for k, w in enumerate(self.weights) if np.count_nonzero(w) == 3)
-
-    @cached_property
-    def edge_divisions(self) -> tuple[int, int, int]:
-        """For each canonical edge, into how many equal parts it is cut (1 = not split)."""
-        div = [1, 1, 1]
-        for e, _b, w in self.edge_nodes.values():
-            n = 2 if np.isclose(w, 0.5) else 3
-            if div[e] not in (1, n):
-                raise ValueError("an edge cut both at halves and at thirds")
-            div[e] = n
-        return tuple(div)
-
-    def apply(self, abc: np.ndarray) -> np.ndarray:
-        """Children coordinates ``(m, c, 3, d)`` of canonical triangles ``abc (m, 3, d)``."""
-        nodes = np.einsum("pk,mkd->mpd", self.weights, abc)
-        return nodes[:, self.children]
-
+__all__ = ["CANONICAL_EDGES", "CONFORMING", "NAMED_POINTS", "SCHEMES", "Scheme", "Table",
+           "get_scheme", "partition"]  # fmt: skip
 
 def _t(*triples: str) -> Table:
     return Table.from_names([tuple(t.split()) for t in triples])
@@ -344,18 +255,17 @@ class Scheme:
         if xyz.ndim != 3 or xyz.shape[1] != 3 or xyz.shape[2] not in (2, 3):
             raise ValueError(f"expected triangles of shape (m, 3, 2|3), got {xyz.shape}")
         abc, flipped = canonical_vertices(xyz)
-        choice = self.select(squared_edge_lengths(abc))
-        counts = np.array([t.n_children for t in self.tables])[choice]
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        out = np.empty((counts.sum(), 3, xyz.shape[2]))
-        parent = np.repeat(np.arange(len(xyz)), counts)
-        for k in np.unique(choice):  # loop over tables, not triangles
-            rows = np.flatnonzero(choice == k)
-            kids = self.tables[k].apply(abc[rows])  # (r, c, 3, d)
-            rev = flipped[rows]
-            kids[rev] = kids[rev][:, :, [0, 2, 1]]
-            c = self.tables[k].n_children
-            out[(start[rows, None] + np.arange(c)).ravel()] = kids.reshape(-1, 3, xyz.shape[2])
+        choice = self.select(squared_edge_lengths(abc)) if self.selector is not None else None
+        counts = np.array([t.n_children for t in self.tables])
+        n_out = len(xyz) * counts[0] if choice is None else int(counts[choice].sum())
+        out = np.empty((n_out, 3, xyz.shape[2]))
+        parent = np.repeat(np.arange(len(xyz)), len(out) // max(len(xyz), 1) if choice is None
+                           else counts[choice])  # fmt: skip
+
+        def corners(k: int, rows) -> np.ndarray:  # node coordinates: weights @ corners
+            return np.einsum("pk,mkd->mpd", self.tables[k].weights, abc[rows])
+
+        apply_tables(choice, [t.children for t in self.tables], flipped, corners, out)
         return out, parent
 
 
@@ -435,17 +345,40 @@ def get_scheme(name: str | Scheme) -> Scheme:
 
 
 def partition(scheme: str | Scheme, triangle: np.ndarray) -> np.ndarray:
-    """Children ``(c, 3, d)`` of one triangle ``(3, d)`` under ``scheme``.
+    """Children of one triangle ``(3, d)``, ``(c, 3, d)``, or of an array of triangles
+    ``(..., 3, d)``, ``(..., c, 3, d)``, under ``scheme``.
+
+    For a scheme with several tables (``7t-d``, the hybrids) every triangle
+    must get the same number of children; otherwise use :meth:`Scheme.apply`,
+    which also returns the parent of each child.
 
     >>> partition("7t-le", [[0, 0], [3, 0], [1, 1]]).shape
     (7, 3, 2)
+    >>> partition("4t-le", np.zeros((5, 2, 3, 2)) + [[0, 0], [3, 0], [1, 1]]).shape
+    (5, 2, 4, 3, 2)
     """
     tri = np.asarray(triangle, dtype=float)
-    if tri.ndim != 2 or tri.shape[0] != 3 or tri.shape[1] not in (2, 3):
-        raise ValueError(f"a triangle is a (3, 2) or (3, 3) array, got shape {tri.shape}")
-    if not np.isfinite(tri).all():
-        raise ValueError(f"the triangle has a non-finite coordinate: {tri.tolist()}")
-    if areas(tri) <= ZERO_AREA_RTOL * squared_edge_lengths(tri).max():
-        raise ValueError(f"the triangle has zero area: {tri.tolist()}")
-    children, _ = get_scheme(scheme).apply(tri[None])
-    return children
+    if tri.ndim < 2 or tri.shape[-2] != 3 or tri.shape[-1] not in (2, 3):
+        raise ValueError(
+            f"a triangle is a (3, 2) or (3, 3) array (or (..., 3, d) for many), got shape "
+            f"{tri.shape}"
+        )
+    flat = tri.reshape(-1, 3, tri.shape[-1])
+    bad = ~np.isfinite(flat).all(axis=(1, 2))
+    where = (lambda i: "") if tri.ndim == 2 else (lambda i: f" (triangle {i} of the array)")
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"the triangle has a non-finite coordinate: {flat[i].tolist()}{where(i)}")
+    flat_ = areas(flat) <= ZERO_AREA_RTOL * squared_edge_lengths(flat).max(axis=1)
+    if flat_.any():
+        i = int(np.flatnonzero(flat_)[0])
+        raise ValueError(f"the triangle has zero area: {flat[i].tolist()}{where(i)}")
+    children, parent = get_scheme(scheme).apply(flat)
+    counts = np.bincount(parent, minlength=len(flat))
+    if len(flat) and counts.min() != counts.max():
+        raise ValueError(
+            f"scheme {get_scheme(scheme).name!r} gives these triangles different numbers of "
+            "children; use Scheme.apply for a flat list with parents"
+        )
+    c = int(counts[0]) if len(flat) else get_scheme(scheme).max_children
+    return children.reshape(tri.shape[:-2] + (c, 3, tri.shape[-1]))

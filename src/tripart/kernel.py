@@ -1,0 +1,119 @@
+"""The one kernel: group rows by table, gather through the table, restore orientation, scatter.
+
+Every partition in tripart is applied by :func:`apply_tables`: coordinates of
+single triangles and the shape analysis (node values are coordinates,
+``weights @ corners``), node ids in global refinement (node values are global
+point ids; the same gather on edge ids gives the children's edges), and the
+patterns of local refinement (the table of each triangle chosen by its split
+edges). Only what a node *is* changes from one use to the next; that is the
+``nodes`` callback.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+#: columns that swap to restore the orientation of a child in a flipped triangle:
+#: vertices (v0, v1, v2) -> (v0, v2, v1), and then its edges (e0, e1, e2) -> (e2, e1, e0)
+VERTEX_SWAP = (1, 2)
+EDGE_SWAP = (0, 2)
+
+
+def gather(
+    nodes: np.ndarray,
+    columns: np.ndarray,
+    flipped: np.ndarray | None,
+    swap: tuple[int, int] = VERTEX_SWAP,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """``nodes[:, columns]`` as ``(r, c, 3, ...)``, with columns ``swap`` exchanged where
+    ``flipped``.
+
+    ``nodes (r, p, ...)``: the value of every table node on each of ``r``
+    triangles; ``columns (c, 3)``: node numbers (children, or edge codes).
+    One ``np.take`` gathers everything, then two masked copies restore the
+    orientation of the flipped rows. ``out``, when given, is ``(r, c * 3, ...)``
+    or any array of that size and layout.
+    """
+    r, tail = len(nodes), nodes.shape[2:]
+    c = len(columns)
+    if out is not None:
+        out = out.reshape((r, 3 * c) + tail)
+    # mode="clip": the indices are valid, and "raise" would buffer the output
+    got = np.take(nodes, columns.ravel(), axis=1, out=out, mode="clip")
+    kids = got.reshape((r, c, 3) + tail)
+    if flipped is not None and flipped.any():
+        i, j = swap
+        f = flipped.reshape((r, 1) + (1,) * len(tail))
+        first = np.take(nodes, columns[:, i], axis=1)
+        np.copyto(kids[:, :, i], kids[:, :, j], where=f)
+        np.copyto(kids[:, :, j], first, where=f)
+    return kids
+
+
+#: one row of three int64 as a single item, for fast row scatters
+def _row_view(a: np.ndarray) -> np.ndarray:
+    return a.reshape(len(a), -1).view(np.dtype((np.void, a[0].nbytes))).ravel()
+
+
+def groups(choice: np.ndarray | None, n_tables: int) -> list[tuple[int, np.ndarray | slice]]:
+    """``(table, rows)`` for every table in use; ``rows`` is ``slice(None)`` when one
+    table serves every row. A loop over tables, never over triangles."""
+    if choice is None or n_tables == 1:
+        return [(0, slice(None))]
+    used = np.flatnonzero(np.bincount(choice, minlength=n_tables))
+    if len(used) == 1:
+        return [(int(used[0]), slice(None))]
+    return [(int(k), np.flatnonzero(choice == k)) for k in used]
+
+
+def child_starts(choice: np.ndarray | None, n_children: Sequence[int], m: int) -> np.ndarray:
+    """First output row of each of ``m`` triangles: the children of each are contiguous."""
+    if choice is None or len(set(n_children)) == 1:
+        return np.arange(m, dtype=np.int64) * n_children[0]
+    counts = np.asarray(n_children, dtype=np.int64)[choice]
+    return np.cumsum(counts) - counts
+
+
+def apply_tables(
+    choice: np.ndarray | None,
+    columns: Sequence[np.ndarray],
+    flipped: np.ndarray,
+    nodes: Callable[[int, np.ndarray | slice], np.ndarray],
+    out: np.ndarray,
+    swap: tuple[int, int] = VERTEX_SWAP,
+    start: np.ndarray | None = None,
+) -> None:
+    """Write the children of every triangle into ``out (N, 3, ...)``, in triangle order.
+
+    ``choice (m,)``: the table of each triangle (``None``: table 0 for all);
+    ``columns[k] (c_k, 3)``: what table ``k`` gathers (its children, or its
+    child edges); ``nodes(k, rows)``: the node values ``(r, p_k, ...)`` of
+    table ``k`` on those rows; ``start``: first output row of each triangle
+    (by default from :func:`child_starts`). Every row of ``out`` is written
+    exactly once, or ``RuntimeError`` (never a row left as it was allocated).
+    """
+    m = len(flipped)
+    n_children = [len(c) for c in columns]
+    written = 0
+    for k, rows in groups(choice, len(columns)):
+        c = n_children[k]
+        vals = nodes(k, rows)
+        if isinstance(rows, slice) and start is None and len(out) == m * c:
+            gather(vals, columns[k], flipped, swap, out=out)
+            written += m * c
+            continue
+        if start is None:
+            start = child_starts(choice, n_children, m)
+        kids = gather(vals, columns[k], flipped[rows], swap)
+        at = (start[rows, None] + np.arange(c)).ravel()
+        if out.dtype.kind in "iu" and out.flags.c_contiguous:  # rows as single items
+            flat = np.ascontiguousarray(kids.reshape((-1,) + out.shape[1:]))
+            _row_view(out)[at] = _row_view(flat)
+        else:
+            out[at] = kids.reshape((-1,) + out.shape[1:])
+        written += len(at)
+    if written != len(out):
+        raise RuntimeError(f"internal error: {written} of {len(out)} output rows written")

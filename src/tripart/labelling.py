@@ -1,0 +1,91 @@
+"""Canonical labelling of every triangle of a mesh from its edges (SPEC section 1).
+
+The longest edge is chosen by the length of the *edge*, shared by the
+triangles on it, and ties by the edge's global vertex ids, so two neighbours
+always agree which of their edges is longest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._threads import blocks, run
+from .geometry import canonical_from_comparisons, pairwise_longer
+from .mesh import TriMesh
+
+
+@dataclass(frozen=True, eq=False)
+class Labelling:
+    """Canonical labelling of every triangle of a mesh.
+
+    ``abc (m, 3)``: global vertex ids of ``A, B, C``; ``edges (m, 3)``: global
+    edge ids of ``AB, BC, CA``; ``sq (m, 3)``: their squared lengths;
+    ``flipped (m,)``: ``A B C`` reverses the triangle's orientation.
+    """
+
+    abc: np.ndarray
+    edges: np.ndarray
+    sq: np.ndarray
+    flipped: np.ndarray
+
+
+def _cases(keep_order: tuple[int, int, int], flip_order: tuple[int, int, int]) -> np.ndarray:
+    """Local indices for each case ``2 * L + keep`` (L the longest local edge)."""
+    rows = []
+    for longest in range(3):
+        for keep in (False, True):
+            order = keep_order if keep else flip_order
+            rows.append([(longest + o) % 3 for o in order])
+    return np.array(rows, dtype=np.int64)
+
+
+_VERTEX_CASES = _cases((0, 1, 2), (1, 0, 2))  # local vertices of A, B, C
+_EDGE_CASES = _cases((0, 1, 2), (0, 2, 1))  # local edges AB, BC, CA
+
+
+def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelling:
+    """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
+
+    The squared length of each *edge* is computed once and shared by the
+    triangles on it, and equal lengths are ordered by the key ``lo * n + hi``
+    of the edge's vertex ids: the rule depends only on the edge, so two
+    neighbours always agree which of their edges is longest. ``rows`` labels
+    a slice of the triangles only; ``workers > 1`` labels blocks of it on threads.
+    """
+    if workers > 1:
+        _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
+        start, stop, _ = rows.indices(mesh.n_triangles)
+        m = stop - start
+        out = Labelling(
+            np.empty((m, 3), np.int64), np.empty((m, 3), np.int64), np.empty((m, 3)),
+            np.empty(m, bool),
+        )  # fmt: skip
+
+        def part(b: slice) -> None:
+            lab = label(mesh, slice(start + b.start, start + b.stop))
+            for name in ("abc", "edges", "sq", "flipped"):
+                getattr(out, name)[b] = getattr(lab, name)
+
+        run(part, blocks(m, workers), workers)
+        return out
+    tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
+    sq = np.take(mesh.edge_squared_lengths, tri_edges)
+    edges = mesh.edges
+
+    def edge_keys(rows: np.ndarray) -> np.ndarray:
+        e = edges[tri_edges[rows]]
+        return e[..., 0] * np.int64(mesh.n_points) + e[..., 1]
+
+    longest, keep = canonical_from_comparisons(pairwise_longer(sq, edge_keys))
+    # (A, B, C) = (v[L], v[L+1], v[L+2]) when keep, else (v[L+1], v[L], v[L+2]);
+    # canonical edges AB, BC, CA are local edges L, L+1, L+2 (keep) or L, L+2, L+1.
+    # Six cases, so two small tables give the flat indices into the (m, 3) arrays.
+    case = 2 * longest + keep
+    base = 3 * np.arange(len(tri))[:, None]
+    abc = np.take(tri, base + np.take(_VERTEX_CASES, case, axis=0))
+    eflat = base + np.take(_EDGE_CASES, case, axis=0)
+    cedges = np.take(tri_edges, eflat)
+    csq = np.take(sq, eflat)
+    return Labelling(abc, cedges, csq, ~keep)

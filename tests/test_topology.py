@@ -1,0 +1,162 @@
+"""Topology by formula (issue 10): tables carry it, levels hand it on, no sort after the input.
+
+The refined mesh's ``edges``, ``triangle_edges`` and ``line_edges`` come from
+the parent's ids (SPEC 5.2); here they are checked against a fresh numbering
+of the same triangles on random, tie-heavy (equilateral, right-isosceles) and
+3-D meshes at several levels, and for independence of the thread blocks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from meshes import (
+    equilateral_lattice,
+    icosphere,
+    random_delaunay,
+    right_isosceles_grid,
+    with_boundary_lines,
+)
+
+import tripart.mesh as mesh_module
+from tripart import CONFORMING, SCHEMES, TriMesh, partition, refine
+from tripart.mesh import unique_edges
+from tripart.partitions import Table
+from tripart.tables import NAMED_POINTS
+
+MESHES = {
+    "random": lambda: with_boundary_lines(random_delaunay(3, n_inner=12), interior=2),
+    "equilateral": lambda: with_boundary_lines(equilateral_lattice(2)),
+    "right-isosceles": lambda: with_boundary_lines(right_isosceles_grid(2, "\\")),
+    "icosphere": lambda: icosphere(0),
+}
+
+
+def fresh(mesh: TriMesh) -> TriMesh:
+    """The same triangles, numbered from scratch (edges by a sort)."""
+    return TriMesh(mesh.points, mesh.triangles, lines=mesh.lines)
+
+
+def assert_topology_matches_a_fresh_numbering(mesh: TriMesh) -> None:
+    e, te, t = mesh.edges, mesh.triangle_edges, mesh.triangles
+    ref = fresh(mesh)
+    assert e.shape == ref.edges.shape and te.shape == t.shape
+    assert (e[:, 0] < e[:, 1]).all(), "an edge does not list its lower vertex first"
+    # every local edge of every triangle is the edge its id names
+    local = np.sort(np.stack([t, np.roll(t, -1, axis=1)], axis=2), axis=2)
+    np.testing.assert_array_equal(e[te], local)
+    # the same edges as the fresh numbering, each once: a bijection of ids
+    n = np.int64(mesh.n_points)
+    order = np.argsort(e[:, 0] * n + e[:, 1])
+    np.testing.assert_array_equal(e[order], ref.edges)
+    to_ref = np.empty(len(e), dtype=np.int64)
+    to_ref[order] = np.arange(len(e))
+    np.testing.assert_array_equal(to_ref[te], ref.triangle_edges)
+    le = mesh.line_edges
+    np.testing.assert_array_equal(np.where(le >= 0, to_ref[le], -1), ref.line_edges)
+    assert mesh.n_nonmanifold_edges == 0 and len(mesh.boundary_edges) == len(ref.boundary_edges)
+
+
+@pytest.mark.parametrize("name", list(MESHES))
+@pytest.mark.parametrize("scheme", CONFORMING)
+def test_carried_topology_equals_a_fresh_numbering(scheme: str, name: str) -> None:
+    mesh = MESHES[name]()
+    levels = 3 if SCHEMES[scheme].max_children <= 4 else 2
+    for level in range(1, levels + 1):
+        mesh = refine(mesh, scheme).mesh
+        assert "_edges" not in mesh.__dict__, "topology of the last level is computed lazily"
+        assert_topology_matches_a_fresh_numbering(mesh)
+        assert "_edges_sorted" not in mesh.__dict__, "a refined mesh was numbered by a sort"
+
+
+@pytest.mark.parametrize("scheme", ["7t-le", "hybrid-trisect", "7t-d", "hybrid-bisect"])
+def test_several_levels_at_once_hand_on_their_topology(scheme: str) -> None:
+    m = MESHES["random"]()
+    two = refine(m, scheme, levels=2).mesh
+    step = refine(refine(m, scheme).mesh, scheme).mesh
+    np.testing.assert_array_equal(two.triangles, step.triangles)
+    np.testing.assert_array_equal(two.edges, step.edges)
+    np.testing.assert_array_equal(two.triangle_edges, step.triangle_edges)
+    assert_topology_matches_a_fresh_numbering(two)
+
+
+@pytest.mark.parametrize("scheme", ["7t-le", "hybrid-trisect", "4t-le"])
+def test_topology_does_not_depend_on_threads(scheme: str) -> None:
+    m = MESHES["random"]()
+    one = refine(m, scheme, levels=2, workers=1).mesh
+    for workers in (2, 5):
+        many = refine(m, scheme, levels=2, workers=workers).mesh
+        np.testing.assert_array_equal(many.edges, one.edges)
+        np.testing.assert_array_equal(many.triangle_edges, one.triangle_edges)
+        np.testing.assert_array_equal(many.line_edges, one.line_edges)
+
+
+def test_segments_and_edge_points_follow_spec_5_2() -> None:
+    """Segment k of parent edge e is child edge n e + k, from the edge's lower vertex id;
+    edge point k of e is point n_points + (n - 1) e + k - 1."""
+    m = MESHES["random"]()
+    for scheme, n_div in (("7t-le", 3), ("4t-le", 2)):
+        out = refine(m, scheme).mesh
+        for e in (0, len(m.edges) // 2, len(m.edges) - 1):
+            lo, hi = m.edges[e]
+            chain = [lo] + [m.n_points + (n_div - 1) * e + k - 1 for k in range(1, n_div)]
+            chain.append(hi)
+            for k in range(n_div):
+                assert sorted(out.edges[n_div * e + k]) == sorted(chain[k : k + 2])
+            for k in range(1, n_div):
+                want = m.points[lo] + k / n_div * (m.points[hi] - m.points[lo])
+                np.testing.assert_allclose(out.points[chain[k]], want, rtol=0, atol=1e-15)
+
+
+def test_bucketed_edge_numbering_equals_the_packed_sort(monkeypatch) -> None:
+    """Past 63 bits of key the edges are numbered by buckets of lo: same result, no cliff."""
+    m = random_delaunay(5, n_inner=60)
+    want = unique_edges(m.triangles, m.n_points)
+    for bits in (20, 16, 14):
+        monkeypatch.setattr(mesh_module, "_KEY_BITS", bits)
+        got = unique_edges(m.triangles, m.n_points)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("name", list(SCHEMES))
+def test_tables_carry_their_topology(name: str) -> None:
+    for t in SCHEMES[name].tables:
+        assert isinstance(t, Table)
+        np.testing.assert_array_equal(t.weights, [NAMED_POINTS[k] for k in t.names])
+        assert (t.lattice.sum(axis=1) == t.n_div).all()
+        codes = t.child_edges.ravel()
+        seg, inner = codes[codes < 3 * t.n_div], codes[codes >= 3 * t.n_div] - 3 * t.n_div
+        # every segment of every canonical edge bounds exactly one child
+        want = sorted(e * t.n_div + s for e in range(3) for s in range(t.edge_divisions[e]))
+        assert sorted(seg.tolist()) == want
+        # every inner edge bounds exactly two children, as the node pair it names
+        assert np.bincount(inner, minlength=t.n_inner).tolist() == [2] * t.n_inner
+        for c, child in enumerate(t.children):
+            for i in range(3):
+                code = t.child_edges[c, i]
+                if code >= 3 * t.n_div:
+                    pair = sorted((child[i], child[(i + 1) % 3]))
+                    assert t.inner_edges[code - 3 * t.n_div].tolist() == pair
+
+
+def test_a_table_with_a_hanging_node_is_refused() -> None:
+    with pytest.raises(ValueError, match="spans more than one segment"):
+        _ = Table.from_names([("A", "M", "C"), ("A", "B", "C")]).child_edges
+    with pytest.raises(ValueError, match="must carry all its lattice points"):
+        _ = Table.from_names([("A", "P1", "C"), ("P1", "B", "C")]).edge_divisions
+
+
+@pytest.mark.parametrize("scheme", ["7t-le", "9t-similar", "hybrid-bisect"])
+def test_partition_of_an_array_of_triangles(scheme: str) -> None:
+    rng = np.random.default_rng(1)
+    tris = rng.random((2, 4, 3, 3))
+    got = partition(scheme, tris)
+    assert got.shape[:2] == (2, 4) and got.shape[-2:] == (3, 3)
+    for i in range(2):
+        for j in range(4):
+            np.testing.assert_array_equal(got[i, j], partition(scheme, tris[i, j]))
+    with pytest.raises(ValueError, match="triangle 3 of the array"):
+        bad = tris.reshape(-1, 3, 3).copy()
+        bad[3, 2] = bad[3, 0]
+        partition(scheme, bad)
