@@ -26,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--json", action="store_true",
         help="print one JSON object (keys: source, points, dim, triangles, mean_eta, min_eta, "
-        "min_angle, max_angle, class_area) instead of a line of text",
+        "min_angle, max_angle, class_area, nonmanifold_edges) instead of a line of text",
     )  # fmt: skip
     p.set_defaults(func=run)
 
@@ -36,7 +36,9 @@ def run(args: argparse.Namespace) -> int:
     s = summary(mesh)
     if args.json:
         record = {"source": name, "points": mesh.n_points, "dim": mesh.dim, **s.as_dict()}
-        print(json.dumps(record))
+        print(json.dumps({**record, "nonmanifold_edges": mesh.n_nonmanifold_edges}))
     else:
-        print(f"{name}: {mesh.n_points} points in {mesh.dim}-D, {s.format()}")
+        k = mesh.n_nonmanifold_edges  # edges in three or more triangles
+        extra = f", {k} non-manifold edge{'s' * (k != 1)}" if k else ""
+        print(f"{name}: {mesh.n_points} points in {mesh.dim}-D, {s.format()}{extra}")
     return 0
