@@ -1,17 +1,25 @@
 """Global refinement: tripart (every conforming scheme) against its peers, in one run.
 
-Peers on the same input: scikit-fem ``MeshTri.refined()`` (red refinement, 4
-children) and matplotlib ``UniformTriRefiner.refine_triangulation(subdiv=1)``
-(4 children). For each mesh (structured and random Delaunay, 1e5 and 1e6
-triangles by default) it prints seconds (best of ``--repeat``), output
-triangles per second, peak traced memory over the size of the output arrays,
-and the throughput ratio against scikit-fem.
+Peers on the same input: scikit-fem ``MeshTri.refined()`` / ``refined(2)``
+(red refinement, 4 children a level) and matplotlib
+``UniformTriRefiner.refine_triangulation(subdiv=1)`` (4 children). For each
+mesh (structured and random Delaunay, 1e5 and 1e6 triangles by default) it
+prints seconds (median of ``--repeat`` runs, each on a fresh mesh object, with
+the fastest and slowest), output triangles per second, the ratio against
+scikit-fem (median of the per-run ratios, and their range), peak traced
+memory over the size of the output arrays, and the time over the bandwidth
+bound: writing the output arrays once (``np.empty`` + fill).
 
-    python benchmarks/bench_refine.py                 # full run (a few minutes)
+Then, for 7T-LE, two levels against ``refined(2)``, and each level on its own
+(the second on the first's output, its topology handed on), so that no level
+is slower per output triangle than the first.
+
+    python benchmarks/bench_refine.py                 # full run (several minutes)
     python benchmarks/bench_refine.py --sizes 1e5     # quick
 
-Target (issue 2): 7T-LE throughput >= 10x scikit-fem's on the random 1e6
-Delaunay mesh, and peak memory < 3x the output arrays.
+Targets (issue 10), random Delaunay 1e6: one level of 7T-LE >= 15x scikit-fem's
+``refined()``, two levels >= 25x ``refined(2)``, peak memory <= 2x the output
+arrays.
 """
 
 from __future__ import annotations
@@ -45,42 +53,76 @@ def delaunay(n_tri: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return pts, Delaunay(pts).simplices.astype(np.int64)
 
 
-def measure(setup, run, repeat: int) -> tuple[float, int, int, int]:
-    """Best wall time of ``run(setup())`` over ``repeat`` runs, each on a fresh input
-    object (so no method reuses topology cached by an earlier run; building the
-    input is not timed). Also output triangles, peak traced bytes of the first
-    run, and the bytes of the output arrays."""
-    best, n_out, peak, out_bytes = np.inf, 0, 0, 1
+def measure(setup, run, repeat: int) -> dict:
+    """Wall times of ``run(setup())`` over ``repeat`` runs, each on a fresh input object
+    (so no method reuses topology cached by an earlier run; building the input is not
+    timed); output triangles, peak traced bytes of the first run, bytes of the output
+    arrays, and the time to write arrays of that size once (the bandwidth bound)."""
+    times, n_out, peak, out_bytes, shapes = [], 0, 0, 1, []
     for r in range(repeat):
         obj = setup()
         gc.collect()
         if r == 0:
             tracemalloc.start()
         t0 = time.perf_counter()
-        n_out, out_bytes = run(obj)
-        dt = time.perf_counter() - t0
+        n_out, out_bytes, shapes = run(obj)
+        times.append(time.perf_counter() - t0)
         if r == 0:
             peak = tracemalloc.get_traced_memory()[1]
             tracemalloc.stop()
-        best = min(best, dt)
-    return best, n_out, peak, out_bytes
+        del obj
+        gc.collect()
+    return {"times": np.array(times), "n_out": n_out, "peak": peak, "bytes": out_bytes,
+            "bound": bandwidth_bound(shapes)}  # fmt: skip
 
 
-def tripart_case(pts, tri, scheme):
+def bandwidth_bound(shapes: list[tuple[tuple[int, ...], type]], repeat: int = 3) -> float:
+    """Best time to allocate and fill arrays of these shapes once."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        arrays = [np.empty(shape, dtype) for shape, dtype in shapes]
+        for a in arrays:
+            a.fill(1)
+        best = min(best, time.perf_counter() - t0)
+        del arrays
+    return best
+
+
+def _arrays(*arrays: np.ndarray) -> tuple[int, list]:
+    return sum(a.nbytes for a in arrays), [(a.shape, a.dtype) for a in arrays]
+
+
+def tripart_case(pts, tri, scheme, levels: int = 1):
     def run(mesh):
-        r = tripart.refine(mesh, scheme)
+        r = tripart.refine(mesh, scheme, levels=levels)
         m = r.mesh
-        return m.n_triangles, m.triangles.nbytes + m.points.nbytes + r.parent.nbytes
+        return (m.n_triangles, *_arrays(m.triangles, m.points, r.parent))
 
     return (lambda: tripart.TriMesh(pts, tri)), run
 
 
-def skfem_case(pts, tri):
+def tripart_level_case(pts, tri, scheme):
+    """The second level alone: on the first level's output, whose edges are handed on."""
+    from tripart.refine import refine_once
+
+    def setup():
+        return refine_once(tripart.TriMesh(pts, tri), scheme, topology=True).mesh
+
+    def run(mesh):
+        r = refine_once(mesh, scheme)
+        m = r.mesh
+        return (m.n_triangles, *_arrays(m.triangles, m.points, r.parent))
+
+    return setup, run
+
+
+def skfem_case(pts, tri, levels: int = 1):
     import skfem
 
     def run(mesh):
-        r = mesh.refined()
-        return r.t.shape[1], r.t.nbytes + r.p.nbytes
+        r = mesh.refined(levels)
+        return (r.t.shape[1], *_arrays(r.t, r.p))
 
     return (lambda: skfem.MeshTri(np.ascontiguousarray(pts.T), np.ascontiguousarray(tri.T))), run
 
@@ -90,9 +132,31 @@ def matplotlib_case(pts, tri):
 
     def run(triangulation):
         r = UniformTriRefiner(triangulation).refine_triangulation(subdiv=1)
-        return len(r.triangles), r.triangles.nbytes + r.x.nbytes + r.y.nbytes
+        return (len(r.triangles), *_arrays(r.triangles, r.x, r.y))
 
     return (lambda: Triangulation(pts[:, 0], pts[:, 1], tri)), run
+
+
+def report(name: str, res: dict, ref: dict | None) -> None:
+    t = res["times"]
+    rate = res["n_out"] / np.median(t)
+    if ref is not None:  # per-run ratios of throughput, run i against run i
+        k = min(len(t), len(ref["times"]))
+        ratios = (res["n_out"] / t[:k]) / (ref["n_out"] / ref["times"][:k])
+        ratio = f"{np.median(ratios):7.2f}x [{ratios.min():.1f}-{ratios.max():.1f}]"
+    else:
+        ratio = f"{'-':>8}{'':>10}"
+    print(
+        f"{name:<30}{np.median(t):8.3f} [{t.min():.2f}-{t.max():.2f}]{res['n_out']:10d}"
+        f"{rate:10.3g}{ratio:>20}{res['peak'] / res['bytes']:9.2f}"
+        f"{np.median(t) / res['bound']:9.1f}"
+    )
+
+
+HEADER = (
+    f"{'method':<30}{'median s':>8} {'[min-max]':<12}{'out tri':>10}{'tri/s':>10}"
+    f"{'vs skfem [range]':>20}{'peak/out':>9}{'t/bound':>9}"
+)
 
 
 def warm_up(nbytes: float = 4e9) -> None:
@@ -107,32 +171,42 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6])
     ap.add_argument("--kinds", nargs="+", default=["structured", "delaunay"])
     ap.add_argument("--schemes", nargs="+", default=list(tripart.CONFORMING))
-    ap.add_argument("--repeat", type=int, default=5, help="runs per case; best time kept")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per case")
     ap.add_argument("--no-peers", action="store_true", help="skip scikit-fem and matplotlib")
+    ap.add_argument("--no-levels", action="store_true", help="skip the two-level cases")
     args = ap.parse_args(argv)
     warm_up()
 
     for kind in args.kinds:
         for size in args.sizes:
             pts, tri = (structured if kind == "structured" else delaunay)(int(size))
-            print(f"\n== {kind} mesh, {len(tri)} triangles, {len(pts)} points")
-            print(f"{'method':<26}{'seconds':>9}{'out tri':>11}{'tri/s':>11}"
-                  f"{'peak/out':>10}{'vs skfem':>10}")  # fmt: skip
+            print(f"\n== {kind} mesh, {len(tri)} triangles, {len(pts)} points: one level")
+            print(HEADER)
             cases = [(f"tripart {s}", tripart_case(pts, tri, s)) for s in args.schemes]
             if not args.no_peers:
                 cases.insert(0, ("matplotlib UniformTriRefiner", matplotlib_case(pts, tri)))
-                try:
-                    cases.insert(0, ("scikit-fem refined()", skfem_case(pts, tri)))
-                except ImportError:
-                    print("(scikit-fem not installed: pip install scikit-fem)")
+                cases.insert(0, ("scikit-fem refined()", skfem_case(pts, tri)))
             ref = None
             for name, (setup, run) in cases:
-                dt, n_out, peak, out_bytes = measure(setup, run, args.repeat)
-                rate = n_out / dt
-                if name.startswith("scikit-fem"):
-                    ref = rate
-                ratio = f"{rate / ref:9.2f}x" if ref else f"{'-':>10}"
-                print(f"{name:<26}{dt:9.3f}{n_out:11d}{rate:11.3g}{peak / out_bytes:10.2f}{ratio}")
+                res = measure(setup, run, args.repeat)
+                ref = res if name.startswith("scikit-fem") else ref
+                report(name, res, ref if ref is not res else None)
+            if args.no_levels:
+                continue
+            print(f"-- two levels, and each level of 7T-LE alone ({kind}, {len(tri)})")
+            print(HEADER)
+            ref = None
+            if not args.no_peers:
+                ref = measure(*skfem_case(pts, tri, 2), args.repeat)
+                report("scikit-fem refined(2)", ref, None)
+            two = measure(*tripart_case(pts, tri, "7t-le", 2), args.repeat)
+            report("tripart 7t-le levels=2", two, ref)
+            one = measure(*tripart_case(pts, tri, "7t-le"), args.repeat)
+            report("tripart 7t-le level 1 alone", one, None)
+            second = measure(*tripart_level_case(pts, tri, "7t-le"), args.repeat)
+            report("tripart 7t-le level 2 alone", second, None)
+            per = [np.median(r["times"]) / r["n_out"] for r in (one, second)]
+            print(f"seconds per output triangle, level 2 / level 1: {per[1] / per[0]:.2f}")
     return 0
 
 

@@ -66,11 +66,14 @@ def node_ids(
         return out
     idx, e, step = _edge_node_table(table)
     if len(idx):
-        b = np.take(blocks, e, axis=1)
-        b *= n_div - 1
-        b += first - 1
-        b += np.where(np.take(fwd, e, axis=1), step, n_div - step)
-        out[:, idx] = b
+        base = blocks * (n_div - 1)  # the edge's point k from the lower id: base + k
+        base += first - 1
+        back = base + n_div  # walked backwards: step s is k = n_div - s
+        np.copyto(back, base, where=fwd)
+        sign = np.where(fwd, 1, -1)
+        for node, edge, s in zip(idx.tolist(), e.tolist(), step.tolist(), strict=True):
+            np.multiply(sign[:, edge], s, out=out[:, node])
+            out[:, node] += back[:, edge]
     if table.interior_nodes:
         out[:, list(table.interior_nodes)] = own[:, None] + np.arange(len(table.interior_nodes))
     return out

@@ -188,6 +188,9 @@ class Table:
         return len(self.inner_edges)
 
     def apply(self, abc: np.ndarray) -> np.ndarray:
-        """Children coordinates ``(m, c, 3, d)`` of canonical triangles ``abc (m, 3, d)``."""
-        nodes = np.einsum("pk,mkd->mpd", self.weights, abc)
-        return nodes[:, self.children]
+        """Children coordinates ``(m, c, 3, d)`` of canonical triangles ``abc (m, 3, d)``:
+        node coordinates ``weights @ corners`` through the one kernel (:func:`kernel.gather`)."""
+        from .kernel import gather
+
+        nodes = np.einsum("pk,mkd->mpd", self.weights, np.asarray(abc, dtype=float))
+        return gather(nodes, self.children, None)
