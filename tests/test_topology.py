@@ -160,3 +160,19 @@ def test_partition_of_an_array_of_triangles(scheme: str) -> None:
         bad = tris.reshape(-1, 3, 3).copy()
         bad[3, 2] = bad[3, 0]
         partition(scheme, bad)
+
+
+def test_new_data_keeps_the_topology() -> None:
+    m = refine(MESHES["random"](), "7t-le").mesh
+    tagged = m.with_point_data(g=m.points[:, 0]).with_cell_data(c=np.arange(m.n_triangles))
+    assert "_edges_sorted" not in tagged.__dict__
+    np.testing.assert_array_equal(tagged.edges, m.edges)
+    np.testing.assert_array_equal(tagged.triangle_edges, m.triangle_edges)
+
+
+@pytest.mark.parametrize("levels", [2, 3.0])
+def test_refined_with_a_number_says_to_name_the_levels(levels) -> None:
+    m = MESHES["random"]()
+    with pytest.raises(TypeError, match=r"mesh.refined\(levels="):
+        m.refined(levels)  # scikit-fem's habit: refined(2) for two levels
+    assert m.refined(levels=2).n_triangles == 49 * m.n_triangles

@@ -194,21 +194,40 @@ def marked_mask(mesh: TriMesh, marked: Marked) -> np.ndarray:
     return mask
 
 
-def _owners(tri_edges: np.ndarray, n_edges: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every triangle on each edge, as CSR: ``(start (E + 1,), tri)``, the triangles on edge
-    ``e`` being ``tri[start[e]:start[e + 1]]``; any number of them (non-manifold edges too)."""
+def _owners(tri_edges: np.ndarray, n_edges: int) -> Callable[[np.ndarray], np.ndarray]:
+    """A function giving every triangle on some edges, however many share each edge.
+
+    When no edge has more than two of these triangles (a manifold mesh), two
+    scatters find them without a sort: one writer per edge wins, and the rows
+    whose write was lost are exactly the other owners. Otherwise (an edge in
+    three or more triangles) the owners are listed by a stable sort, as CSR.
+    """
+    k = tri_edges.shape[1]
     flat = tri_edges.ravel()
-    order = np.argsort(flat, kind="stable")
+    tri = np.repeat(np.arange(len(tri_edges)), k)
+    count = np.bincount(flat, minlength=n_edges)
+    if count.max(initial=0) <= 2:
+        first = np.full(n_edges, -1, dtype=np.int64)
+        first[flat] = tri
+        lost = first[flat] != tri
+        second = np.full(n_edges, -1, dtype=np.int64)
+        second[flat[lost]] = tri[lost]
+
+        def pair(edges: np.ndarray) -> np.ndarray:
+            t = np.concatenate([first[edges], second[edges]])
+            return t[t >= 0]
+
+        return pair
+    owner = np.argsort(flat, kind="stable") // k
     start = np.zeros(n_edges + 1, dtype=np.int64)
-    np.cumsum(np.bincount(flat, minlength=n_edges), out=start[1:])
-    return start, order // tri_edges.shape[1]
+    np.cumsum(count, out=start[1:])
 
+    def every(edges: np.ndarray) -> np.ndarray:  # CSR rows of these edges, concatenated
+        n = start[edges + 1] - start[edges]
+        first_ = np.repeat(start[edges] - (np.cumsum(n) - n), n)
+        return owner[first_ + np.arange(int(n.sum()))]
 
-def _on_edges(start: np.ndarray, tri: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """All triangles on ``edges``, from the CSR of :func:`_owners` (no loop over edges)."""
-    counts = start[edges + 1] - start[edges]
-    first = np.repeat(start[edges] - (np.cumsum(counts) - counts), counts)
-    return tri[first + np.arange(int(counts.sum()))]
+    return every
 
 
 def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
@@ -219,15 +238,15 @@ def longest_edge_closure(cedges: np.ndarray, split: np.ndarray) -> int:
     newly split edges, as array operations; returns the number of sweeps.
     """
     ab = cedges[:, 0]
-    start, tri = _owners(cedges[:, 1:], len(split))
+    owners = _owners(cedges[:, 1:], len(split))
     frontier, rounds = np.flatnonzero(split), 0
     while frontier.size:  # at most E rounds: each one splits a new, longer edge
-        target = ab[_on_edges(start, tri, frontier)]  # every owner, however many
+        target = ab[owners(frontier)]  # every owner, however many
         target = target[~split[target]]
         if target.size == 0:
             break
         split[target] = True
-        frontier = np.unique(target)
+        frontier = target  # repeats only cost a little work, never a wrong answer
         rounds += 1
     return rounds
 
@@ -238,38 +257,38 @@ def _assemble(
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Output triangles, the children of each input triangle contiguous and in input order.
 
-    The pattern code of each triangle picks its table; the one kernel gathers
-    the children of every table (triangles with no split edge are copied as
-    they are, through a one-child table of their own vertices). Rows start as
-    ``-1``, and a row still ``-1`` after the gather is an internal error,
-    never an index in the output.
+    Triangles with no split edge are copied as they are (one row scatter);
+    for the others the pattern code picks the table, and the one kernel
+    gathers the children of every table. Every triangle's pattern is checked
+    to have a table, and the rows written are counted, so no output row is
+    ever left as it was allocated.
     """
-    tables: list[Table | None] = [None] + [by_code[c] for c in sorted(by_code)]
-    table_of = np.zeros(8, dtype=np.int64)
-    for i, c in enumerate(sorted(by_code), start=1):
-        table_of[c] = i
-    if not np.isin(code, [0, *by_code]).all():
-        bad = int(np.flatnonzero(~np.isin(code, [0, *by_code]))[0])
-        raise RuntimeError(f"internal error: triangle {bad} has split pattern {code[bad]:03b}")
+    codes = sorted(by_code)
+    table_of = np.full(8, -1, dtype=np.int64)
+    table_of[codes] = np.arange(len(codes))
+    table_of[0] = len(codes)  # unsplit
     choice = table_of[code]
-    columns = [np.array([[0, 1, 2]])] + [t.children for t in tables[1:]]
-    counts = np.array([len(c) for c in columns])[choice]
+    if (choice < 0).any():
+        bad = int(np.flatnonzero(choice < 0)[0])
+        raise RuntimeError(f"internal error: triangle {bad} has split pattern {code[bad]:03b}")
+    tables = [by_code[c] for c in codes]
+    counts = np.array([t.n_children for t in tables] + [1])[choice]
     parent = np.repeat(np.arange(mesh.n_triangles), counts)
-    triangles = np.full((len(parent), 3), -1, dtype=np.int64)
-    fwd_all = forward(lab.abc)
-    flipped = np.where(choice == 0, False, lab.flipped)
+    start = np.cumsum(counts) - counts
+    triangles = np.empty((len(parent), 3), dtype=np.int64)
+    rows_of = np.dtype((np.void, 3 * triangles.itemsize))  # a row as one item: fast scatter
+    same = np.flatnonzero(code == 0)
+    own = np.ascontiguousarray(mesh.triangles, np.int64).view(rows_of).ravel()
+    triangles.view(rows_of).ravel()[start[same]] = own[same]
+    cut = np.flatnonzero(code != 0)
+    abc, cedges = lab.abc[cut], lab.edges[cut]
+    fwd, blocks = forward(abc), np.take(pos, cedges)
 
     def nodes(k: int, rows) -> np.ndarray:
-        if k == 0:  # unsplit: the triangle as it is
-            return mesh.triangles[rows]
-        abc = lab.abc[rows]
-        blocks = np.take(pos, lab.edges[rows])
-        return node_ids(tables[k], abc, blocks, fwd_all[rows], first, n_div, None)
+        return node_ids(tables[k], abc[rows], blocks[rows], fwd[rows], first, n_div, None)
 
-    if len(parent):
-        apply_tables(choice, columns, flipped, nodes, triangles, VERTEX_SWAP)
-        if triangles.min() < 0:
-            raise RuntimeError("internal error: an output triangle was not written")
+    apply_tables(choice[cut], [t.children for t in tables], lab.flipped[cut], nodes,
+                 triangles, VERTEX_SWAP, start[cut], expected=len(parent) - len(same))
     return triangles, parent
 
 
@@ -316,9 +335,12 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     first = interp.add_edges(edges[split_ids], n_div)
 
     triangles, parent = _assemble(mesh, lab, code, by_code, pos, first, n_div)
+    points = interp(mesh.points)
+    # The round is final here: ``triangles`` (parent ``parent``) over ``points``; checks on the
+    # children (such as the sign of their areas) go here, before anything is built from them.
 
     lines, src, _ = split_lines(mesh, pos, first, n_div)
-    out = assemble(mesh, interp, triangles, parent, lines, src)
+    out = assemble(mesh, interp, triangles, parent, lines, src, points)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(
         n_marked=n_marked,

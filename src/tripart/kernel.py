@@ -85,15 +85,17 @@ def apply_tables(
     out: np.ndarray,
     swap: tuple[int, int] = VERTEX_SWAP,
     start: np.ndarray | None = None,
-) -> None:
+    expected: int | None = None,
+) -> int:
     """Write the children of every triangle into ``out (N, 3, ...)``, in triangle order.
 
     ``choice (m,)``: the table of each triangle (``None``: table 0 for all);
     ``columns[k] (c_k, 3)``: what table ``k`` gathers (its children, or its
     child edges); ``nodes(k, rows)``: the node values ``(r, p_k, ...)`` of
     table ``k`` on those rows; ``start``: first output row of each triangle
-    (by default from :func:`child_starts`). Every row of ``out`` is written
-    exactly once, or ``RuntimeError`` (never a row left as it was allocated).
+    (by default from :func:`child_starts`). The rows written are counted:
+    ``expected`` of them (default: every row of ``out``) or ``RuntimeError``,
+    never a row left as it was allocated. Returns the count.
     """
     m = len(flipped)
     n_children = [len(c) for c in columns]
@@ -115,5 +117,7 @@ def apply_tables(
         else:
             out[at] = kids.reshape((-1,) + out.shape[1:])
         written += len(at)
-    if written != len(out):
-        raise RuntimeError(f"internal error: {written} of {len(out)} output rows written")
+    want = len(out) if expected is None else expected
+    if written != want:
+        raise RuntimeError(f"internal error: {written} of {want} output rows written")
+    return written

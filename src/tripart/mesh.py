@@ -336,12 +336,21 @@ class TriMesh:
     def with_point_data(self, **data: np.ndarray) -> TriMesh:
         """A mesh with these point data arrays added (or replaced)."""
         new = {k: np.array(v) for k, v in data.items()}
-        return replace(self, point_data={**self.point_data, **new}, validate=False)
+        return self._same_topology(replace(self, point_data={**self.point_data, **new},
+                                           validate=False))  # fmt: skip
 
     def with_cell_data(self, **data: np.ndarray) -> TriMesh:
         """A mesh with these cell data arrays (one row per triangle) added or replaced."""
         new = {k: np.array(v) for k, v in data.items()}
-        return replace(self, cell_data={**self.cell_data, **new}, validate=False)
+        return self._same_topology(replace(self, cell_data={**self.cell_data, **new},
+                                           validate=False))  # fmt: skip
+
+    def _same_topology(self, other: TriMesh) -> TriMesh:
+        """``other`` (same triangles and lines) with this mesh's edges, known or pending."""
+        for key in ("_edges", "_topology_source", "_edges_sorted", "line_edges"):
+            if key in self.__dict__:
+                other.__dict__[key] = self.__dict__[key]
+        return other
 
     def refined(self, scheme: str = "7t-le", levels: int = 1, soup: bool = False) -> TriMesh:
         """The mesh refined globally; see :func:`tripart.refine` for the parent map.

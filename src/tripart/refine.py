@@ -197,6 +197,9 @@ def refine_once(
         if topology and not soup:
             topo = _topology(mesh.edges, lab, plan, n, parts, pool)
         points = interp(mesh.points) if points is None else points.result()
+    # The level is final here: out["triangles"] holds the children of every triangle (parent
+    # out["parent"]), with the parent's orientation, over ``points``; checks on the children
+    # (such as the sign of their areas) go here, before anything is built from them.
     if soup:
         if len(mesh.lines):
             warnings.warn(
