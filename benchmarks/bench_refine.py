@@ -53,27 +53,32 @@ def delaunay(n_tri: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return pts, Delaunay(pts).simplices.astype(np.int64)
 
 
-def measure(setup, run, repeat: int) -> dict:
-    """Wall times of ``run(setup())`` over ``repeat`` runs, each on a fresh input object
-    (so no method reuses topology cached by an earlier run; building the input is not
-    timed); output triangles, peak traced bytes of the first run, bytes of the output
-    arrays, and the time to write arrays of that size once (the bandwidth bound)."""
-    times, n_out, peak, out_bytes, shapes = [], 0, 0, 1, []
+def measure(cases: list, repeat: int) -> list[dict]:
+    """Wall times of ``run(setup())`` for every case, ``repeat`` rounds, the cases
+    interleaved within a round (so run ``i`` of two cases saw about the same machine
+    load, and their ratio is fair on a shared machine). Each run gets a fresh input
+    object (no method reuses topology cached by an earlier run; building the input is
+    not timed). Also output triangles, peak traced bytes of the first run, bytes of the
+    output arrays, and the time to write arrays of that size once (the bandwidth bound)."""
+    res = [{"times": [], "n_out": 0, "peak": 0, "bytes": 1, "shapes": []} for _ in cases]
     for r in range(repeat):
-        obj = setup()
-        gc.collect()
-        if r == 0:
-            tracemalloc.start()
-        t0 = time.perf_counter()
-        n_out, out_bytes, shapes = run(obj)
-        times.append(time.perf_counter() - t0)
-        if r == 0:
-            peak = tracemalloc.get_traced_memory()[1]
-            tracemalloc.stop()
-        del obj
-        gc.collect()
-    return {"times": np.array(times), "n_out": n_out, "peak": peak, "bytes": out_bytes,
-            "bound": bandwidth_bound(shapes)}  # fmt: skip
+        for (setup, run), out in zip(cases, res, strict=True):
+            obj = setup()
+            gc.collect()
+            if r == 0:
+                tracemalloc.start()
+            t0 = time.perf_counter()
+            out["n_out"], out["bytes"], out["shapes"] = run(obj)
+            out["times"].append(time.perf_counter() - t0)
+            if r == 0:
+                out["peak"] = tracemalloc.get_traced_memory()[1]
+                tracemalloc.stop()
+            del obj
+            gc.collect()
+    for out in res:
+        out["times"] = np.array(out["times"])
+        out["bound"] = bandwidth_bound(out.pop("shapes"))
+    return res
 
 
 def bandwidth_bound(shapes: list[tuple[tuple[int, ...], type]], repeat: int = 3) -> float:
@@ -186,25 +191,24 @@ def main(argv=None) -> int:
             if not args.no_peers:
                 cases.insert(0, ("matplotlib UniformTriRefiner", matplotlib_case(pts, tri)))
                 cases.insert(0, ("scikit-fem refined()", skfem_case(pts, tri)))
-            ref = None
-            for name, (setup, run) in cases:
-                res = measure(setup, run, args.repeat)
-                ref = res if name.startswith("scikit-fem") else ref
-                report(name, res, ref if ref is not res else None)
+            results = measure([c for _, c in cases], args.repeat)
+            ref = next((r for (n, _), r in zip(cases, results) if n.startswith("scikit")), None)
+            for (name, _), res in zip(cases, results, strict=True):
+                report(name, res, ref if res is not ref else None)
             if args.no_levels:
                 continue
             print(f"-- two levels, and each level of 7T-LE alone ({kind}, {len(tri)})")
             print(HEADER)
-            ref = None
+            cases = [("tripart 7t-le levels=2", tripart_case(pts, tri, "7t-le", 2)),
+                     ("tripart 7t-le level 1 alone", tripart_case(pts, tri, "7t-le")),
+                     ("tripart 7t-le level 2 alone", tripart_level_case(pts, tri, "7t-le"))]
             if not args.no_peers:
-                ref = measure(*skfem_case(pts, tri, 2), args.repeat)
-                report("scikit-fem refined(2)", ref, None)
-            two = measure(*tripart_case(pts, tri, "7t-le", 2), args.repeat)
-            report("tripart 7t-le levels=2", two, ref)
-            one = measure(*tripart_case(pts, tri, "7t-le"), args.repeat)
-            report("tripart 7t-le level 1 alone", one, None)
-            second = measure(*tripart_level_case(pts, tri, "7t-le"), args.repeat)
-            report("tripart 7t-le level 2 alone", second, None)
+                cases.insert(0, ("scikit-fem refined(2)", skfem_case(pts, tri, 2)))
+            results = measure([c for _, c in cases], args.repeat)
+            ref = results[0] if not args.no_peers else None
+            for (name, _), res in zip(cases, results, strict=True):
+                report(name, res, ref if (res is not ref and "levels=2" in name) else None)
+            one, second = results[-2], results[-1]
             per = [np.median(r["times"]) / r["n_out"] for r in (one, second)]
             print(f"seconds per output triangle, level 2 / level 1: {per[1] / per[0]:.2f}")
     return 0
