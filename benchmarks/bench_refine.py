@@ -109,7 +109,7 @@ def tripart_case(pts, tri, scheme, levels: int = 1):
 
 def tripart_level_case(pts, tri, scheme):
     """The second level alone: on the first level's output, whose edges are handed on."""
-    from tripart.refine import refine_once
+    from tripart.global_refinement import refine_once
 
     def setup():
         return refine_once(tripart.TriMesh(pts, tri), scheme, topology=True).mesh

@@ -21,7 +21,7 @@ from tripart.adaptive import (
 )
 from tripart.geometry import signed_areas
 from tripart.mesh import unique_edges
-from tripart.refine import label
+from tripart.global_refinement import label
 
 FAMILIES = ("bisect", "trisect")
 

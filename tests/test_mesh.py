@@ -203,3 +203,11 @@ def test_edge_numbering_threads_and_fallback_agree() -> None:
     np.testing.assert_array_equal(edges - 2**28, np.c_[ukey // len(pts), ukey % len(pts)])
     with pytest.raises(ValueError, match="workers must be at least 1"):
         unique_edges(tri, len(pts), workers=0)
+
+
+def test_angles_in_degrees_and_radians() -> None:
+    from tripart.geometry import angles, angles_deg
+
+    t = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_allclose(angles_deg(t), [90.0, 45.0, 45.0])
+    np.testing.assert_allclose(angles(t), np.radians([90.0, 45.0, 45.0]))

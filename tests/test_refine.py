@@ -26,7 +26,7 @@ from meshes import (
 
 from tripart import CONFORMING, SCHEMES, TriMesh, refine
 from tripart.geometry import areas
-from tripart.refine import predicted_triangles
+from tripart.global_refinement import predicted_triangles
 
 MESHES = named_meshes()
 LEVELS = (1, 2)
@@ -300,7 +300,7 @@ def test_workers_must_be_positive() -> None:
 
 
 def test_labelling_on_threads_is_the_same() -> None:
-    from tripart.refine import label
+    from tripart.global_refinement import label
 
     m = MESHES["delaunay0"]
     one = label(m)

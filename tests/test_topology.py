@@ -176,3 +176,14 @@ def test_refined_with_a_number_says_to_name_the_levels(levels) -> None:
     with pytest.raises(TypeError, match=r"mesh.refined\(levels="):
         m.refined(levels)  # scikit-fem's habit: refined(2) for two levels
     assert m.refined(levels=2).n_triangles == 49 * m.n_triangles
+
+
+def test_the_global_refinement_module_is_not_shadowed_by_the_function() -> None:
+    import importlib
+
+    import tripart
+
+    mod = importlib.import_module("tripart.global_refinement")
+    assert mod.refine is tripart.refine and callable(tripart.refine)
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("tripart.refine")

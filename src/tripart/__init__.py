@@ -3,7 +3,7 @@
 from .adaptive import LocalRefineResult, LocalRefineStats, refine_local, refine_local_rounds
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, Scheme, get_scheme, partition
-from .refine import RefineResult, refine
+from .global_refinement import RefineResult, refine
 
 __all__ = [
     "CONFORMING",

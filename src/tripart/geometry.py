@@ -70,6 +70,12 @@ def angles(xyz: np.ndarray) -> np.ndarray:
     return np.arctan2(cr, dot)
 
 
+def angles_deg(xyz: np.ndarray) -> np.ndarray:
+    """Interior angles in degrees (the unit of the CLI and of every summary), ``(..., 3)``;
+    :func:`angles` gives them in radians."""
+    return np.degrees(angles(xyz))
+
+
 def pairwise_longer(sq: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:
     """Strict comparisons of the local edges of each triangle, ``(m, 3)`` booleans.
 

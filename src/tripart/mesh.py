@@ -358,7 +358,7 @@ class TriMesh:
         ``mesh.refined(2)`` (scikit-fem's habit for two levels) is an error that
         says to write ``mesh.refined(levels=2)``.
         """
-        from .refine import refine
+        from .global_refinement import refine
 
         if not isinstance(scheme, str) and not hasattr(scheme, "tables"):
             raise TypeError(

@@ -20,7 +20,7 @@ import numpy as np
 from .mesh import TriMesh
 from .partitions import CONFORMING, get_scheme
 from .quality import Summary, eta, summary
-from .refine import predicted_triangles, refine_once
+from .global_refinement import predicted_triangles, refine_once
 
 #: default size budget: no level with more triangles than this is computed
 DEFAULT_MAX_TRIANGLES = 2_000_000

@@ -16,7 +16,7 @@ import numpy as np
 from ._files import write_text_atomic
 from .plot import draw_mesh, new_figure, save_figure
 from .quality import eta
-from .refine import refine_once
+from .global_refinement import refine_once
 from .study import StudyResult
 
 if TYPE_CHECKING:

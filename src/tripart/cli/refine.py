@@ -8,7 +8,7 @@ from .. import io
 from ..adaptive import FAMILY_TABLES
 from ..partitions import SCHEMES
 from ..quality import summary
-from ..refine import predicted_triangles, refine
+from ..global_refinement import predicted_triangles, refine
 from . import UsageError
 from ._common import add_input_arguments, check_size, load_input, positive_int, whole_number
 
