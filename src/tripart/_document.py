@@ -2,15 +2,18 @@
 
 Blocks are headings, paragraphs (with ``code`` spans in backticks), figures (an image
 file and a caption, numbered), tables (header and rows of strings), link lists and a
-table of contents. The HTML has embedded CSS and no scripts; images and links point
-to files beside it. :func:`referenced_files` lists the local files a rendered text
+table of contents. The HTML has embedded CSS and no scripts; with ``embed`` its
+images are embedded as ``data:`` URIs (one self-contained file), otherwise they point
+to files beside it, as links always do. :func:`referenced_files` lists the local files a rendered text
 refers to, to check that they all exist.
 """
 
 from __future__ import annotations
 
+import base64
 import html
 import re
+from pathlib import Path
 
 CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; max-width: 1180px;
@@ -95,7 +98,8 @@ class Document:
                 out.append("\n".join(f"- [{t}](#{slug(t)})" for t, _ in self._sections()))
         return "\n\n".join(out) + "\n"
 
-    def html(self) -> str:
+    def html(self, embed: str | Path | None = None) -> str:
+        """The HTML page; with ``embed`` (the folder of the figures) images are embedded."""
         out, n = [], 0
         for b in self.blocks:
             kind = b[0]
@@ -106,9 +110,13 @@ class Document:
             elif kind == "fig":
                 n += 1
                 src = html.escape(b[1], quote=True)
+                if embed is None:
+                    img = f'<a href="{src}"><img src="{src}" alt="Figure {n}" loading="lazy"></a>'
+                else:
+                    raw = base64.b64encode((Path(embed) / b[1]).read_bytes()).decode("ascii")
+                    img = f'<img src="data:image/png;base64,{raw}" alt="Figure {n}: {src}">'
                 out.append(
-                    f'<figure><a href="{src}"><img src="{src}" alt="Figure {n}" '
-                    f'loading="lazy"></a><figcaption><b>Figure {n}.</b> {_inline(b[2])}'
+                    f"<figure>{img}<figcaption><b>Figure {n}.</b> {_inline(b[2])}"
                     "</figcaption></figure>"
                 )
             elif kind == "table":
@@ -140,8 +148,10 @@ class Document:
 
 
 def _inline(text: str) -> str:
-    """Escape ``text`` for HTML and turn `code` spans into ``<code>``."""
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text, quote=False))
+    """Escape ``text`` for HTML, turn `code` spans into ``<code>`` and ``[text](#anchor)``
+    into links within the page."""
+    out = re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text, quote=False))
+    return re.sub(r"\[([^\]]+)\]\((#[\w\-]+)\)", r'<a href="\2">\1</a>', out)
 
 
 def referenced_files(text: str) -> list[str]:

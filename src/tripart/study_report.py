@@ -187,12 +187,14 @@ def write_study(
     outdir: str | os.PathLike,
     prefix: str = "",
     progress: Callable[[str], None] | None = None,
+    skip: tuple[str, ...] = (),
 ) -> list[Path]:
     """Write the study's CSV table, JSON and figures into ``outdir``; returns the files.
 
     Files: ``{prefix}-study.csv``, ``-study.json`` and the figures ``-mean-eta.png``,
     ``-classes.png``, ``-eta-histograms.png``, ``-meshes.png`` (``prefix`` defaults to
-    the mesh name), each written atomically. ``progress(name)`` is called after each.
+    the mesh name), each written atomically, except the figures named in ``skip``.
+    ``progress(name)`` is called after each.
     """
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -208,6 +210,8 @@ def write_study(
         "meshes": lambda: plot_meshes(result),
     }
     for name, make in figures.items():
+        if name in skip:
+            continue
         files.append(save_figure(make(), out / f"{stem}-{name}.png", dpi=REPORT_DPI))
         if progress is not None:
             progress(name)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..report import DEFAULT_TRIANGLES, PaperSettings, paper_steps, parse_triangle, write_paper
+from ..report import PaperSettings, paper_steps, parse_triangle, write_paper
 from ..study import DEFAULT_MAX_TRIANGLES
 from ._common import positive_int, whole_number
 from .study import budget, progress_bar
@@ -12,21 +12,25 @@ from .study import budget, progress_bar
 #: (resolution, samples, levels) by default and with --quick
 DEFAULTS = (300, 1_000_000, 3)
 QUICK = (60, 20_000, 2)
+#: what --quick also lowers: the grids of the grid-dependence table, the FE dofs cap
+QUICK_EXTRA = {"grid_resolutions": (30, 60, 120), "fem_max_dofs": 5_000}
 
 DESCRIPTION = f"""\
-Run the whole 7T-LE analysis and write a report into DIR: report.md and a
-self-contained report.html (figures as PNG files beside it, tables inline),
-report.json, and the data as CSV and JSON. Sections: a gallery of every
-partition on an obtuse and an acute triangle; the chains of dissimilar
-triangles of a few triangles (4T-LE and 7T-LE) with tables, angle plots and
-diagram trajectories; the sweeps over the geometric diagram; the regions R_R
-and R_N, tn1's smallest-angle zones and the hybrid zones; the refinement study
-on the built-in meshes delaunay and pentagon. Every text states numbers of
-this run.
+Reproduce the paper (Marquez, Moreno-Gonzalez, Plaza, Suarez, FEAD 44 (2008)
+748-758) and write a report into DIR: report.md, a self-contained report.html
+(figures embedded), report.json, the figures as PNG files and the data as CSV
+and JSON. Sections: the paper's Tables 1-2 side by side with the computed
+rows and their rounding ranges; every partition; the paper's figures redrawn;
+chains of dissimilar triangles; the sweeps over the geometric diagram; the
+regions R_R and R_N; the paper's claims qualified and its slips flagged; the
+refinement study on three meshes; P1 finite-element errors per scheme. Every
+number is computed in the run or quoted from the paper with its location.
+A rerun removes the files of the last run that it no longer writes.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
-(about a minute or less on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}.
-Default chain triangles: {"; ".join(label for label, _ in DEFAULT_TRIANGLES)}.
+(about a minute on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
+smaller grid-dependence and finite-element runs.
+Default chain triangles: the paper's four test triangles.
 """
 
 
@@ -68,7 +72,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     resolution, samples, levels = QUICK if args.quick else DEFAULTS
-    kwargs = {}
+    kwargs = dict(QUICK_EXTRA) if args.quick else {}
     if args.triangle:
         kwargs["triangles"] = tuple(args.triangle)
     settings = PaperSettings(
