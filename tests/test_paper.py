@@ -3,6 +3,8 @@ state the numbers of the run."""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import re
 
@@ -10,7 +12,9 @@ import pytest
 
 from tripart._document import Document, referenced_files
 from tripart.cli import main
-from tripart.report import parse_triangle
+from tripart.paper_tables import paper_data, printed_apex
+from tripart.partitions import CONFORMING
+from tripart.report import DEFAULT_TRIANGLES, parse_triangle
 
 TINY = ["--quick", "--resolution", "16", "--samples", "2000", "--levels", "1"]
 
@@ -18,23 +22,39 @@ TINY = ["--quick", "--resolution", "16", "--samples", "2000", "--levels", "1"]
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
+    # what an earlier run left: a figure this run does not write, and a user's own file
+    (out / "old-figure.png").write_bytes(b"png")
+    (out / "notes.txt").write_text("mine")
+    (out / "report.json").write_text(json.dumps({"files": ["old-figure.png", "../x.png"]}))
     code = main(["paper", "-o", str(out), *TINY, "--triangle", "120,40,20"])
     assert code == 0
     return out
 
 
-def test_every_referenced_file_exists_and_every_figure_is_shown(report):
+@pytest.fixture(scope="module")
+def data(report):
+    return json.loads((report / "report.json").read_text())
+
+
+def test_every_referenced_file_exists_and_every_figure_is_shown(report, data):
     html = (report / "report.html").read_text()
     md = (report / "report.md").read_text()
     for text in (html, md):
         targets = referenced_files(text)
         assert targets and all((report / t).is_file() for t in targets)
     pngs = {p.name for p in report.glob("*.png")}
-    assert pngs and pngs <= set(referenced_files(html)) and pngs <= set(referenced_files(md))
-    for data in ("report.json", "chains.csv", "sweep.csv", "regions.json", "pentagon-study.csv",
-                 "delaunay-study.json"):  # fmt: skip
-        assert data in referenced_files(html)
-    assert not [p for p in report.iterdir() if p.name.startswith(".")]  # no temporary files
+    assert pngs and pngs == {t for t in referenced_files(md) if t.endswith(".png")}
+    assert set(re.findall(r'alt="Figure \d+: ([^"]+)"', html)) == pngs  # embedded, one each
+    for name in ("report.json", "chains.csv", "sweep.csv", "regions.json", "pentagon-study.csv",
+                 "delaunay-study.json", "stretched-study.csv"):  # fmt: skip
+        assert name in referenced_files(html)
+    assert not [p for p in report.iterdir() if p.name.startswith(".")]  # no staging left
+    assert set(data["files"]) == {p.name for p in report.iterdir()} - {"notes.txt"}
+
+
+def test_rerun_removes_the_last_runs_files_and_nothing_else(report):
+    assert not (report / "old-figure.png").exists()
+    assert (report / "notes.txt").read_text() == "mine"
 
 
 def test_html_is_self_contained(report):
@@ -42,29 +62,70 @@ def test_html_is_self_contained(report):
     assert html.startswith("<!DOCTYPE html>") and "<style>" in html
     assert "<script" not in html and "<link" not in html
     assert not re.search(r'(?:src|href)="(?:https?:)?//', html)
-    assert html.count("<table>") >= 6 and html.count("<figure>") == len(list(report.glob("*.png")))
-    for anchor in ("gallery", "chains", "sweeps", "regions", "study", "data"):
+    imgs = re.findall(r'<img src="([^"]+)"', html)
+    assert imgs and all(src.startswith("data:image/png;base64,") for src in imgs)
+    assert len(imgs) == html.count("<figure>") == len(list(report.glob("*.png")))
+    for anchor in ("paper", "paper-tables", "gallery", "paper-figures", "chains", "sweeps",
+                   "regions", "claims", "slips", "study", "fem", "data"):  # fmt: skip
         assert f'id="{anchor}"' in html and f'href="#{anchor}"' in html  # contents link
-    assert 'id="study-delaunay"' in html and 'id="study-pentagon"' in html
+    for mesh in ("delaunay", "pentagon", "stretched"):
+        assert f'id="study-{mesh}"' in html
 
 
-def test_sections_and_figures(report):
+def test_report_opens_with_the_reference_and_names_the_papers_items(report):
     md = (report / "report.md").read_text()
-    for title in ("## Partitions", "## Chains of dissimilar triangles",
-                  "## Sweeps over the geometric diagram", "## Regions of the diagram",
-                  "## The refinement study", "### The delaunay mesh", "### The pentagon mesh"):  # fmt: skip
-        assert title in md
-    for png in ("gallery-obtuse", "gallery-acute", "chain-1", "sweep", "sweep-worst-angle",
-                "regions", "pentagon-mean-eta", "pentagon-classes", "delaunay-meshes"):  # fmt: skip
+    intro = md[: md.index("## Tables 1-2")]
+    assert "Finite Elements in Analysis and Design 44 (2008) 748-758" in intro
+    for item in ("Tables 1-2", "R_R", "R_N", "region I", "tn1", "t1", "7T-D", "7T-LE", "4T-LE",
+                 "class A"):  # fmt: skip
+        assert item in md, item
+    cited = set()
+    for span in re.findall(r"Figs?\. ((?:\d+(?:\([a-z]\))?(?:-\d+)?(?:, | and )?)+)", md):
+        for a, b in re.findall(r"(\d+)(?:\([a-z]\))?(?:-(\d+))?", span):
+            cited |= set(range(int(a), int(b or a) + 1))
+    assert {3, 5, 6, 7, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22} <= cited
+    assert md.count("extension") >= 5
+    for png in ("fig3-iterated", "fig5-construction", "fig7-induced-3t-le",
+                "fig11-3t-le-in-diagram", "fig4-16-angles", "fig17-test-1",
+                "fig18-trajectories", "chain-vs-height", "7t-le-vs-7t-d", "fem-errors",
+                "gallery-obtuse", "chain-1", "sweep", "regions", "pentagon-classes",
+                "stretched-meshes"):  # fmt: skip
         assert f"]({png}.png)" in md
-    # every figure has a caption of its own
     captions = re.findall(r"^\*Figure (\d+)\.\* (.+)$", md, flags=re.MULTILINE)
     assert [int(n) for n, _ in captions] == list(range(1, len(captions) + 1))
     assert all(len(text) > 60 for _, text in captions)
 
 
-def test_texts_state_the_numbers_of_the_run(report):
-    data = json.loads((report / "report.json").read_text())
+def test_paper_tables_json(data):
+    tables = data["paper_tables"]
+    assert [(t["test"], t["scheme"]) for t in tables] == [
+        (i, s) for i in (1, 2, 3, 4) for s in ("4t-le", "7t-le")]
+    printed = {(t["test"], s): v["rows"] for t in paper_data()["tests"]
+               for s, v in t["schemes"].items()}  # fmt: skip
+    for t in tables:
+        assert set(t) == {"test", "scheme", "input_angles", "rows"}
+        rows, paper = t["rows"], printed[(t["test"], t["scheme"])]
+        assert t["input_angles"] == [float(x) for x in paper[0]]
+        assert len(rows) >= len(paper)
+        for k, r in enumerate(rows):
+            assert set(r) == {"paper", "computed", "difference", "range"}
+            assert r["paper"] == ([float(x) for x in paper[k]] if k < len(paper) else None)
+            assert len(r["computed"]) == 3 and len(r["range"]) == 3
+            assert all(len(lohi) == 2 and lohi[0] <= lohi[1] for lohi in r["range"])
+
+
+def test_fem_json(data):
+    fem = data["fem"]
+    assert isinstance(fem["problem"], str) and "Laplace" in fem["problem"]
+    assert set(fem["schemes"]) == set(CONFORMING)
+    for s in fem["schemes"].values():
+        assert {"dofs", "l2", "h1", "l2_rate", "h1_rate"} <= set(s)
+        assert len(s["dofs"]) == len(s["l2"]) == len(s["h1"]) >= 3
+        assert s["l2_rate"] > 0 and s["h1_rate"] > 0  # positive exponents
+    assert 0.4 < fem["predicted_7t_le_h1_rate"] < 0.5
+
+
+def test_texts_state_the_numbers_of_the_run(report, data):
     md = (report / "report.md").read_text()
     assert data["settings"]["resolution"] == 16 and data["settings"]["levels"] == 1
     pent = data["study"]["pentagon"]["schemes"]
@@ -75,10 +136,17 @@ def test_texts_state_the_numbers_of_the_run(report):
     reg = data["regions"]
     assert f"{reg['rr_area_mc']:.5f} +- {reg['rr_area_mc_se']:.5f}" in md
     assert "2000 samples" in md.replace(",", "")
+    areas = data["slips"]["areas"]["computed"]
+    assert f"A(R_N) = A(H) - A(R_R) = {areas['R_N']:.5f}" in md and "0.6486" in md
+    red = data["fem"]["schemes"]["4t-similar"]
+    assert f"H1 rate {red['h1_rate']:.3f}" in md
+    grid = data["claims"]["grid"]
+    assert [g["resolution"] for g in grid] == [30, 60, 120]  # --quick
+    assert data["study"]["delaunay"]["7t-le_equals_7t-d"] is True
+    assert data["study"]["stretched"]["7t-le_equals_7t-d"] is False
 
 
-def test_triangle_option_replaces_the_defaults(report):
-    data = json.loads((report / "report.json").read_text())
+def test_triangle_option_replaces_the_defaults(data, report):
     assert [c["label"] for c in data["chains"]] == ["the triangle with angles 120,40,20"]
     ch = data["chains"][0]["chains"]["7t-le"]
     assert ch["sequence"][0] == pytest.approx([120, 40, 20])
@@ -86,6 +154,51 @@ def test_triangle_option_replaces_the_defaults(report):
     rows = (report / "chains.csv").read_text().splitlines()
     assert rows[0] == "triangle,scheme,iteration,gamma,beta,alpha,in_cycle"
     assert {r.split(",")[1] for r in rows[1:]} == {"4t-le", "7t-le"}
+
+
+def test_default_chain_triangles_are_the_papers_tests():
+    tests = paper_data()["tests"]
+    assert len(DEFAULT_TRIANGLES) == len(tests) == 4
+    for (label, p), t in zip(DEFAULT_TRIANGLES, tests, strict=True):
+        assert f"test {t['test']}" in label
+        assert p == pytest.approx(printed_apex(t["input_angles"]))
+
+
+def _full_disk_after(monkeypatch, calls: int) -> None:
+    """Make the ``calls``-th figure written fail as on a full disk."""
+    import tripart.plot as plot
+
+    real, count = plot.atomic_path, [0]
+
+    @contextlib.contextmanager
+    def failing(path):
+        count[0] += 1
+        if count[0] >= calls:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        with real(path) as tmp:
+            yield tmp
+
+    monkeypatch.setattr(plot, "atomic_path", failing)
+
+
+def test_full_disk_removes_a_new_folder(tmp_path, monkeypatch, capsys):
+    _full_disk_after(monkeypatch, 3)
+    out = tmp_path / "new" / "report"
+    assert main(["paper", "-o", str(out), *TINY]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err
+    assert not out.exists() and (tmp_path / "new").is_dir()
+
+
+def test_full_disk_leaves_an_existing_folder_as_it_was(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "report.json").write_text('{"files": ["a.png"]}')
+    (out / "a.png").write_bytes(b"old")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    _full_disk_after(monkeypatch, 2)
+    assert main(["paper", "-o", str(out), *TINY]) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing half-written
 
 
 @pytest.mark.parametrize(
@@ -119,6 +232,7 @@ def test_document_renders_tables_links_and_code():
     doc.figure("f.png", "caption")
     doc.links([("data", "d.csv")])
     md, html = doc.markdown(), doc.html()
+    assert '<a href="f.png"><img src="f.png"' in html  # not embedded without a folder
     assert "| x\\|y | z |\n|---|---|\n| 1 | 2 |" in md and "![Figure 1](f.png)" in md
     assert "a <code>b</code> &lt;c&gt;" in html and '<h2 id="one">One</h2>' in html
     assert referenced_files(md) == ["f.png", "d.csv"]

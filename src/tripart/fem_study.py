@@ -30,6 +30,7 @@ import numpy as np
 
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, get_scheme
+from .quality import eta
 from .refine import refine_once
 
 #: the problem, in words
@@ -40,7 +41,7 @@ PROBLEM = (
 #: rates are fitted over this many finest levels
 FIT_LEVELS = 3
 #: default cap on the degrees of freedom of one level
-DEFAULT_MAX_DOFS = 150_000
+DEFAULT_MAX_DOFS = 100_000
 
 
 def initial_mesh() -> TriMesh:
@@ -129,7 +130,7 @@ def fitted_rate(dofs, errors, last: int = FIT_LEVELS) -> float:
 
 @dataclass(frozen=True)
 class FemResult:
-    """Per scheme: dofs, L2 and H1 errors per level (level 1 first), fitted rates."""
+    """Per scheme: dofs, L2 and H1 errors and mean eta per level (level 1 first), rates."""
 
     initial_triangles: int
     schemes: dict[str, dict] = field(default_factory=dict)
@@ -166,14 +167,15 @@ def fem_study(
     out: dict[str, dict] = {}
     for name in schemes:
         s = SCHEMES[name]
-        current, rows = mesh, []
+        current, rows, etas = mesh, [], []
         while True:
             # a level has about n_triangles / 2 vertices; 'max_children' bounds its growth
             if len(rows) >= FIT_LEVELS and current.n_triangles * s.max_children / 2 > max_dofs:
                 break
             current = refine_once(current, name).mesh
             rows.append(solve_errors(current))
+            etas.append(float(eta(current.xyz).mean()))
         dofs, l2, h1 = (list(x) for x in zip(*rows, strict=True))
-        out[name] = {"dofs": dofs, "l2": l2, "h1": h1,
+        out[name] = {"dofs": dofs, "l2": l2, "h1": h1, "mean_eta": etas,
                      "l2_rate": fitted_rate(dofs, l2), "h1_rate": fitted_rate(dofs, h1)}  # fmt: skip
     return FemResult(mesh.n_triangles, out)

@@ -179,8 +179,11 @@ def trajectories(tests: list[tuple[str, np.ndarray]]) -> tuple[object, dict]:
         draw_diagram(ax, full=True, color="0.5", linewidth=0.7)
         for s, st in STYLE.items():
             ch = chain(ab, s)
-            p = ch.apexes
+            p = ch.apexes[: ch.distinct]
             ax.plot(p[:, 0], p[:, 1], ms=3.5, lw=1.3, label=f"{s.upper()}: {ch.distinct}", **st)
+            ax.plot(*ch.apexes[[ch.distinct - 1, ch.distinct]].T, color=st["color"], lw=0.7,
+                    ls=":")  # the step back to the repeated class  # fmt: skip
+            ax.plot(*ch.apexes[ch.cycle_start], "o", ms=10, mfc="none", mec=st["color"])
             facts[f"{name} {s}"] = ch.distinct
         ax.set_xlim(0, 1)
         ax.set_ylim(0, B_MAX)

@@ -61,7 +61,7 @@ def _decimals(text: str) -> int:
     return len(text.partition(".")[2])
 
 
-def test_apex(angles: list[str] | list[float]) -> np.ndarray:
+def printed_apex(angles: list[str] | list[float]) -> np.ndarray:
     """The apex of a test triangle from its printed angles (two smallest, as documented)."""
     a = np.sort(np.asarray([float(x) for x in angles]))
     return apex_from_angles([180.0 - a[0] - a[1], a[1], a[0]])
@@ -81,7 +81,7 @@ def input_box(angles: list[str], grid: int = RANGE_GRID) -> np.ndarray:
     a = np.sort(np.asarray([float(x) for x in angles]))
     t = np.linspace(-HALF_UNIT, HALF_UNIT, grid)
     al, be = np.meshgrid(a[0] + t, a[1] + t)
-    out = [test_apex([x, y, 180.0 - x - y]) for x, y in zip(al.ravel(), be.ravel(), strict=True)]
+    out = [printed_apex([x, y, 180.0 - x - y]) for x, y in zip(al.ravel(), be.ravel(), strict=True)]
     return np.array(out)
 
 
@@ -128,7 +128,7 @@ def side_by_side() -> list[SideBySide]:
     """Every test and scheme of Tables 1-2, in the paper's order (test 1 4T-LE first)."""
     out = []
     for t in _data()["tests"]:
-        p0 = test_apex(t["input_angles"])
+        p0 = printed_apex(t["input_angles"])
         box = input_box(t["input_angles"])
         for scheme, v in t["schemes"].items():
             ch = chain(p0, scheme)

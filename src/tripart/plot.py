@@ -39,8 +39,8 @@ if TYPE_CHECKING:  # pragma: no cover
 SCHEME_COLORS = {"4t-le": "tab:blue", "7t-le": "tab:red"}
 _SWEEP_LABELS = {
     "distinct": "number of dissimilar triangles",
-    "best_cycle_min_angle": "best minimum angle in the terminal cycle (deg)",
-    "worst_cycle_min_angle": "worst minimum angle in the terminal cycle (deg)",
+    "best_cycle_min_angle": "best minimum angle in the terminal cycle (°)",
+    "worst_cycle_min_angle": "worst minimum angle in the terminal cycle (°)",
 }
 
 
@@ -203,7 +203,8 @@ def plot_sweep(
             cmap=cmap, interpolation="nearest",
         )  # fmt: skip
         draw_diagram(ax)
-        ax.set_ylim(0, B_MAX * 1.02)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, B_MAX)
         ax.set_title(
             f"{s.scheme.upper()}: {len(s)} apexes in H, up to {int(s.distinct.max())} dissimilar"
         )
@@ -235,39 +236,50 @@ def plot_chain(chains: Sequence[Chain], ax: Axes | None = None, triangles: bool 
     joined in order, one colour per scheme; the repeated class is circled."""
     ax = _axes(ax, (7, 5))
     draw_diagram(ax, full=True, color="0.4", linewidth=0.8)
-    for ch in chains:
+    placed: list[np.ndarray] = []  # label positions so far, in axes units
+    for side, ch in enumerate(chains):
         color = SCHEME_COLORS.get(ch.scheme, None)
         p = ch.apexes
         if triangles:
             for t in triangle(p[: ch.distinct]):
                 ax.fill(t[:, 0], t[:, 1], facecolor="none", edgecolor=color, alpha=0.25, lw=0.6)
         label = f"{ch.scheme.upper()}: {ch.distinct} dissimilar"
-        ax.plot(p[:, 0], p[:, 1], "o-", color=color, ms=4, lw=1.3, label=label)
+        ls = "-" if side % 2 == 0 else "--"
+        ax.plot(p[:, 0], p[:, 1], "o" + ls, color=color, ms=4, lw=1.3, label=label)
         ax.plot(*p[ch.cycle_start], "o", ms=11, mfc="none", mec=color, mew=1.5)
+        # labels on alternating sides per scheme; a label too close to one already
+        # placed is left out (the table lists every iteration)
+        offset = (5, 4) if side % 2 == 0 else (-5, -9)
         for k, q in enumerate(p[: ch.distinct]):
-            ax.annotate(str(k), q, xytext=(4, 3), textcoords="offset points", color=color,
-                        fontsize=8)  # fmt: skip
+            at = q / [1.0, B_MAX] + np.array(offset) / 300
+            if any(np.abs(at - o).max() < 0.03 for o in placed):
+                continue
+            placed.append(at)
+            ax.annotate(str(k), q, xytext=offset, textcoords="offset points", color=color,
+                        fontsize=8, ha="left" if side % 2 == 0 else "right")  # fmt: skip
     ax.plot([], [], "o", ms=11, mfc="none", mec="k", label="first repeated class")
-    ax.set_xlim(-0.02, 1.02)
-    ax.set_ylim(-0.02, B_MAX * 1.05)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, B_MAX)
     ax.legend(loc="upper right", fontsize=8)
     g0 = chains[0].angles_deg[0]
-    ax.set_title(f"Chain of new classes from ({g0[0]:.3f}, {g0[1]:.3f}, {g0[2]:.3f})")
+    ax.set_title(f"Chain of new classes from ({g0[0]:.3f}°, {g0[1]:.3f}°, {g0[2]:.3f}°)")
     return ax
 
 
 def plot_chain_angles(chains: Sequence[Chain], ax: Axes | None = None) -> Axes:
     """Smallest and largest angle of each class of the chains, per iteration."""
     ax = _axes(ax, (6, 4))
-    for ch in chains:
+    for side, ch in enumerate(chains):
         color = SCHEME_COLORS.get(ch.scheme, None)
         ang = ch.angles_deg
         it = np.arange(len(ang))
-        ax.plot(it, ang[:, 0], "s-", color=color, ms=4, label=f"{ch.scheme.upper()} largest")
-        ax.plot(it, ang[:, 2], "o--", color=color, ms=4, label=f"{ch.scheme.upper()} smallest")
+        ls = "-" if side % 2 == 0 else "--"  # schemes differ by dash, not only by colour
+        ax.plot(it, ang[:, 0], "s" + ls, color=color, ms=4, label=f"{ch.scheme.upper()} largest")
+        ax.plot(it, ang[:, 2], "o" + ls, color=color, ms=4, mfc="none",
+                label=f"{ch.scheme.upper()} smallest")  # fmt: skip
     ax.set_xlabel("iteration")
     ax.xaxis.get_major_locator().set_params(integer=True)
-    ax.set_ylabel("angle (degrees)")
+    ax.set_ylabel("angle (°)")
     ax.set_ylim(0, 180)
     ax.axhline(60, color="0.7", lw=0.8, zorder=0)
     ax.legend(fontsize=8)
@@ -313,11 +325,11 @@ def plot_regions(resolution: int = 300, fig: Figure | None = None) -> Figure:
         draw_diagram(ax, full=False)
         ax.legend(
             handles=[Patch(facecolor=c, edgecolor="k", label=n) for c, n in zip(colors, names)],
-            loc="upper left", fontsize=8,
+            loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8,
         )  # fmt: skip
         ax.set_title(title, fontsize=10)
         ax.set_xlim(0, 0.5)
-        ax.set_ylim(0, B_MAX * 1.25)
+        ax.set_ylim(0, B_MAX)
     rr = np.sqrt(np.clip(RR_RADIUS**2 - (a - 1) ** 2, 0, None))
     obtuse = np.sqrt(np.clip(0.25 - (a - 0.5) ** 2, 0, None))
     for ax in (axs[0], axs[2]):

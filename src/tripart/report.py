@@ -36,7 +36,7 @@ from ._files import write_text_atomic
 from .examples import example
 from .fem_study import DEFAULT_MAX_DOFS
 from .mesh import TriMesh
-from .paper_tables import paper_data, side_by_side, test_apex
+from .paper_tables import paper_data, side_by_side, printed_apex
 from .shapes import apex_from_angles, exact_areas
 from .study import DEFAULT_MAX_TRIANGLES
 
@@ -54,7 +54,7 @@ def _tests() -> tuple[tuple[str, np.ndarray], ...]:
     for t in paper_data()["tests"]:
         angles = ", ".join(t["input_angles"])
         out.append((f"the paper's test {t['test']} (Table {t['table']}: {angles})",
-                    test_apex(t["input_angles"])))  # fmt: skip
+                    printed_apex(t["input_angles"])))  # fmt: skip
     return tuple(out)
 
 

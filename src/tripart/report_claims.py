@@ -127,7 +127,8 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
            if eq_n else "4T-LE's maximum grows with the grid size N")
         + f", and 7T-LE's goes from {grid[0]['7t-le']} to {grid[-1]['7t-le']}, because a finer "
         "grid has flatter apexes (smaller b). Lemma 4 (each chain is finite) holds for every "
-        "triangle, but there is no bound over all triangles."
+        "triangle, but the lengths computed here show no bound over all triangles: they keep "
+        "growing as b goes to 0 (next figure)."
     )  # fmt: skip
     doc.table(["grid N", "smallest b on the grid", "4T-LE max", "7T-LE max"],
               [[str(r["resolution"]), f"{r['min_b']:.2e}", str(r["4t-le"]), str(r["7t-le"])]
@@ -140,8 +141,9 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
                f"{a7['distinct'][0]} at b = {a7['b'][0]:.0e}; along the grid's corner "
                "diagonal a = b/sqrt(3) the 4T-LE chain reaches "
                f"{facts['4t-le a = b/sqrt(3)']['distinct'][0]:,} at b = "
-               f"{facts['4t-le a = b/sqrt(3)']['b'][0]:.1e}. 4T-LE stops at b = 1e-4 and "
-               "7T-LE at 1e-7, where one step of the map nears the class tolerance 1e-9.")  # fmt: skip
+               f"{facts['4t-le a = b/sqrt(3)']['b'][0]:.1e}. The curves stop at b = "
+               f"{facts['4t-le a = 0.1']['b'][0]:.1e} (4T-LE) and {a7['b'][0]:.0e} (7T-LE), "
+               "where one step of the map nears the class tolerance 1e-9.")  # fmt: skip
     ext = _extremal(sweeps["7t-le"][1])
     best = float(sweeps["7t-le"][1].best_cycle_min_angle.min())
     ca, cb = ext["class_apex"]

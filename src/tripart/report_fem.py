@@ -74,11 +74,17 @@ def fem_section(doc: Document, out: Path, settings, data: dict) -> None:
         f"7T-LE needs {more:.2f} times the degrees of freedom of red refinement"
         + (", and the gap widens with N, since its rate is lower"
            if ratio["h1"] > 1 and seven["h1_rate"] < red["h1_rate"] else "")
-        + "."
+        + f". Mean eta of the finest meshes: {seven['mean_eta'][-1]:.3f} for 7T-LE, "
+        f"{red['mean_eta'][-1]:.3f} for red refinement (which keeps the initial shapes); "
+        + ("the scheme with the better mean eta has the larger error at equal N."
+           if (seven["mean_eta"][-1] - red["mean_eta"][-1]) * (ratio["h1"] - 1) > 0 else
+           "the scheme with the better mean eta also has the smaller error at equal N.")
     )
-    rows = [[s, str(v["dofs"][-1]), f"{v['l2'][-1]:.3e}", f"{v['h1'][-1]:.3e}",
-             f"{v['l2_rate']:.3f}", f"{v['h1_rate']:.3f}"] for s, v in d["schemes"].items()]
-    doc.table(["scheme", "finest N", "L2 error", "H1 error", "L2 rate", "H1 rate"], rows)
+    rows = [[s, f"{v['dofs'][-1]:,}", f"{v['mean_eta'][-1]:.3f}", f"{v['l2'][-1]:.3e}",
+             f"{v['h1'][-1]:.3e}", f"{v['l2_rate']:.3f}", f"{v['h1_rate']:.3f}"]
+            for s, v in d["schemes"].items()]  # fmt: skip
+    doc.table(["scheme", "finest N", "mean eta", "L2 error", "H1 error", "L2 rate", "H1 rate"],
+              rows)  # fmt: skip
     d["predicted_7t_le_h1_rate"] = pred
     d["equal_dofs"] = {"dofs": seven["dofs"][-1], "error_ratio_7t_le_over_red": ratio,
                        "dofs_ratio_for_equal_h1": float(more)}  # fmt: skip
