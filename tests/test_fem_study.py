@@ -28,7 +28,7 @@ def test_red_refinement_rates_match_theory(red):
     assert abs(s["l2_rate"] - 1.0) <= 0.02
     assert all(np.diff(s["h1"]) < 0) and all(np.diff(s["l2"]) < 0)
     d = red.as_dict()
-    assert set(d["schemes"]["4t-similar"]) == {"dofs", "l2", "h1", "l2_rate", "h1_rate"}
+    assert set(d["schemes"]["4t-similar"]) == {"dofs", "l2", "h1", "l2_rate", "h1_rate", "mean_eta"}
     assert "Laplace" in d["problem"]
 
 

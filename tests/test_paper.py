@@ -87,7 +87,7 @@ def test_report_opens_with_the_reference_and_names_the_papers_items(report):
     assert md.count("extension") >= 5
     for png in ("fig3-iterated", "fig5-construction", "fig7-induced-3t-le",
                 "fig11-3t-le-in-diagram", "fig4-16-angles", "fig17-test-1",
-                "fig18-trajectories", "chain-vs-height", "7t-le-vs-7t-d", "fem-errors",
+                "fig18-trajectories", "flat-apex-chains", "7t-le-vs-7t-d", "fem-errors",
                 "gallery-obtuse", "chain-1", "sweep", "regions", "pentagon-classes",
                 "stretched-meshes"):  # fmt: skip
         assert f"]({png}.png)" in md
@@ -238,3 +238,20 @@ def test_document_renders_tables_links_and_code():
     assert referenced_files(md) == ["f.png", "d.csv"]
     assert referenced_files(html) == ["f.png", "d.csv"]
     assert referenced_files('<a href="#x"></a> <img src="https://e.org/i.png">') == []
+
+
+def test_readme_quick_start_numbers_about_the_paper():
+    """The Quick start's numbers that tests/test_readme.py does not check."""
+    from pathlib import Path
+
+    from tripart.fem_study import predicted_h1_rate
+    from tripart.shapes import exact_areas, sweep
+
+    text = (Path(__file__).parent.parent / "README.md").read_text()
+    quick = " ".join(text[text.index("## Quick start"):text.index("Install with the test")].split())
+    assert f"the computed area is {exact_areas()['R_N']:.4f}" in quick and "0.6486" in quick
+    assert f"predicts N^-{predicted_h1_rate([1 / 9] * 5 + [2 / 9] * 2):.3f}" in quick
+    _, s7 = sweep("7t-le", 1000)
+    _, s4 = sweep("4t-le", 1000)
+    assert f"at 1000 x 1000 they are {s7.distinct.max()} and {s4.distinct.max()}" in quick
+    assert "Finite Elements in Analysis and Design 44 (2008) 748-758" in quick

@@ -53,7 +53,10 @@ def test_json_schema_and_rows_in_the_papers_order(tables):
     assert [(sb.test, sb.scheme) for sb in tables] == list(PRINTED_ROWS)
     for sb in tables:
         entry = sb.as_dict()
-        assert {"test", "scheme", "input_angles", "rows"} <= set(entry)
+        assert set(entry) == {"test", "scheme", "input_angles", "rows"}
+        assert [set(r) for r in entry["rows"]] == [
+            {"paper", "computed", "difference", "range"}] * len(entry["rows"])
+        entry["rows"] = sb.rows()
         assert entry["scheme"] in ("4t-le", "7t-le") and entry["test"] in (1, 2, 3, 4)
         printed = [t for t in d["tests"] if t["test"] == sb.test][0]["schemes"][sb.scheme]["rows"]
         rows = entry["rows"]

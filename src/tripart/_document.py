@@ -81,7 +81,8 @@ class Document:
         for b in self.blocks:
             kind = b[0]
             if kind == "h":
-                out.append(f"{'#' * b[1]} {b[2]}")
+                # an explicit anchor, so that [text](#anchor) works in Markdown as in HTML
+                out.append(f'<a id="{b[3]}"></a>\n\n{"#" * b[1]} {b[2]}')
             elif kind == "p":
                 out.append(b[1])
             elif kind == "fig":

@@ -117,11 +117,12 @@ class SideBySide:
         return out
 
     def as_dict(self) -> dict:
-        """One entry of ``report.json``'s ``"paper_tables"``."""
-        return {"test": self.test, "table": self.table, "scheme": self.scheme,
-                "input_angles": self.input_angles, "rows": self.rows(),
-                "distinct": self.distinct, "cycle_start": self.cycle_start,
-                "dissimilar_printed": self.dissimilar_printed}  # fmt: skip
+        """One entry of ``report.json``'s ``"paper_tables"``: ``test``, ``scheme``,
+        ``input_angles`` and ``rows`` of ``paper``, ``computed``, ``difference``, ``range``
+        (whether a row is in its range is in :meth:`rows` and in the report's summary)."""
+        keys = ("paper", "computed", "difference", "range")
+        return {"test": self.test, "scheme": self.scheme, "input_angles": self.input_angles,
+                "rows": [{k: r[k] for k in keys} for r in self.rows()]}  # fmt: skip
 
 
 def side_by_side() -> list[SideBySide]:

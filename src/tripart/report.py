@@ -184,8 +184,9 @@ def write_paper(
     out = Path(outdir)
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".paper-", dir=out))
+    stage = out / ".paper-unused"
     try:
+        stage = Path(tempfile.mkdtemp(prefix=".paper-", dir=out))
         names = _write_all(stage, settings, progress or (lambda step: None))
         old = _previous_files(out)
         for name in names:

@@ -135,7 +135,7 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
                for r in grid])  # fmt: skip
     fig, facts = pf.chain_vs_height()
     a7 = facts["7t-le a = 0.1"]
-    doc.figure(_save(out, "chain-vs-height", fig),
+    doc.figure(_save(out, "flat-apex-chains", fig),
                "Chain length against the apex height b, both axes logarithmic. At a = 0.1 the "
                f"7T-LE chain grows from {a7['distinct'][1]} at b = {a7['b'][1]:.2f} to "
                f"{a7['distinct'][0]} at b = {a7['b'][0]:.0e}; along the grid's corner "

@@ -174,6 +174,11 @@ def slips_section(doc: Document, tables: list[SideBySide], exact: dict, data: di
                         for sb, k in outside) + "."
         )  # fmt: skip
     items.append(
+        "A claim that holds only on a grid: the small maximum chain length read off Fig. 19 "
+        "(Section 4.1) depends on the sample; see [the claims section](#claims-grid), where "
+        "the maxima grow with the grid and the chains with the flatness of the apex."
+    )
+    items.append(
         "Text (Section 4.1): the triangles of Figs. 17-18 are said to share the longest edge "
         "from (0, 0) to (0, 1); the diagram's longest edge runs from (0, 0) to (1, 0). "
         "Section 4.2 calls 7T-LE both O(N) and O(N lg N); the second is meant for 7T-D."

@@ -29,6 +29,11 @@ PAPER_ITEM = {"le": "Fig. 1(a)", "4t-le": "Fig. 1(b)", "3t-le": "Fig. 2", "3t-se
               "9t-similar": "Fig. 14(b)", "hybrid-paper": "Fig. 15"}  # fmt: skip
 #: the paper's names of the zones of tn1's smallest angle (Fig. 12), by tn1 vertex
 PAPER_REGION = {"P1": "II", "P2": "III", "R1": "I"}
+#: the study meshes the paper has, and the paper's figure of each study figure
+PAPER_MESHES = ("delaunay", "pentagon")
+STUDY_FIGURE_ITEM = {"mean-eta": "As the paper's Fig. 21. ", "classes": "As the paper's Fig. 22. ",
+                     "meshes": "As the paper's Fig. 20, refined once. ",
+                     "eta-histograms": "tripart's extension. ", "": "tripart's extension. "}
 #: sweep figures: file name -> quantity
 SWEEP_FIGURES = {
     "sweep": "distinct",
@@ -136,7 +141,8 @@ def chains(doc: Document, out: Path, settings, data: list) -> None:
                 csv_rows.append(f"{i},{s},{k},{g:.10g},{b:.10g},{a:.10g},{in_cycle}")
         doc.figure(
             f"chain-{i}.png",
-            f"Chains of {label}. " + "; ".join(facts) + ". Left: every class drawn as the "
+            f"Chains of {label}, drawn as the paper's Figs. 18 (left) and 4, 16 (right). "
+            + "; ".join(facts) + ". Left: every class drawn as the "
             "triangle (0,0), (1,0), apex in the diagram, apexes joined in order, the first "
             "repeated class circled. Right: the smallest and largest angle per iteration.",
         )
@@ -220,7 +226,8 @@ def sweeps(doc: Document, out: Path, settings, data: dict) -> None:
     for name, quantity in SWEEP_FIGURES.items():
         fig = plot_sweep(list(sweeps.values()), quantity, fig=new_figure((13, 4.6)))
         save_figure(fig, out / f"{name}.png", dpi=REPORT_DPI)
-        doc.figure(f"{name}.png", caps[name])
+        where = "The paper's Fig. 19. " if name == "sweep" else "tripart's extension. "
+        doc.figure(f"{name}.png", where + caps[name])
 
     def stats(sw) -> list[str]:
         d, w = sw.distinct, sw.worst_cycle_min_angle
@@ -348,6 +355,7 @@ def study(doc: Document, out: Path, settings, name: str, mesh, intro: str, data:
                 f"area in class {only}, so no bar chart is drawn."
             )
             continue
-        doc.figure(f"{name}-{fig}.png", caps[fig])
+        doc.figure(f"{name}-{fig}.png", STUDY_FIGURE_ITEM[fig if name in PAPER_MESHES else ""]
+                   + caps[fig])  # fmt: skip
     data[name] = {**result.as_dict(), "7t-le_equals_7t-d": bool(all(same))}
     return result
