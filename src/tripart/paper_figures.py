@@ -279,7 +279,8 @@ def coincidence(resolution: int, meshes: dict[str, np.ndarray]) -> tuple[object,
               cmap=ListedColormap(["#fcbba1", "#c7e9c0"]), vmin=0, vmax=1,
               interpolation="nearest")  # fmt: skip
     draw_diagram(ax, full=False)
-    facts = {"share_of_H_same": float(same.mean())}
+    facts = {"share_of_H_same": float(same.mean()),
+             "differ_b_max": float(grid.points[~same, 1].max()) if (~same).any() else 0.0}
     for (name, xyz), m in zip(meshes.items(), "ox^", strict=False):
         p = apex(xyz)
         abc, _ = canonical_vertices(xyz)

@@ -176,11 +176,13 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
     doc.p(
         "7T-D is the Delaunay triangulation of the nine points; tripart builds it from 7T-LE "
         "by Lawson flips, so the two coincide exactly when every interior edge of 7T-LE is "
-        "locally Delaunay (the two angles facing it sum to at most 180°). That holds for "
-        "every triangle of the good Delaunay mesh, whose smallest angle is about 30°, and "
-        "fails for flat obtuse triangles near b = 0, as in the pentagon mesh and the "
-        "stretched Delaunay mesh of the study. The paper (Section 4.2) finds the two "
-        "equivalent on its good mesh; the study below shows where they part."
+        "locally Delaunay (the two angles facing it sum to at most 180°). On the grid they "
+        f"differ only at apexes with b <= {cf['differ_b_max']:.3f}, i.e. for flat triangles. "
+        "Share of each study mesh's triangles where they coincide: "
+        + ", ".join(f"{k} {_pct(cf[k]['share_same'])}" for k in meshes)
+        + ". The paper (Section "
+        "4.2) finds the two equivalent on its good mesh; the study below shows, level by "
+        "level, whether they part on each mesh."
     )
     data["claims"] = {"grid": grid, "chain_vs_height": facts, "thirty_degrees": ext,
                       "best_cycle_min": best, "coincidence": cf}  # fmt: skip

@@ -80,11 +80,21 @@ def fem_section(doc: Document, out: Path, settings, data: dict) -> None:
            if (seven["mean_eta"][-1] - red["mean_eta"][-1]) * (ratio["h1"] - 1) > 0 else
            "the scheme with the better mean eta also has the smaller error at equal N.")
     )
+    n_eq = seven["dofs"][-1]
+    at = {s: res.error_at(s, "h1", n_eq) for s in d["schemes"]}
+    best_eta = max(d["schemes"], key=lambda s: d["schemes"][s]["mean_eta"][-1])
+    best_err = min(at, key=at.get)
+    doc.p(
+        f"Over all schemes: the best mean eta at the finest level is `{best_eta}`'s "
+        f"({d['schemes'][best_eta]['mean_eta'][-1]:.3f}); the smallest H1 error at N = "
+        f"{n_eq:,} (from each scheme's fit) is `{best_err}`'s ({at[best_err]:.3e})."
+    )
     rows = [[s, f"{v['dofs'][-1]:,}", f"{v['mean_eta'][-1]:.3f}", f"{v['l2'][-1]:.3e}",
-             f"{v['h1'][-1]:.3e}", f"{v['l2_rate']:.3f}", f"{v['h1_rate']:.3f}"]
+             f"{v['h1'][-1]:.3e}", f"{at[s]:.3e}", f"{v['l2_rate']:.3f}", f"{v['h1_rate']:.3f}"]
             for s, v in d["schemes"].items()]  # fmt: skip
-    doc.table(["scheme", "finest N", "mean eta", "L2 error", "H1 error", "L2 rate", "H1 rate"],
-              rows)  # fmt: skip
+    doc.table(["scheme", "finest N", "mean eta", "L2 error", "H1 error",
+               f"H1 error at N = {n_eq:,}", "L2 rate", "H1 rate"], rows)  # fmt: skip
+    d["h1_error_at_equal_dofs"] = at
     d["predicted_7t_le_h1_rate"] = pred
     d["equal_dofs"] = {"dofs": seven["dofs"][-1], "error_ratio_7t_le_over_red": ratio,
                        "dofs_ratio_for_equal_h1": float(more)}  # fmt: skip

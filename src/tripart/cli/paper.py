@@ -28,7 +28,7 @@ number is computed in the run or quoted from the paper with its location.
 A rerun removes the files of the last run that it no longer writes.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
-(about a minute on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
+(about two minutes on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
 smaller grid-dependence and finite-element runs.
 Default chain triangles: the paper's four test triangles.
 """
@@ -60,7 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=positive_int, metavar="N", help="Monte-Carlo samples")
     p.add_argument("--levels", type=whole_number, metavar="L", help="levels of the study")
     p.add_argument(
-        "--quick", action="store_true", help="smaller defaults, for a first look in seconds"
+        "--quick", action="store_true", help="smaller settings, for a quicker first look"
     )
     p.add_argument("--seed", type=whole_number, default=0, help="Monte-Carlo seed (default 0)")
     p.add_argument(
