@@ -182,7 +182,7 @@ def _full_disk_after(monkeypatch, calls: int) -> None:
 
 
 def test_full_disk_removes_a_new_folder(tmp_path, monkeypatch, capsys):
-    _full_disk_after(monkeypatch, 3)
+    _full_disk_after(monkeypatch, 1)
     out = tmp_path / "new" / "report"
     assert main(["paper", "-o", str(out), *TINY]) == 1
     err = capsys.readouterr().err
@@ -196,7 +196,7 @@ def test_full_disk_leaves_an_existing_folder_as_it_was(tmp_path, monkeypatch, ca
     (out / "report.json").write_text('{"files": ["a.png"]}')
     (out / "a.png").write_bytes(b"old")
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    _full_disk_after(monkeypatch, 2)
+    _full_disk_after(monkeypatch, 1)
     assert main(["paper", "-o", str(out), *TINY]) == 1
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing half-written
 

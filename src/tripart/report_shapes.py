@@ -92,7 +92,8 @@ def gallery(doc: Document, out: Path, data: dict) -> None:
         most = max(counts, key=lambda n: counts[n][1])
         doc.figure(
             f"gallery-{kind}.png",
-            f"The {kind} triangle with angles {_angles(apex(tri))} (largest, middle, smallest) "
+            f"As the paper's Figs. 1, 2, 6 and 14, with tripart's extensions: the {kind} "
+            f"triangle with angles {_angles(apex(tri))} (largest, middle, smallest) "
             f"cut by every partition. `7t-le` makes {counts['7t-le'][0]} children in "
             f"{_n(counts['7t-le'][1], 'similarity class')}, `4t-le` {counts['4t-le'][0]} in "
             f"{counts['4t-le'][1]}; the most classes, {counts[most][1]}, come from `{most}`.",
