@@ -121,3 +121,20 @@ def test_area_slip_arithmetic():
     assert a["computed"]["R_N"] == pytest.approx(ex["H"] - ex["R_R"])
     assert a["one_minus_printed_ratio"] == pytest.approx(1 - 0.07135 / 0.6486)
     assert a["printed_R_N_over_H"] > 1  # the printed area is larger than H itself
+
+
+def test_other_construction_of_the_inputs_that_miss_180(tables):
+    from tripart.paper_tables import other_construction
+
+    other = other_construction(tables)
+    assert {o["test"] for o in other} == {3, 4}  # the inputs summing to 179.999
+    by = {(sb.test, sb.scheme): sb for sb in tables}
+    for o in other:
+        sb = by[(o["test"], o["scheme"])]
+        assert o["max_difference"] == pytest.approx(
+            max(r["difference"] for r in sb.rows() if r["difference"] is not None))
+        assert o["alpha_from_gamma_beta"] == pytest.approx(180 - sb.input_angles[0]
+                                                           - sb.input_angles[1])  # fmt: skip
+    # test 3's 7T-LE column fits alpha = 180 - gamma - beta, its 4T-LE column the printed one
+    better = {(o["test"], o["scheme"]): o["better"] for o in other}
+    assert better[(3, "7t-le")] == "gamma_beta" and better[(3, "4t-le")] == "documented"

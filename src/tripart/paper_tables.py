@@ -197,3 +197,26 @@ def area_slip(exact: dict[str, float]) -> dict:
         "printed_share_of_their_sum": rn / (rr + rn),
         "printed_sum": rr + rn,
     }
+
+
+def other_construction(tables: list[SideBySide] | None = None) -> list[dict]:
+    """For the tests whose printed inputs do not sum to 180: the largest difference of the
+    printed rows from the chains of the documented test triangle (two smallest angles)
+    and from those of the triangle built from the printed ``gamma`` and ``beta``
+    (``alpha = 180 - gamma - beta``), per scheme; ``better`` is ``"gamma_beta"`` when that
+    triangle at least halves the largest difference."""
+    out = []
+    for sb in tables or side_by_side():
+        g, b, a = sb.input_angles
+        if abs(g + b + a - 180) <= 1e-9:
+            continue
+        alt = apex_from_angles([g, b, 180.0 - g - b])
+        rows = np.array([[float(x) for x in r] for r in sb.printed])
+        comp = np.degrees(apex_angles(iterates(alt, sb.scheme, len(rows) - 1)))
+        d_doc = float(np.abs(rows - sb.computed[: len(rows)]).max())
+        d_alt = float(np.abs(rows - comp).max())
+        out.append({"test": sb.test, "scheme": sb.scheme, "alpha": a,
+                    "alpha_from_gamma_beta": round(180.0 - g - b, 6),
+                    "max_difference": d_doc, "max_difference_gamma_beta": d_alt,
+                    "better": "gamma_beta" if d_alt < 0.5 * d_doc else "documented"})  # fmt: skip
+    return out

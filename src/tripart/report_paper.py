@@ -7,7 +7,15 @@ from __future__ import annotations
 import numpy as np
 
 from ._document import Document
-from .paper_tables import CITATION, HALF_UNIT, PRINTED_AREAS, SideBySide, area_slip, row_sum_slips
+from .paper_tables import (
+    CITATION,
+    HALF_UNIT,
+    PRINTED_AREAS,
+    SideBySide,
+    area_slip,
+    other_construction,
+    row_sum_slips,
+)
 from .study_report import _pct
 
 #: what of the paper each section reproduces (section anchor -> paper items)
@@ -133,6 +141,22 @@ def slips_section(doc: Document, tables: list[SideBySide], exact: dict, data: di
             + ". That is within the rounding of three angles (0.0015), but it means the "
             "printed angles do not fix one triangle; tripart uses the two smallest."
         )  # fmt: skip
+    other = other_construction(tables)
+    moved = [o for o in other if o["better"] == "gamma_beta"]
+    for o in moved:
+        same = [x for x in other if x["test"] == o["test"] and x["scheme"] != o["scheme"]]
+        items.append(
+            f"Test {o['test']}'s {o['scheme'].upper()} column was computed from another "
+            f"triangle than its printed input: with alpha = 180 - gamma - beta = "
+            f"{o['alpha_from_gamma_beta']:.3f} instead of the printed {o['alpha']:.3f}, its "
+            f"rows agree to {o['max_difference_gamma_beta']:.4f}° (against "
+            f"{o['max_difference']:.4f}° from the printed alpha)"
+            + "".join(f"; the {x['scheme'].upper()} column of the same test agrees better "
+                      f"with the printed alpha ({x['max_difference']:.4f}° against "
+                      f"{x['max_difference_gamma_beta']:.4f}°)"
+                      for x in same if x["better"] == "documented")
+            + "."
+        )  # fmt: skip
     bad = [s for s in slips if s["row"] != "input" and not s["within_rounding"]]
     big = [s for s in bad if abs(s["excess"]) > 0.01]
     for s in big:
@@ -186,4 +210,5 @@ def slips_section(doc: Document, tables: list[SideBySide], exact: dict, data: di
     doc.p("Each item is checked by this run; the printed values are quoted from the paper.")
     for k, text in enumerate(items, start=1):
         doc.p(f"{k}. {text}")
-    data["slips"] = {"areas": a, "rows": slips, "items": items, "half_unit": HALF_UNIT}
+    data["slips"] = {"areas": a, "rows": slips, "other_construction": other, "items": items,
+                     "half_unit": HALF_UNIT}  # fmt: skip
