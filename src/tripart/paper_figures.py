@@ -251,14 +251,17 @@ def chain_vs_height(a: float = 0.1, heights: np.ndarray | None = None) -> tuple[
             d = sweep_chains(pts, s).distinct
             ax.plot(bs, d, ls=ls, marker=st["marker"], ms=3, color=st["color"],
                     label=f"{s.upper()}, {path}")  # fmt: skip
-            facts[f"{s} {path}"] = {"b": bs[[0, -1]].tolist(), "distinct": d[[0, -1]].tolist()}
+            small = bs < 1e-2  # slope per decade of b over the flat end
+            per_decade = float(-np.polyfit(np.log10(bs[small]), d[small], 1)[0])
+            facts[f"{s} {path}"] = {"b": bs[[0, -1]].tolist(), "distinct": d[[0, -1]].tolist(),
+                                    "per_decade": per_decade}  # fmt: skip
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("apex height b (log scale)")
     ax.set_ylabel("dissimilar triangles (log scale)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    ax.set_title("Chain length grows without bound as the apex flattens")
+    ax.set_title("Chain length against the apex height b")
     return fig, facts
 
 

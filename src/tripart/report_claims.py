@@ -138,7 +138,10 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
     doc.figure(_save(out, "flat-apex-chains", fig),
                "Chain length against the apex height b, both axes logarithmic. At a = 0.1 the "
                f"7T-LE chain grows from {a7['distinct'][1]} at b = {a7['b'][1]:.2f} to "
-               f"{a7['distinct'][0]} at b = {a7['b'][0]:.0e}; along the grid's corner "
+               f"{a7['distinct'][0]} at b = {a7['b'][0]:.0e}, about {a7['per_decade']:.1f} "
+               "more per factor 10 in b (logarithmic growth); 4T-LE at the same a has "
+               f"{facts['4t-le a = 0.1']['distinct'][0]} at b = "
+               f"{facts['4t-le a = 0.1']['b'][0]:.0e}; along the grid's corner "
                "diagonal a = b/sqrt(3) the 4T-LE chain reaches "
                f"{facts['4t-le a = b/sqrt(3)']['distinct'][0]:,} at b = "
                f"{facts['4t-le a = b/sqrt(3)']['b'][0]:.1e}. The curves stop at b = "
