@@ -4,8 +4,8 @@ Blocks are headings, paragraphs (with ``code`` spans in backticks), figures (an 
 file and a caption, numbered), tables (header and rows of strings), link lists and a
 table of contents. The HTML has embedded CSS and no scripts; with ``embed`` its
 images are embedded as ``data:`` URIs (one self-contained file), otherwise they point
-to files beside it, as links always do. :func:`referenced_files` lists the local files a rendered text
-refers to, to check that they all exist.
+to files beside it, as links always do. :func:`referenced_files` lists the local
+files a rendered text refers to, to check that they all exist.
 """
 
 from __future__ import annotations

@@ -177,5 +177,6 @@ def fem_study(
             etas.append(float(eta(current.xyz).mean()))
         dofs, l2, h1 = (list(x) for x in zip(*rows, strict=True))
         out[name] = {"dofs": dofs, "l2": l2, "h1": h1, "mean_eta": etas,
-                     "l2_rate": fitted_rate(dofs, l2), "h1_rate": fitted_rate(dofs, h1)}  # fmt: skip
+                     "l2_rate": fitted_rate(dofs, l2),
+                     "h1_rate": fitted_rate(dofs, h1)}  # fmt: skip
     return FemResult(mesh.n_triangles, out)

@@ -120,7 +120,8 @@ def induced(ab) -> tuple[object, dict]:
     t3 = partition("3t-le", sub)
     inside = [k for k in kids if all(_in_triangle(v, sub) for v in k)]
     match = _same_sets(np.array(inside), t3)
-    sim = float(np.abs(apex(sub[None])[0] - apex(np.array([[pts["A"], pts["B"], pts["C"]]]))[0]).max())
+    abc = np.array([[pts["A"], pts["B"], pts["C"]]])
+    sim = float(np.abs(apex(sub[None])[0] - apex(abc)[0]).max())
     fig = new_figure((12, 4))
     ax1, ax2 = fig.subplots(1, 2)
     _draw_classes(ax1, kids)
@@ -145,7 +146,9 @@ def _in_triangle(v: np.ndarray, tri: np.ndarray, tol: float = 1e-12) -> bool:
 def _same_sets(a: np.ndarray, b: np.ndarray) -> bool:
     if a.shape != b.shape:
         return False
-    key = lambda k: np.sort(np.sort(np.round(k, 10), axis=1).reshape(len(k), -1), axis=0)  # noqa: E731
+    def key(k):
+        return np.sort(np.sort(np.round(k, 10), axis=1).reshape(len(k), -1), axis=0)
+
     return bool(np.allclose(key(a), key(b)))
 
 
@@ -162,7 +165,8 @@ def in_diagram(ab, scheme: str = "3t-le") -> tuple[object, dict]:
         ax.fill(k[:, 0], k[:, 1], facecolor="none", edgecolor="k", lw=1.2)
     ax.plot(*np.asarray(ab), "k*", ms=12, label="apex of the triangle")
     for i, q in enumerate(kid_apex):
-        ax.plot(*q, "o", color=f"C{i}", ms=8, label=f"child {i}: class apex ({q[0]:.3f}, {q[1]:.3f})")
+        ax.plot(*q, "o", color=f"C{i}", ms=8,
+                label=f"child {i}: class apex ({q[0]:.3f}, {q[1]:.3f})")  # fmt: skip
     ax.set_xlim(0, 1)
     ax.set_ylim(0, B_MAX)
     ax.legend(fontsize=8, loc="upper right")
@@ -246,8 +250,9 @@ def chain_vs_height(a: float = 0.1, heights: np.ndarray | None = None) -> tuple[
     for s, st in STYLE.items():
         floor = 1e-4 if s == "4t-le" else 1e-7  # the class tolerance bounds a flat map step
         bs = b[b >= floor]
-        for path, ls, pts in (("a = %g" % a, st["ls"], np.column_stack([0 * bs + a, bs])),
-                              ("a = b/sqrt(3)", ":", np.column_stack([bs / np.sqrt(3), bs]))):  # fmt: skip
+        paths = ((f"a = {a:g}", st["ls"], np.column_stack([0 * bs + a, bs])),
+                 ("a = b/sqrt(3)", ":", np.column_stack([bs / np.sqrt(3), bs])))
+        for path, ls, pts in paths:
             d = sweep_chains(pts, s).distinct
             ax.plot(bs, d, ls=ls, marker=st["marker"], ms=3, color=st["color"],
                     label=f"{s.upper()}, {path}")  # fmt: skip

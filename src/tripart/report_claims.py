@@ -66,7 +66,8 @@ def figures_section(doc: Document, out: Path, tests, data: dict) -> None:
     doc.figure(_save(out, "fig11-3t-le-in-diagram", f11),
                "The paper's Fig. 11: the 3T-LE partition of a triangle drawn in the geometric "
                "diagram (the triangle (0,0), (1,0), apex), each child's class shown as its "
-               f"apex: {', '.join(f'({a:.3f}, {b:.3f})' for a, b in facts11['children'])}.")  # fmt: skip
+               "apex: " + ", ".join(f"({a:.3f}, {b:.3f})" for a, b in facts11["children"])
+               + ".")  # fmt: skip
     t1 = tests[0][1]
     f4, facts4 = pf.angle_evolution(t1)
     doc.figure(_save(out, "fig4-16-angles", f4),

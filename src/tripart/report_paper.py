@@ -78,13 +78,14 @@ def tables_section(doc: Document, tables: list[SideBySide], data: dict) -> None:
                         "max_difference": worst["difference"]})  # fmt: skip
         doc.h3(f"Test {sb.test} (Table {sb.table}), {sb.scheme.upper()}",
                f"table-{sb.test}-{sb.scheme}")  # fmt: skip
-        count = (f"the paper's header says {sb.dissimilar_printed}"
-                 if sb.dissimilar_printed is not None else "the paper's header gives no count")  # fmt: skip
+        count = ("the paper's header gives no count" if sb.dissimilar_printed is None
+                 else f"the paper's header says {sb.dissimilar_printed}")  # fmt: skip
         doc.p(
             f"Input ({_fmt(sb.input_angles)}). Computed: {sb.distinct} dissimilar triangles, "
             f"row {sb.distinct} repeating row {sb.cycle_start} ({count}; it prints "
             f"{len(sb.printed)} rows). Largest difference {worst['difference']:.4f}°; "
-            + (f"rows outside their rounding range: {', '.join(map(str, out))}."
+            + (f"rows outside their rounding range: {', '.join(map(str, out))} (see "
+               "[the slips](#slips))."
                if out else "every printed row lies in its rounding range.")
         )  # fmt: skip
         body = []

@@ -99,7 +99,8 @@ def gallery(doc: Document, out: Path, data: dict) -> None:
             f"{counts['4t-le'][1]}; the most classes, {counts[most][1]}, come from `{most}`.",
         )
     doc.table(
-        ["scheme", "in the paper", "conforming", "obtuse: children", "classes", "acute: children", "classes"],
+        ["scheme", "in the paper", "conforming", "obtuse: children", "classes",
+         "acute: children", "classes"],
         list(rows.values()),
     )
 
@@ -288,7 +289,8 @@ def regions_section(doc: Document, out: Path, settings) -> dict:
         rows.append([f"area of {key}", f"{ex[key]:.6f}", f"{mc[key]:.6f}", f"{se[key]:.6f}"])
     rows.append(["R_R / H", f"{d['rr_fraction']:.4f}", f"{d['rr_fraction_mc']:.4f}", ""])
     for v, share in d["tn1_smallest_angle_share"].items():
-        rows.append([f"tn1 smallest angle at {v} (region {PAPER_REGION[v]}) / H", f"{zones[v]:.4f}", f"{share:.4f}", ""])
+        rows.append([f"tn1 smallest angle at {v} (region {PAPER_REGION[v]}) / H",
+                     f"{zones[v]:.4f}", f"{share:.4f}", ""])
     for k, share in hyb.items():
         rows.append([f"hybrid zone {k} / H", f"{share:.4f}",
                      f"{mc['hybrid:' + k] / mc['H']:.4f}", ""])  # fmt: skip
