@@ -11,6 +11,7 @@ from .paper_tables import (
     CITATION,
     HALF_UNIT,
     PRINTED_AREAS,
+    RANGE_GRID,
     SideBySide,
     area_slip,
     other_construction,
@@ -62,9 +63,9 @@ def tables_section(doc: Document, tables: list[SideBySide], data: dict) -> None:
         "printed angles (gamma = 180 - alpha - beta); row n is the n-th image of t0 under the "
         "scheme's new-triangle map. Difference: the largest absolute difference of the three "
         "angles (degrees). Range: the smallest and largest value each angle of row n takes "
-        "when the input alpha and beta move within their rounding (+-0.0005) (a 21 x 21 grid "
-        "of that box); a printed row is in range when each printed angle is within 0.0005 of "
-        "its range."
+        f"when the input alpha and beta move within their rounding (+-{HALF_UNIT:g}) (a "
+        f"{RANGE_GRID} x {RANGE_GRID} grid of that box); a printed row is in range when each "
+        f"printed angle is within {HALF_UNIT:g} of its range."
     )
     summary = []
     for sb in tables:
@@ -139,8 +140,8 @@ def slips_section(doc: Document, tables: list[SideBySide], exact: dict, data: di
             "Printed inputs whose angles do not sum to 180: "
             + "; ".join(f"test {s['test']} ({', '.join(s['printed'])}) sums to "
                         f"{180 + s['excess']:.3f}" for s in inputs)
-            + ". That is within the rounding of three angles (0.0015), but it means the "
-            "printed angles do not fix one triangle; tripart uses the two smallest."
+            + f". That is within the rounding of three angles ({3 * HALF_UNIT:g}), but it means "
+            "the printed angles do not fix one triangle; tripart uses the two smallest."
         )  # fmt: skip
     other = other_construction(tables)
     moved = [o for o in other if o["better"] == "gamma_beta"]
@@ -172,8 +173,9 @@ def slips_section(doc: Document, tables: list[SideBySide], exact: dict, data: di
     if small:
         t = _truncation(tables)
         items.append(
-            f"{len(small)} more printed rows sum to 180 +- 0.002, beyond what rounding three "
-            "angles allows (0.0015): "
+            f"{len(small)} more printed rows miss 180 by up to "
+            f"{max(abs(x['excess']) for x in small):.3f}, beyond what rounding three angles "
+            f"allows ({3 * HALF_UNIT:g}): "
             + "; ".join(f"test {s['test']} {s['scheme'].upper()} row {s['row']}" for s in small)
             + f". Of the {t['angles']} printed angles after the inputs, {t['equal_truncated']} "
             f"equal this run's value truncated to three decimals and {t['equal_rounded']} "
