@@ -74,6 +74,8 @@ def test_html_is_self_contained(report):
 
 def test_report_opens_with_the_reference_and_names_the_papers_items(report):
     md = (report / "report.md").read_text()
+    first = md.split("\n\n")[1]  # the paragraph under the title
+    assert first.startswith("Reproduces A. Márquez, A. Moreno-González, Á. Plaza, J. P. Suárez")
     intro = md[: md.index("## Tables 1-2")]
     assert "Finite Elements in Analysis and Design 44 (2008) 748-758" in intro
     for item in ("Tables 1-2", "R_R", "R_N", "region I", "tn1", "t1", "7T-D", "7T-LE", "4T-LE",
