@@ -45,6 +45,7 @@ from typing import Any
 import meshio
 import numpy as np
 
+from . import _skfem
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -179,7 +180,7 @@ def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
         elif dim == 2:
             raise ValueError("dim=2 asked for, but the points have non-zero z coordinates")
     empty = np.empty((0, 2), dtype=np.int64)
-    return TriMesh(
+    mesh = TriMesh(
         points,
         np.concatenate([m.cells[i].data for i in tri_blocks]),
         point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
@@ -188,6 +189,7 @@ def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
         line_data=_concat(line_blocks, m.cell_data, len(types), "line data") if line_blocks else {},
         field_data=dict(m.field_data),
     )
+    return _skfem.decode(mesh)
 
 
 def _counts(m: meshio.Mesh) -> dict[str, int]:
@@ -214,6 +216,7 @@ def _fill(like: np.ndarray, n: int) -> np.ndarray:
 
 def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
     """A ``meshio.Mesh`` for ``file_format``: triangles, then lines (see :func:`write`)."""
+    mesh = _skfem.encode(mesh)
     points = np.asarray(mesh.points)
     if points.shape[1] == 2 and file_format not in _KEEPS_2D:
         points = np.column_stack([points, np.zeros(len(points))])

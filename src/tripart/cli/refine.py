@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import io
+from .._skfem import n_file_lines
 from ..adaptive import FAMILY_TABLES
 from ..partitions import SCHEMES
 from ..quality import summary
@@ -130,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"after:   {after.format()}")
     print(
         f"wrote:   {args.output} ({fmt}; {out.n_triangles} triangles, {out.n_points} points, "
-        f"{len(out.lines)} lines)"
+        f"{n_file_lines(out)} lines)"
     )
     return 0
 
@@ -162,6 +163,6 @@ def run_local(args: argparse.Namespace) -> int:
     print(f"after:   {after.format()}")
     print(
         f"wrote:   {args.output} ({fmt}; {out.n_triangles} triangles, {out.n_points} points, "
-        f"{len(out.lines)} lines)"
+        f"{n_file_lines(out)} lines)"
     )
     return 0

@@ -1,0 +1,190 @@
+"""scikit-fem's named boundaries and subdomains, carried through refinement exactly.
+
+scikit-fem saves a mesh's named boundaries as cell data ``skfem:b:NAME``: one
+integer per triangle whose bit ``j`` says that the triangle's local facet ``j``
+belongs to the boundary (the bit is set on the triangle on the inner side of
+an oriented boundary). Subdomains are cell data ``skfem:s:NAME`` (1 in the
+subdomain), and with ``encode_point_data=True`` it also writes 0/1 point data
+under the same names. Copied to the children, a facet mask would flag facets
+that are not on the boundary, so :func:`decode` turns every flagged facet into
+a line cell (the two vertices in the direction the flagged triangle walks
+them, line data ``skfem:b:NAME`` = 1, marked by line data :data:`FACET`),
+which refinement splits like any boundary line, keeping its direction; and
+:func:`encode` turns the lines back into masks on the refined triangles.
+
+**scikit-fem's local facet order.** ``MeshTri`` sorts the vertex ids of each
+triangle (``sort_t=True``) and numbers facets by its reference triangle,
+``[[0, 1], [1, 2], [0, 2]]``: with sorted vertices ``a < b < c``, facet 0 is
+``ab``, facet 1 is ``bc`` and facet 2 is ``ac``, whatever order the file
+stores. A line is given to the triangle that walks it in the line's direction
+(children keep their parent's orientation), else to the one triangle that has
+it as an edge.
+
+Point data indicators with a cell data counterpart are not interpolated: they
+are dropped on reading and recomputed on writing from the refined boundary
+facets (their vertices) or subdomain cells (their vertices), as scikit-fem's
+``_encode_point_data`` computes them. Indicators without a counterpart are
+ordinary point data, with a warning.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .mesh import TriMesh
+
+BOUNDARY = "skfem:b:"
+SUBDOMAIN = "skfem:s:"
+#: line data marking the lines :func:`decode` made from facet masks (removed on writing)
+FACET = "tripart:skfem-facet"
+#: field data naming the point data indicators to recompute on writing
+POINT_DATA = "tripart:skfem-point-data"
+#: scikit-fem's reference triangle facets, as positions in the sorted vertex ids
+_FACETS = np.array([[0, 1], [1, 2], [0, 2]])
+
+
+def _fill(like: np.ndarray, n: int) -> np.ndarray:
+    value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
+    return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
+
+
+def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
+    """The ``skfem:b:`` cell data that are valid facet masks, as ``(m, 3)`` booleans."""
+    out = {}
+    for key, val in mesh.cell_data.items():
+        if not key.startswith(BOUNDARY):
+            continue
+        v = np.asarray(val)
+        ok = v.ndim == 1 and np.all(np.isfinite(v)) and np.array_equal(v, np.round(v))
+        ok = ok and bool(np.all((v >= 0) & (v < 8)))
+        if not ok:
+            warnings.warn(
+                f"cell data {key!r} looks like a scikit-fem facet mask but is not one "
+                "(an integer 0..7 per triangle); it is carried as per-cell data",
+                stacklevel=4,
+            )
+            continue
+        bits = v.astype(np.int64)[:, None] >> np.arange(3)
+        out[key] = (bits & 1).astype(bool)
+    return out
+
+
+def decode(mesh: TriMesh) -> TriMesh:
+    """Facet masks as tagged line cells; point indicators with a counterpart dropped."""
+    masks = _masks(mesh)
+    subdomains = {k for k in mesh.cell_data if k.startswith(SUBDOMAIN)}
+    recompute = [
+        k for k in mesh.point_data
+        if (k.startswith(BOUNDARY) and k in masks) or (k.startswith(SUBDOMAIN) and k in subdomains)
+    ]  # fmt: skip
+    for key in mesh.point_data:
+        if key.startswith((BOUNDARY, SUBDOMAIN)) and key not in recompute:
+            warnings.warn(
+                f"point data {key!r} is a scikit-fem indicator without its cell data; "
+                "it is interpolated like other point data",
+                stacklevel=4,
+            )
+    if not masks and not recompute:
+        return mesh
+    t = mesh.triangles
+    any_bit = np.zeros((len(t), 3), dtype=bool)
+    for m in masks.values():
+        any_bit |= m
+    cell, j = np.nonzero(any_bit)  # one line per flagged (triangle, local facet)
+    s = np.sort(t, axis=1)
+    lo, hi = s[cell, _FACETS[j, 0]], s[cell, _FACETS[j, 1]]
+    pos_lo = np.argmax(t[cell] == lo[:, None], axis=1)
+    pos_hi = np.argmax(t[cell] == hi[:, None], axis=1)
+    forward = (pos_hi - pos_lo) % 3 == 1  # the triangle walks lo -> hi
+    new = np.where(forward[:, None], np.c_[lo, hi], np.c_[hi, lo])
+    k_old, k_new = len(mesh.lines), len(new)
+    line_data = {
+        key: np.concatenate([val, _fill(val, k_new)]) for key, val in mesh.line_data.items()
+    }
+    line_data[FACET] = np.r_[np.zeros(k_old, np.int8), np.ones(k_new, np.int8)]
+    for key, m in masks.items():
+        line_data[key] = np.r_[np.zeros(k_old, np.int8), m[cell, j].astype(np.int8)]
+    field_data = dict(mesh.field_data)
+    if recompute:
+        field_data[POINT_DATA] = np.array(recompute)
+    return TriMesh(
+        mesh.points, t,
+        {k: v for k, v in mesh.point_data.items() if k not in recompute},
+        {k: v for k, v in mesh.cell_data.items() if k not in masks},
+        np.concatenate([mesh.lines, new]), line_data, field_data, validate=False,
+    )  # fmt: skip
+
+
+def _owners(triangles: np.ndarray, n: int, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each directed line, a triangle and local edge (``i`` to ``i + 1``) walking it,
+    else one having it in the other direction; ``-1`` where no triangle has it."""
+    nxt = np.roll(triangles, -1, axis=1)
+    key = (triangles * np.int64(n) + nxt).ravel()
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    found = np.full(len(lines), -1, dtype=np.int64)
+    for a, b in ((0, 1), (1, 0)):  # walked the line's way first, then the other way
+        want = np.flatnonzero(found < 0)
+        q = lines[want, a] * np.int64(n) + lines[want, b]
+        at = np.searchsorted(skey, q).clip(max=max(len(skey) - 1, 0))
+        hit = skey[at] == q if len(skey) else np.zeros(len(q), bool)
+        found[want[hit]] = order[at[hit]]
+    return found // 3, found % 3
+
+
+def encode(mesh: TriMesh) -> TriMesh:
+    """The lines :func:`decode` made, back into facet masks on the (refined) triangles,
+    and the point indicators recomputed; a mesh without them is returned as it is."""
+    if FACET not in mesh.line_data and POINT_DATA not in mesh.field_data:
+        return mesh
+    t, n = mesh.triangles, mesh.n_points
+    synthetic = np.asarray(mesh.line_data.get(FACET, np.zeros(len(mesh.lines)))) == 1
+    keys = [k for k in mesh.line_data if k.startswith(BOUNDARY)]
+    lines = mesh.lines[synthetic]
+    cell, local = _owners(t, n, lines)
+    if np.any(cell < 0):
+        warnings.warn(
+            f"{int(np.sum(cell < 0))} scikit-fem boundary facets are not edges of the "
+            "triangles; they are left out of the boundary masks",
+            stacklevel=4,
+        )
+    ok = cell >= 0
+    s = np.sort(t, axis=1)
+    cell_data = dict(mesh.cell_data)
+    facet_vertices = {}
+    for key in keys:
+        on = ok & (np.asarray(mesh.line_data[key])[synthetic] != 0)
+        c, i = cell[on], local[on]
+        u, v = t[c, i], t[c, (i + 1) % 3]
+        lo, hi = np.minimum(u, v), np.maximum(u, v)
+        r_lo = np.argmax(s[c] == lo[:, None], axis=1)
+        r_hi = np.argmax(s[c] == hi[:, None], axis=1)
+        j = np.where(r_lo + r_hi == 1, 0, np.where(r_lo + r_hi == 3, 1, 2))  # _FACETS order
+        mask = np.zeros((len(t), 3), dtype=bool)
+        mask[c, j] = True
+        cell_data[key] = mask.astype(np.int64) @ (1 << np.arange(3))
+        facet_vertices[key] = np.r_[lo, hi]
+    point_data = dict(mesh.point_data)
+    for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
+        ind = np.zeros(n)
+        if key.startswith(BOUNDARY):
+            ind[facet_vertices.get(key, [])] = 1
+        elif key in cell_data:
+            ind[t[np.asarray(cell_data[key]) != 0].ravel()] = 1
+        point_data[key] = ind
+    drop = {FACET, *keys}
+    line_data = {k: v[~synthetic] for k, v in mesh.line_data.items() if k not in drop}
+    field_data = {k: v for k, v in mesh.field_data.items() if k != POINT_DATA}
+    return TriMesh(
+        mesh.points, t, point_data, cell_data, mesh.lines[~synthetic], line_data, field_data,
+        validate=False,
+    )  # fmt: skip
+
+
+def n_file_lines(mesh: TriMesh) -> int:
+    """How many line cells writing ``mesh`` puts in a file: the lines :func:`decode` made
+    from facet masks go back into the masks."""
+    mark = mesh.line_data.get(FACET)
+    return len(mesh.lines) if mark is None else int(np.count_nonzero(np.asarray(mark) != 1))
