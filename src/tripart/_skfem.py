@@ -7,18 +7,18 @@ an oriented boundary). Subdomains are cell data ``skfem:s:NAME`` (1 in the
 subdomain), and with ``encode_point_data=True`` it also writes 0/1 point data
 under the same names. Copied to the children, a facet mask would flag facets
 that are not on the boundary, so :func:`decode` turns every flagged facet into
-a line cell (the two vertices in the direction the flagged triangle walks
-them, line data ``skfem:b:NAME`` = 1, marked by line data :data:`FACET`),
-which refinement splits like any boundary line, keeping its direction; and
-:func:`encode` turns the lines back into masks on the refined triangles.
+a line cell (line data ``skfem:b:NAME`` = 1, marked by line data
+:data:`FACET`), directed so that the flagged triangle lies on its left (in
+3-D: in the direction that triangle walks it), which refinement splits like
+any boundary line, keeping its direction; and :func:`encode` turns the lines
+back into masks on the refined triangles, each child facet flagged on the
+child on the same side.
 
 **scikit-fem's local facet order.** ``MeshTri`` sorts the vertex ids of each
 triangle (``sort_t=True``) and numbers facets by its reference triangle,
 ``[[0, 1], [1, 2], [0, 2]]``: with sorted vertices ``a < b < c``, facet 0 is
 ``ab``, facet 1 is ``bc`` and facet 2 is ``ac``, whatever order the file
-stores. A line is given to the triangle that walks it in the line's direction
-(children keep their parent's orientation), else to the one triangle that has
-it as an edge.
+stores.
 
 Point data indicators with a cell data counterpart are not interpolated: they
 are dropped on reading and recomputed on writing from the refined boundary
@@ -94,11 +94,7 @@ def decode(mesh: TriMesh) -> TriMesh:
         any_bit |= m
     cell, j = np.nonzero(any_bit)  # one line per flagged (triangle, local facet)
     s = np.sort(t, axis=1)
-    lo, hi = s[cell, _FACETS[j, 0]], s[cell, _FACETS[j, 1]]
-    pos_lo = np.argmax(t[cell] == lo[:, None], axis=1)
-    pos_hi = np.argmax(t[cell] == hi[:, None], axis=1)
-    forward = (pos_hi - pos_lo) % 3 == 1  # the triangle walks lo -> hi
-    new = np.where(forward[:, None], np.c_[lo, hi], np.c_[hi, lo])
+    new = _directions(mesh, cell, s[cell, _FACETS[j, 0]], s[cell, _FACETS[j, 1]])
     k_old, k_new = len(mesh.lines), len(new)
     line_data = {
         key: np.concatenate([val, _fill(val, k_new)]) for key, val in mesh.line_data.items()
@@ -117,21 +113,59 @@ def decode(mesh: TriMesh) -> TriMesh:
     )  # fmt: skip
 
 
-def _owners(triangles: np.ndarray, n: int, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each directed line, a triangle and local edge (``i`` to ``i + 1``) walking it,
-    else one having it in the other direction; ``-1`` where no triangle has it."""
-    nxt = np.roll(triangles, -1, axis=1)
-    key = (triangles * np.int64(n) + nxt).ravel()
+def _on_left(points: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Does ``w`` lie left of the directed segment ``u -> v``? (2-D; for 3-D points the
+    side has no sign and this is all False)"""
+    if points.shape[1] != 2:
+        return np.zeros(len(u), dtype=bool)
+    a, b = points[v] - points[u], points[w] - points[u]
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] > 0
+
+
+def _directions(mesh: TriMesh, cell: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Facets ``lo``-``hi`` of ``cell`` as directed lines that say which side ``cell`` is on:
+    in 2-D with ``cell`` on the left, in 3-D the way ``cell`` walks the edge."""
+    t = mesh.triangles[cell]
+    w = t.sum(axis=1) - lo - hi
+    if mesh.dim == 2:
+        keep = _on_left(mesh.points, lo, hi, w)
+    else:
+        pos_lo = np.argmax(t == lo[:, None], axis=1)
+        pos_hi = np.argmax(t == hi[:, None], axis=1)
+        keep = (pos_hi - pos_lo) % 3 == 1
+    return np.where(keep[:, None], np.c_[lo, hi], np.c_[hi, lo])
+
+
+def _owners(mesh: TriMesh, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each directed line, the triangle on the side the line names (see
+    :func:`_directions`; the only one when one triangle has the edge) and its local edge
+    (``i`` to ``i + 1``); ``-1`` where no triangle has the edge."""
+    t, n = mesh.triangles, np.int64(max(mesh.n_points, 1))
+    nxt = np.roll(t, -1, axis=1)
+    key = (np.minimum(t, nxt) * n + np.maximum(t, nxt)).ravel()
     order = np.argsort(key, kind="stable")
     skey = key[order]
+    u, v = lines[:, 0], lines[:, 1]
+    q = np.minimum(u, v) * n + np.maximum(u, v)
+    first = np.searchsorted(skey, q, side="left")
+    count = np.searchsorted(skey, q, side="right") - first
     found = np.full(len(lines), -1, dtype=np.int64)
-    for a, b in ((0, 1), (1, 0)):  # walked the line's way first, then the other way
-        want = np.flatnonzero(found < 0)
-        q = lines[want, a] * np.int64(n) + lines[want, b]
-        at = np.searchsorted(skey, q).clip(max=max(len(skey) - 1, 0))
-        hit = skey[at] == q if len(skey) else np.zeros(len(q), bool)
-        found[want[hit]] = order[at[hit]]
+    has = count > 0
+    found[has] = order[first[has]]
+    two = np.flatnonzero(count > 1)  # an edge of two triangles: pick by side
+    if len(two):
+        a, b = order[first[two]], order[first[two] + 1]
+        found[two] = np.where(_named_side(mesh, a, u[two], v[two]), a, b)
     return found // 3, found % 3
+
+
+def _named_side(mesh: TriMesh, half: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Is the triangle of half-edge ``half`` (``3 * cell + local``) on the side that the
+    directed line ``u -> v`` names?"""
+    t = mesh.triangles[half // 3]
+    if mesh.dim == 2:
+        return _on_left(mesh.points, u, v, t.sum(axis=1) - u - v)
+    return t[np.arange(len(half)), half % 3] == u
 
 
 def encode(mesh: TriMesh) -> TriMesh:
@@ -143,7 +177,7 @@ def encode(mesh: TriMesh) -> TriMesh:
     synthetic = np.asarray(mesh.line_data.get(FACET, np.zeros(len(mesh.lines)))) == 1
     keys = [k for k in mesh.line_data if k.startswith(BOUNDARY)]
     lines = mesh.lines[synthetic]
-    cell, local = _owners(t, n, lines)
+    cell, local = _owners(mesh, lines)
     if np.any(cell < 0):
         warnings.warn(
             f"{int(np.sum(cell < 0))} scikit-fem boundary facets are not edges of the "
