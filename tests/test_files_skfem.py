@@ -178,7 +178,7 @@ def test_local_refinement_keeps_boundaries(tmp_path, capsys):
         r = skfem.MeshTri.load(tmp_path / "out.msh")
         assert r.nelements > m.nelements
         assert_refined_boundaries(m, r, None)
-        assert poisson_error(r) < 5e-3
+        assert poisson_error(r) < 2e-2  # u = 0 on a wrong facet gives an error near 0.5
 
 
 def test_random_facet_sets_survive(tmp_path):

@@ -146,7 +146,7 @@ def test_gmsh_defaults_tags_for_untagged_meshes(tmp_path):
     r = write_read(tmp_path, m, "out.msh")
     np.testing.assert_array_equal(canonical(r), canonical(m))
     assert len(r.lines) == len(m.lines)
-    assert (r.cell_data["gmsh:physical"] == 0).all()
+    assert "gmsh:physical" not in r.cell_data  # no physical group is invented
 
 
 def test_gmsh41_falls_back_to_22_when_entities_lack_nodes(tmp_path):

@@ -45,7 +45,7 @@ from typing import Any
 import meshio
 import numpy as np
 
-from . import _skfem
+from . import _gmsh, _skfem
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -137,8 +137,9 @@ def read(
             errors.append(f"as {fmt}: {why} ({type(exc).__name__})")
     else:
         raise ValueError(f"cannot read {str(path)!r} " + "; ".join(errors))
+    entities = _gmsh.read_entities(path) if fmt == "gmsh" else None
     try:
-        return from_meshio(m, dim=dim)
+        return _from_meshio(m, dim, entities)
     except ValueError as exc:
         raise ValueError(f"{str(path)!r}: {exc}") from None
 
@@ -163,6 +164,17 @@ def _concat(blocks: list[int], data: Mapping[str, list], n: int, what: str) -> d
 
 def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
     """A :class:`~tripart.TriMesh` from a ``meshio.Mesh`` (see :func:`read`)."""
+    return _from_meshio(m, dim, None)
+
+
+def _tagged(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
+    """Cells given once per physical group merged; further-group keys a kind lacks dropped."""
+    conn, data = _gmsh.merge_duplicates(conn, data)
+    extra = _gmsh.extra_tags(data).values()
+    return conn, {k: v for k, v in data.items() if k not in extra or np.any(v)}
+
+
+def _from_meshio(m: meshio.Mesh, dim: int | None, entities: dict | None) -> TriMesh:
     types = [c.type for c in m.cells]
     tri_blocks = [i for i, t in enumerate(types) if t == "triangle"]
     line_blocks = [i for i, t in enumerate(types) if t == "line"]
@@ -179,16 +191,22 @@ def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
             points = points[:, :2]
         elif dim == 2:
             raise ValueError("dim=2 asked for, but the points have non-zero z coordinates")
-    empty = np.empty((0, 2), dtype=np.int64)
-    mesh = TriMesh(
-        points,
+    tags = _gmsh.aligned_tags(m, entities)
+    triangles, cell_data = _tagged(
         np.concatenate([m.cells[i].data for i in tri_blocks]),
-        point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
-        cell_data=_concat(tri_blocks, m.cell_data, len(types), "cell data"),
-        lines=np.concatenate([m.cells[i].data for i in line_blocks]) if line_blocks else empty,
-        line_data=_concat(line_blocks, m.cell_data, len(types), "line data") if line_blocks else {},
-        field_data=dict(m.field_data),
+        _concat(tri_blocks, tags, len(types), "cell data"),
     )
+    lines, line_data = np.empty((0, 2), dtype=np.int64), {}
+    if line_blocks:
+        lines, line_data = _tagged(
+            np.concatenate([m.cells[i].data for i in line_blocks]),
+            _concat(line_blocks, tags, len(types), "line data"),
+        )
+    mesh = TriMesh(
+        points, triangles,
+        point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
+        cell_data=cell_data, lines=lines, line_data=line_data, field_data=dict(m.field_data),
+    )  # fmt: skip
     return _skfem.decode(mesh)
 
 
@@ -229,7 +247,7 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
         )
         lines = lines[:0]
     if file_format in ("gmsh", "gmsh22"):
-        return _gmsh_mesh(mesh, points, lines)
+        return _gmsh_mesh(mesh, points, lines, file_format)
     cells = [("triangle", mesh.triangles)] + ([("line", lines)] if len(lines) else [])
     cell_data = {}
     for key in dict.fromkeys([*mesh.cell_data, *(mesh.line_data if len(lines) else {})]):
@@ -247,59 +265,82 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
 
 
 def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
-    """Cells grouped by (physical, geometrical) tag, in order of first appearance.
+    """Cells grouped by entity and physical groups, in order of first appearance.
 
-    Returns ``(rows, physical, geometrical)`` per group; a geometrical tag used
-    with two physical tags gets a fresh number for the second (Gmsh 4.1 gives
-    each entity one physical tag). Missing tags default to physical 0 and one
-    new geometrical tag.
+    Returns ``(rows, physical tags, geometrical)`` per group: the tags are
+    ``gmsh:physical`` (0 or missing: none) and every ``gmsh:physical:TAG`` the
+    cells have. A geometrical tag used with two tag lists gets a fresh number
+    for the second (in Gmsh an entity's elements are all in the same groups).
+    Missing geometrical tags default to one new tag.
     """
     phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
     geom = data.get("gmsh:geometrical")
     geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
-    pairs, first, inv = np.unique(np.c_[phys, geom], axis=0, return_index=True, return_inverse=True)
+    extra = _gmsh.extra_tags(data)
+    bits = [np.asarray(data[k]).reshape(n, -1)[:, 0] != 0 for k in extra.values()]
+    rows = np.column_stack([phys, geom, *bits]).astype(np.int64)
+    keys, first, inv = np.unique(rows, axis=0, return_index=True, return_inverse=True)
     members = np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
     groups, used, taken = [], set(), set(geom.tolist()) | {next_tag}
     for g in np.argsort(first):  # loop over tag groups, not cells
-        p, t = (int(x) for x in pairs[g])
+        p, t = (int(x) for x in keys[g][:2])
+        tags = ([p] if p else []) + [tag for tag, b in zip(extra, keys[g][2:]) if b and tag != p]
         if t in used:
             t = max(used | taken) + 1
         used.add(t)
-        groups.append((members[g], p, t))
+        groups.append((members[g], tags, t))
     return groups
 
 
-def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray) -> meshio.Mesh:
-    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block."""
+def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) -> meshio.Mesh:
+    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block.
+
+    An entity in several physical groups is one block in Gmsh 4.1 (the groups
+    go into ``$Entities`` after writing, from the mesh's ``physicals``
+    attribute) and one block per group in Gmsh 2.2, as Gmsh writes it."""
     kinds = [("triangle", mesh.triangles, mesh.cell_data, 2)]
     if len(lines):
         kinds.append(("line", lines, mesh.line_data, 1))
     cells, tags, data = [], {k: [] for k in _GMSH_TAGS}, {}
-    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data]) if k not in _GMSH_TAGS]
+    extra = {*_gmsh.extra_tags(mesh.cell_data).values(), *_gmsh.extra_tags(mesh.line_data).values()}
+    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data])
+            if k not in _GMSH_TAGS and k not in extra]  # fmt: skip
     dim_tags = np.zeros((len(points), 2), dtype=np.int64)
     dim_tags[:, 0] = 2
-    for ctype, conn, cdata, dim in kinds:
-        for rows, p, t in _gmsh_groups(len(conn), cdata, next_tag=1):
-            cells.append((ctype, conn[rows]))
-            tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
-            tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
+    physicals = {}
+    groups = [(k, _gmsh_groups(len(k[1]), k[2], next_tag=1)) for k in kinds]
+    grouped = any(plist for _, gs in groups for _, plist, _ in gs)
+    for (ctype, conn, cdata, dim), gs in groups:
+        for rows, plist, t in gs:
+            # meshio cannot read a Gmsh 4.1 file where only some entities have a group
+            physicals[(dim, t)] = plist or ([0] if grouped and fmt == "gmsh" else [])
+            copies = plist[:1] or [0]
+            if fmt == "gmsh22":
+                copies = plist or [0]
+            for p in copies:
+                cells.append((ctype, conn[rows]))
+                tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
+                tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
+                for key in keys:
+                    src = cdata.get(key)
+                    other = mesh.cell_data.get(key, mesh.line_data.get(key))
+                    data.setdefault(key, []).append(
+                        src[rows] if src is not None else _fill(other, len(rows))
+                    )
             dim_tags[conn[rows].ravel()] = (dim, t)
-            for key in keys:
-                src = cdata.get(key)
-                other = mesh.cell_data.get(key, mesh.line_data.get(key))
-                data.setdefault(key, []).append(
-                    src[rows] if src is not None else _fill(other, len(rows))
-                )
     used = np.zeros(len(points), bool)
     for _, conn in cells:
         used[conn.ravel()] = True
     dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
     _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
     field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
-    return meshio.Mesh(
+    out = meshio.Mesh(
         points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
         cell_data={**tags, **data}, field_data=field,
     )  # fmt: skip
+    simple = all(len(p) == 1 for p in physicals.values())
+    out.physicals = None if simple else physicals  # for _gmsh.rewrite_entities
+    return out
 
 
 def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
@@ -380,6 +421,7 @@ def write(
             stacklevel=2,
         )
         fmt, writer = "gmsh22", _maps()[1]["gmsh22"]
+        m = to_meshio(mesh, fmt)
     if fmt == "gmsh22":
         _drop_element_data(m)
     if fmt in ("gmsh", "gmsh22"):
@@ -395,6 +437,8 @@ def write(
         try:
             with _meshio_messages():
                 writer(str(target), m, **kwargs)
+            if fmt == "gmsh" and getattr(m, "physicals", None) is not None:
+                _gmsh.rewrite_entities(target, m.physicals)
         except Exception as exc:  # meshio raises many types when it cannot write
             raise ValueError(
                 f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"

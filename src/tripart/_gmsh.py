@@ -1,0 +1,241 @@
+"""Gmsh physical groups: every group of every entity, and none that the input lacked.
+
+Gmsh puts an entity (a curve, a surface) in any number of physical groups.
+meshio keeps only the first as cell data ``gmsh:physical`` (the others only
+as ``cell_sets`` when the group has a name), skips the tag of blocks that have
+none, and writes exactly one physical tag per entity. So tripart reads the
+physical tags of each entity from the file's ``$Entities`` section itself
+(:func:`read_entities`), and after meshio has written a Gmsh 4.1 file,
+rewrites that section with the right lists (:func:`rewrite_entities`).
+
+In a :class:`~tripart.TriMesh`, ``gmsh:physical`` is the entity's first
+physical tag, 0 when it has none (Gmsh 2.2's own convention: 0 is no group),
+and each further group ``TAG`` is 0/1 data ``gmsh:physical:TAG`` on the cells
+it holds (cell data for triangles, line data for lines), inherited by the
+children like other data.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import struct
+from pathlib import Path
+
+import numpy as np
+
+#: data keys for the groups of a cell beyond its first: ``gmsh:physical:TAG``
+EXTRA = "gmsh:physical:"
+
+
+def extra_tags(data) -> dict[int, str]:
+    """``{tag: key}`` of the ``gmsh:physical:TAG`` keys in ``data``."""
+    out = {}
+    for key in data:
+        if key.startswith(EXTRA) and key[len(EXTRA) :].lstrip("-").isdigit():
+            out[int(key[len(EXTRA) :])] = key
+    return out
+
+
+# -- the $Entities section of a Gmsh 4.1 file -------------------------------------------
+class _Reader:
+    """Sequential values from the section's text (ASCII) or bytes (binary)."""
+
+    def __init__(self, buf: bytes, start: int, binary: bool, size_t: int):
+        self.buf, self.at, self.binary = buf, start, binary
+        self.size = {"size_t": size_t, "int": 4, "double": 8}
+        self.code = {"size_t": "q" if size_t == 8 else "i", "int": "i", "double": "d"}
+        if not binary:
+            self.words = buf[start:].split()
+            self.at = 0
+
+    def take(self, kind: str, n: int = 1) -> list:
+        if self.binary:
+            width = self.size[kind] * n
+            if self.at + width > len(self.buf):
+                raise EOFError
+            out = struct.unpack_from(f"<{n}{self.code[kind]}", self.buf, self.at)
+            self.at += width
+            return list(out)
+        words = self.words[self.at : self.at + n]
+        if len(words) < n:
+            raise EOFError
+        self.at += n
+        return [float(w) if kind == "double" else int(w) for w in words]
+
+
+def _head(path: Path, chunk: int = 1 << 16) -> tuple[bytes, int, int, bool, int] | None:
+    """The file's start up to ``$EndEntities``, the offsets of the section's data and of
+    ``$EndEntities``, binary or not, and the size_t width; None for a file that is not
+    Gmsh 4.1 or has no ``$Entities``."""
+    buf = b""
+    with open(path, "rb") as f:
+        while True:
+            more = f.read(chunk)
+            buf += more
+            end = buf.find(b"$EndEntities")
+            if end >= 0 or not more or b"$Nodes" in buf:
+                break
+            chunk *= 2
+    fmt = buf.find(b"$MeshFormat")
+    begin = buf.find(b"$Entities\n")
+    if fmt < 0 or begin < 0 or end < 0:
+        return None
+    words = buf[fmt:].split(b"\n", 2)[1].split()
+    if len(words) < 3 or not words[0].startswith(b"4.1"):
+        return None
+    return buf, begin + len(b"$Entities\n"), end, words[1] == b"1", int(words[2])
+
+
+def _parse(buf: bytes, start: int, binary: bool, size_t: int) -> list[list]:
+    """Entities as ``[dim, tag, box, physicals, bounding]``."""
+    r = _Reader(buf, start, binary, size_t)
+    counts = r.take("size_t", 4)
+    out = []
+    for dim, count in enumerate(counts):
+        for _ in range(count):
+            tag = r.take("int")[0]
+            box = r.take("double", 3 if dim == 0 else 6)
+            phys = r.take("int", r.take("size_t")[0])
+            bounds = r.take("int", r.take("size_t")[0]) if dim > 0 else []
+            out.append([dim, tag, box, phys, bounds])
+    return out
+
+
+def read_entities(path: str | os.PathLike) -> dict[tuple[int, int], list[int]] | None:
+    """``{(dim, entity tag): physical tags}`` from a Gmsh 4.1 file (ASCII or binary),
+    or None when the file has no such section (or it cannot be parsed)."""
+    head = _head(Path(path))
+    if head is None:
+        return None
+    buf, start, _, binary, size_t = head
+    try:
+        return {(e[0], e[1]): e[3] for e in _parse(buf, start, binary, size_t)}
+    except (EOFError, ValueError, struct.error):
+        return None
+
+
+def _serialize(entities: list[list], binary: bool, size_t: int) -> bytes:
+    counts = np.bincount([e[0] for e in entities], minlength=4)[:4]
+    if binary:
+        st = "q" if size_t == 8 else "i"
+        out = [struct.pack(f"<4{st}", *counts.tolist())]
+        for dim, tag, box, phys, bounds in entities:
+            out.append(struct.pack(f"<i{len(box)}d{st}", tag, *box, len(phys)))
+            out.append(struct.pack(f"<{len(phys)}i", *phys))
+            if dim > 0:
+                out.append(struct.pack(f"<{st}{len(bounds)}i", len(bounds), *bounds))
+        return b"".join(out) + b"\n"
+    lines = [" ".join(map(str, counts.tolist()))]
+    for dim, tag, box, phys, bounds in entities:
+        words = [tag, *box, len(phys), *phys] + ([len(bounds), *bounds] if dim > 0 else [])
+        lines.append(" ".join(repr(w) if isinstance(w, float) else str(w) for w in words))
+    return ("\n".join(lines) + "\n").encode()
+
+
+def rewrite_entities(path: str | os.PathLike, physicals: dict[tuple[int, int], list[int]]) -> None:
+    """Give each entity ``(dim, tag)`` in ``physicals`` exactly those physical tags, in the
+    ``$Entities`` section of the Gmsh 4.1 file at ``path`` (rewritten beside it, then
+    renamed over it; the rest of the file is copied as it is)."""
+    path = Path(path)
+    head = _head(path)
+    if head is None:
+        raise ValueError(f"{str(path)!r} has no Gmsh 4.1 $Entities section")
+    buf, start, end, binary, size_t = head
+    entities = _parse(buf, start, binary, size_t)
+    for e in entities:
+        e[3] = list(physicals.get((e[0], e[1]), e[3]))
+    tmp = path.with_name(path.name + ".entities")
+    try:
+        with open(path, "rb") as src, open(tmp, "wb") as dst:
+            dst.write(buf[:start])
+            dst.write(_serialize(entities, binary, size_t))
+            src.seek(end)
+            shutil.copyfileobj(src, dst, 1 << 22)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+# -- reading: one tag list per cell -----------------------------------------------------
+_DIMS = {"vertex": 0, "line": 1, "triangle": 2}
+
+
+def aligned_tags(m, entities: dict | None) -> dict[str, list]:
+    """``m.cell_data`` with ``gmsh:physical`` given for every block (0 where a block has
+    no group) and ``gmsh:physical:TAG`` for the further groups; as it is when the file
+    has no physical groups or the blocks cannot be matched to their tags."""
+    data = dict(m.cell_data)
+    geom = data.get("gmsh:geometrical")
+    n = len(m.cells)
+    if geom is None or len(geom) != n:
+        return data
+    dims = [_DIMS.get(c.type, c.dim) for c in m.cells]
+    sizes = [len(c.data) for c in m.cells]
+    phys = data.get("gmsh:physical")
+    if entities is not None:  # Gmsh 4.1: every tag of every entity, from the file itself
+        lists = [entities.get((d, int(np.asarray(g).ravel()[0])), []) if len(g) else []
+                 for d, g in zip(dims, geom)]  # fmt: skip
+        first = [np.full(k, tags[0] if tags else 0, dtype=np.int64) for k, tags in zip(sizes, lists)]
+        more = [[(t, np.ones(k, bool)) for t in tags[1:]] for k, tags in zip(sizes, lists)]
+    elif phys is not None and len(phys) == n:  # meshio's tags, and named groups as sets
+        first = [np.asarray(p, dtype=np.int64).reshape(-1) for p in phys]
+        more = [[] for _ in range(n)]
+        for name, blocks in m.cell_sets.items():
+            if name not in m.field_data or len(blocks) != n:
+                continue
+            tag, dim = (int(x) for x in np.asarray(m.field_data[name]).ravel()[:2])
+            for i, rows in enumerate(blocks):
+                if rows is None or dims[i] != dim or not len(rows):
+                    continue
+                member = np.zeros(sizes[i], bool)
+                member[np.asarray(rows, dtype=np.int64)] = True
+                member &= first[i] != tag
+                if member.any():
+                    more[i].append((tag, member))
+    else:
+        return data
+    if not any(np.any(f) for f in first):
+        data.pop("gmsh:physical", None)
+        return data
+    data["gmsh:physical"] = first
+    for tag in sorted({t for block in more for t, _ in block}):
+        cols = []
+        for i in range(n):
+            col = np.zeros(sizes[i], np.int8)
+            for t, member in more[i]:
+                col[member & (t == tag)] = 1
+            cols.append(col)
+        data[f"{EXTRA}{tag}"] = cols
+    return data
+
+
+def merge_duplicates(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
+    """Cells given twice with the same vertices and entity (Gmsh 2.2 writes a cell once per
+    physical group) as one cell, its further groups as ``gmsh:physical:TAG``."""
+    phys, geom = data.get("gmsh:physical"), data.get("gmsh:geometrical")
+    if phys is None or len(conn) < 2:
+        return conn, data
+    g = np.zeros(len(conn), np.int64) if geom is None else np.asarray(geom).reshape(len(conn), -1)[:, 0]
+    rows = np.c_[np.sort(conn, axis=1), g.astype(np.int64)]
+    _, first, inv = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    inv = inv.ravel()
+    if len(first) == len(conn):
+        return conn, data
+    keep = np.sort(first)
+    to_kept = np.empty(len(conn), np.int64)
+    to_kept[keep] = np.arange(len(keep))
+    target = to_kept[first[inv]]  # each cell's row in the result
+    p = np.asarray(phys).reshape(len(conn), -1)[:, 0].astype(np.int64)
+    out = {k: np.asarray(v)[keep] for k, v in data.items()}
+    dup = np.flatnonzero(~np.isin(np.arange(len(conn)), keep))
+    for tag in np.unique(p[dup]).tolist():
+        key = f"{EXTRA}{tag}"
+        col = np.zeros(len(keep), np.int8) if key not in out else out[key].astype(np.int8)
+        rows_with = dup[p[dup] == tag]
+        col[target[rows_with]] = 1
+        col[out["gmsh:physical"].reshape(len(keep), -1)[:, 0] == tag] = 0
+        out[key] = col
+    return conn[keep], out
