@@ -17,9 +17,10 @@ from tripart.cli import main
 gmsh = pytest.importorskip("gmsh")
 
 
-def make(path, version: str, groups: bool = True, save_all: bool = False, binary=False):
+def make(path, version: str, groups=True, save_all=False, binary=False, surface2=False):
     """A unit square; curve 1 in groups ``wall`` and ``inlet``, curve 2 in ``inlet``,
-    curve 3 in an unnamed group, the surface in ``dom`` (or no groups at all)."""
+    curve 3 in an unnamed group, the surface in ``dom`` and, with ``surface2``, also in
+    ``solid`` (or no groups at all)."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
@@ -32,6 +33,8 @@ def make(path, version: str, groups: bool = True, save_all: bool = False, binary
             gmsh.model.addPhysicalGroup(1, [curves[0], curves[1]], name="inlet")
             gmsh.model.addPhysicalGroup(1, [curves[2]])
             gmsh.model.addPhysicalGroup(2, [surface], name="dom")
+            if surface2:
+                gmsh.model.addPhysicalGroup(2, [surface], name="solid")
         gmsh.option.setNumber("Mesh.MeshSizeMax", 0.4)
         gmsh.option.setNumber("Mesh.MshFileVersion", float(version))
         gmsh.option.setNumber("Mesh.SaveAll", int(save_all))
@@ -174,3 +177,23 @@ def test_entities_section_round_trip_ascii_and_binary(tmp_path):
         assert ent2 == {**ent, (1, 4): [7, 8], (1, 1): [2]}
         assert meshio.read(src).points.shape[0] > 0
         assert (1, 7) in {(d, p) for d, p, _ in gmsh_groups(src)}
+
+
+@pytest.mark.parametrize("version", ["4.1", "2.2"])
+def test_a_surface_in_two_groups_is_refined_once(tmp_path, capsys, version):
+    """Gmsh 2.2 writes every triangle of a surface in two groups twice: tripart reads it
+    as one triangle in both groups, so the mesh stays conforming and both groups keep
+    all the children."""
+    src, ref = tmp_path / "in.msh", tmp_path / "ref.msh"
+    make(src, version, surface2=True)
+    make(ref, version, surface2=True)
+    mesh = io.read(src)
+    rows = np.sort(mesh.triangles, axis=1)
+    assert len(np.unique(rows, axis=0)) == len(rows)  # no triangle twice
+    assert set(mesh.cell_data) == {"gmsh:physical", "gmsh:geometrical", "gmsh:physical:5"}
+    out = refine(tmp_path, src, "-s", "7t-le", "-f", "gmsh" if version == "4.1" else "gmsh22")
+    capsys.readouterr()
+    expected = {g: n * (3 if g[0] == 1 else 7) for g, n in gmsh_groups(ref).items()}
+    assert gmsh_groups(out) == expected
+    twice = 2 if version == "2.2" else 1  # Gmsh counts a 2.2 element of two groups twice
+    assert expected[(2, 5, "solid")] == expected[(2, 4, "dom")] == 7 * mesh.n_triangles * twice

@@ -212,14 +212,32 @@ def aligned_tags(m, entities: dict | None) -> dict[str, list]:
     return data
 
 
+def _has_repeats(rows: np.ndarray) -> bool:
+    """Does a row of non-negative integers occur twice?"""
+    n = int(rows.max()) + 1
+    if n ** rows.shape[1] < 2**63:
+        key = rows[:, 0].copy()
+        for c in range(1, rows.shape[1]):
+            key *= n
+            key += rows[:, c]
+        key.sort()
+        return bool(np.any(key[1:] == key[:-1]))
+    order = np.lexsort(rows.T[::-1])
+    r = rows[order]
+    return bool(np.any(np.all(r[1:] == r[:-1], axis=1)))
+
+
 def merge_duplicates(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
     """Cells given twice with the same vertices and entity (Gmsh 2.2 writes a cell once per
     physical group) as one cell, its further groups as ``gmsh:physical:TAG``."""
     phys, geom = data.get("gmsh:physical"), data.get("gmsh:geometrical")
     if phys is None or len(conn) < 2:
         return conn, data
+    srt = np.sort(conn, axis=1).astype(np.int64)
+    if not _has_repeats(srt):  # the usual case, found by one sort of integer keys
+        return conn, data
     g = np.zeros(len(conn), np.int64) if geom is None else np.asarray(geom).reshape(len(conn), -1)[:, 0]
-    rows = np.c_[np.sort(conn, axis=1), g.astype(np.int64)]
+    rows = np.c_[srt, g.astype(np.int64)]
     _, first, inv = np.unique(rows, axis=0, return_index=True, return_inverse=True)
     inv = inv.ravel()
     if len(first) == len(conn):

@@ -167,9 +167,11 @@ def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
     return _from_meshio(m, dim, None)
 
 
-def _tagged(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
-    """Cells given once per physical group merged; further-group keys a kind lacks dropped."""
-    conn, data = _gmsh.merge_duplicates(conn, data)
+def _tagged(conn: np.ndarray, data: dict, merge: bool) -> tuple[np.ndarray, dict]:
+    """Cells given once per physical group merged (``merge``: not needed for Gmsh 4.1,
+    whose entities hold all their groups); further-group keys a kind lacks dropped."""
+    if merge:
+        conn, data = _gmsh.merge_duplicates(conn, data)
     extra = _gmsh.extra_tags(data).values()
     return conn, {k: v for k, v in data.items() if k not in extra or np.any(v)}
 
@@ -194,13 +196,13 @@ def _from_meshio(m: meshio.Mesh, dim: int | None, entities: dict | None) -> TriM
     tags = _gmsh.aligned_tags(m, entities)
     triangles, cell_data = _tagged(
         np.concatenate([m.cells[i].data for i in tri_blocks]),
-        _concat(tri_blocks, tags, len(types), "cell data"),
+        _concat(tri_blocks, tags, len(types), "cell data"), entities is None,
     )
     lines, line_data = np.empty((0, 2), dtype=np.int64), {}
     if line_blocks:
         lines, line_data = _tagged(
             np.concatenate([m.cells[i].data for i in line_blocks]),
-            _concat(line_blocks, tags, len(types), "line data"),
+            _concat(line_blocks, tags, len(types), "line data"), entities is None,
         )
     mesh = TriMesh(
         points, triangles,
