@@ -14,12 +14,15 @@ import pytest
 from tripart import _gmsh, io
 from tripart.cli import main
 
-gmsh = pytest.importorskip("gmsh")
+try:  # the wheel loads a shared library: a missing system library is an OSError
+    import gmsh
+except (ImportError, OSError) as exc:  # pragma: no cover
+    pytest.skip(f"gmsh is not usable: {exc}", allow_module_level=True)
 
 
 def make(path, version: str, groups=True, save_all=False, binary=False, surface2=False):
-    """A unit square; curve 1 in groups ``wall`` and ``inlet``, curve 2 in ``inlet``,
-    curve 3 in an unnamed group, the surface in ``dom`` and, with ``surface2``, also in
+    """A unit square; curve 1 in groups ``wall``, ``inlet`` and an unnamed one (3),
+    curve 2 in ``inlet``, curve 3 in group 3, the surface in ``dom`` and, with ``surface2``, also in
     ``solid`` (or no groups at all)."""
     gmsh.initialize()
     try:
@@ -31,7 +34,7 @@ def make(path, version: str, groups=True, save_all=False, binary=False, surface2
         if groups:
             gmsh.model.addPhysicalGroup(1, [curves[0]], name="wall")
             gmsh.model.addPhysicalGroup(1, [curves[0], curves[1]], name="inlet")
-            gmsh.model.addPhysicalGroup(1, [curves[2]])
+            gmsh.model.addPhysicalGroup(1, [curves[2], curves[0]])
             gmsh.model.addPhysicalGroup(2, [surface], name="dom")
             if surface2:
                 gmsh.model.addPhysicalGroup(2, [surface], name="solid")
@@ -99,7 +102,7 @@ def test_every_group_survives(tmp_path, capsys, version, binary, out_format, sch
         assert meshio_sets(out) == {"wall": expected[(1, 1, "wall")],
                                     "inlet": expected[(1, 2, "inlet")],
                                     "dom": expected[(2, 4, "dom")]}  # fmt: skip
-        assert _gmsh.read_entities(out)[(1, 1)] == [1, 2]
+        assert _gmsh.read_entities(out)[(1, 1)] == [1, 2, 3]
 
 
 def test_groups_survive_a_second_round_and_local_refinement(tmp_path, capsys):
@@ -151,7 +154,7 @@ def test_mixed_groups_keep_the_ungrouped_entities_ungrouped(tmp_path):
     make(src, "4.1")
     mesh = io.read(src)
     phys = np.array(mesh.line_data["gmsh:physical"])
-    phys[mesh.line_data["gmsh:geometrical"] == 3] = 0  # curve 3 leaves its group
+    phys[mesh.line_data["gmsh:geometrical"] == 3] = 0  # curve 3 leaves group 3
     data = {k: v for k, v in mesh.line_data.items()} | {"gmsh:physical": phys}
     mesh = type(mesh)(mesh.points, mesh.triangles, cell_data=mesh.cell_data, lines=mesh.lines,
                       line_data=data, field_data=mesh.field_data).refined("4t-le")  # fmt: skip
@@ -159,9 +162,9 @@ def test_mixed_groups_keep_the_ungrouped_entities_ungrouped(tmp_path):
     for fmt in ("gmsh22", "gmsh"):
         io.write(tmp_path / "out.msh", mesh, file_format=fmt)
         after = gmsh_groups(tmp_path / "out.msh")
-        assert (1, 3, "") not in after
         assert after.pop((1, 0, ""), None) == (n3 if fmt == "gmsh" else None)
-        assert {g[1] for g in after} == {1, 2, 4}
+        assert after[(1, 3, "")] == after[(1, 1, "wall")]  # curve 1 only, now
+        assert {g[1] for g in after} == {1, 2, 3, 4}
         back = io.read(tmp_path / "out.msh")
         assert np.count_nonzero(back.line_data["gmsh:physical"] == 0) == n3
 
@@ -171,7 +174,7 @@ def test_entities_section_round_trip_ascii_and_binary(tmp_path):
         src = tmp_path / f"in{binary}.msh"
         make(src, "4.1", binary=binary)
         ent = _gmsh.read_entities(src)
-        assert ent[(1, 1)] == [1, 2] and ent[(2, 1)] == [4] and ent[(1, 4)] == []
+        assert ent[(1, 1)] == [1, 2, 3] and ent[(2, 1)] == [4] and ent[(1, 4)] == []
         _gmsh.rewrite_entities(src, {(1, 4): [7, 8], (1, 1): [2]})
         ent2 = _gmsh.read_entities(src)
         assert ent2 == {**ent, (1, 4): [7, 8], (1, 1): [2]}

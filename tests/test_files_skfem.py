@@ -249,3 +249,19 @@ def test_meshes_without_skfem_data_are_untouched(tmp_path):
         warnings.simplefilter("error")
         back = io.from_meshio(io.to_meshio(mesh))
     assert len(back.lines) == 0 and back.cell_data["skfem"].tolist() == [3]
+
+
+# -- other per-facet encodings: carried per cell, with one warning naming the key ----------
+@pytest.mark.parametrize("key", ["facet_markers", "edge_mask", "side_set", "boundary_facets"])
+def test_per_facet_cell_data_warns_once_and_is_inherited(tmp_path, capsys, key):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    data = {key: [np.array([5, 6])], "material": [np.array([1, 2])]}
+    meshio.write(tmp_path / "in.vtu", meshio.Mesh(pts, [("triangle", [[0, 1, 2], [1, 3, 2]])],
+                                                   cell_data=data))  # fmt: skip
+    assert main(["refine", str(tmp_path / "in.vtu"), "-o", str(tmp_path / "out.vtu")]) == 0
+    err = capsys.readouterr().err
+    assert err.count(repr(key)) == 1 and "per-facet" in err
+    assert "material" not in err
+    out = meshio.read(tmp_path / "out.vtu").cell_data
+    assert sorted(np.unique(out[key][0], return_counts=True)[1].tolist()) == [7, 7]
+    np.testing.assert_array_equal(out[key][0] - 4, out["material"][0])

@@ -45,7 +45,7 @@ from typing import Any
 import meshio
 import numpy as np
 
-from . import _gmsh, _skfem
+from . import _celldata, _gmsh, _skfem
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -209,6 +209,7 @@ def _from_meshio(m: meshio.Mesh, dim: int | None, entities: dict | None) -> TriM
         point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
         cell_data=cell_data, lines=lines, line_data=line_data, field_data=dict(m.field_data),
     )  # fmt: skip
+    _celldata.warn_facet_keys(cell_data)
     return _skfem.decode(mesh)
 
 
