@@ -11,6 +11,8 @@ import warnings
 import meshio
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
 from tripart import TriMesh, io, refine
@@ -33,19 +35,24 @@ def segments(mesh, facets) -> np.ndarray:
     return mesh.p[:, mesh.facets[:, facets]].transpose(2, 1, 0)
 
 
-def parent_of(child: np.ndarray, parent: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """For each child segment, the parent segment it lies in (-1 if none)."""
+def inside(child: np.ndarray, parent: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """``(len(child), len(parent))``: does child segment i lie in parent segment j?"""
     a, b = parent[None, :, 0], parent[None, :, 1]
     d = b - a
     length2 = np.einsum("...i,...i", d, d)
-    inside = np.ones((len(child), len(parent)), dtype=bool)
+    out = np.ones((len(child), len(parent)), dtype=bool)
     for end in (child[:, None, 0], child[:, None, 1]):
         e = end - a
         s = np.einsum("...i,...i", e, d) / length2
         cross = d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0]
-        inside &= (np.abs(cross) <= tol * length2) & (s >= -tol) & (s <= 1 + tol)
-    found = inside.any(axis=1)
-    return np.where(found, inside.argmax(axis=1), -1)
+        out &= (np.abs(cross) <= tol * length2) & (s >= -tol) & (s <= 1 + tol)
+    return out
+
+
+def parent_of(child: np.ndarray, parent: np.ndarray) -> np.ndarray:
+    """For each child segment, the parent segment it lies in (-1 if none)."""
+    m = inside(child, parent)
+    return np.where(m.any(axis=1), m.argmax(axis=1), -1)
 
 
 def assert_refined_boundaries(before, after, k: int | None) -> None:
@@ -265,3 +272,36 @@ def test_per_facet_cell_data_warns_once_and_is_inherited(tmp_path, capsys, key):
     out = meshio.read(tmp_path / "out.vtu").cell_data
     assert sorted(np.unique(out[key][0], return_counts=True)[1].tolist()) == [7, 7]
     np.testing.assert_array_equal(out[key][0] - 4, out["material"][0])
+
+
+@settings(max_examples=25)
+@given(seed=st.integers(0, 2**32 - 1), flip=st.booleans())
+def test_any_masks_round_trip_through_lines(seed, flip):
+    """Random masks (any facet, on either or both sides of an interior facet), on meshes of
+    random or mixed orientation: facet lines and back give the same masks, and after
+    4T-LE every flagged facet has exactly two flagged halves on the same side."""
+    rng = np.random.default_rng(seed)
+    p = rng.random((25, 2))
+    t = Delaunay(p).simplices
+    t = np.where((rng.random(len(t)) < 0.5)[:, None] & flip, t[:, [0, 2, 1]], t)
+    masks = {"skfem:b:a": rng.integers(0, 8, len(t)), "skfem:b:b": rng.integers(0, 8, len(t))}
+    mesh = TriMesh(p, t, cell_data=masks)
+    back = io.from_meshio(io.to_meshio(mesh))
+    assert back.n_triangles == len(t) and len(back.lines) > 0
+    again = io.to_meshio(back)
+    for key, val in masks.items():
+        np.testing.assert_array_equal(again.cell_data[key][0], val)
+    result = refine(back, "4t-le")
+    fine = io.to_meshio(result.mesh)
+    pairs = np.array([[0, 1], [1, 2], [0, 2]])  # scikit-fem's facets of the sorted ids
+    s, fs = np.sort(t, axis=1), np.sort(fine.cells[0].data, axis=1)
+    for key, val in masks.items():
+        bits = ((val[:, None] >> np.arange(3)) & 1).astype(bool)
+        fine_bits = ((fine.cell_data[key][0][:, None] >> np.arange(3)) & 1).astype(bool)
+        assert fine_bits.sum() == 2 * bits.sum()
+        # each flagged child facet lies in a facet its own parent triangle flags
+        old_cell, new_cell = np.nonzero(bits)[0], np.nonzero(fine_bits)[0]
+        old = p[s[:, pairs]][bits]
+        new = fine.points[:, :2][fs[:, pairs]][fine_bits]
+        same_side = old_cell[None, :] == result.parent[new_cell][:, None]
+        assert np.all((inside(new, old) & same_side).any(axis=1))
