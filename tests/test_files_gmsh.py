@@ -10,6 +10,8 @@ from __future__ import annotations
 import meshio
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tripart import _gmsh, io
 from tripart.cli import main
@@ -200,3 +202,24 @@ def test_a_surface_in_two_groups_is_refined_once(tmp_path, capsys, version):
     assert gmsh_groups(out) == expected
     twice = 2 if version == "2.2" else 1  # Gmsh counts a 2.2 element of two groups twice
     assert expected[(2, 5, "solid")] == expected[(2, 4, "dom")] == 7 * mesh.n_triangles * twice
+
+
+@settings(max_examples=40)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(-1, 3), st.booleans()), max_size=40))
+def test_groups_partition_cells_by_entity_and_tags(rows):
+    """Every cell in exactly one group; a group's cells share physical, entity and further
+    tags; groups in order of first appearance; an entity tag reused by two tag lists is
+    renumbered for the later one."""
+    n = len(rows)
+    p, g, e = (np.array([r[i] for r in rows], dtype=np.int64) for i in range(3))
+    groups = _gmsh.groups(n, {"gmsh:physical": p, "gmsh:geometrical": g, "gmsh:physical:9": e}, 1)
+    seen = np.concatenate([r for r, _, _ in groups]) if groups else np.array([], int)
+    assert sorted(seen.tolist()) == list(range(n))
+    firsts = [int(r.min()) for r, _, _ in groups]
+    assert firsts == sorted(firsts)
+    for r, tags, t in groups:
+        assert len({rows[i] for i in r}) == 1
+        p0, g0, e0 = rows[int(r[0])]
+        assert tags == ([p0] if p0 else []) + ([9] if e0 and p0 != 9 else [])
+    entities = [t for _, _, t in groups]
+    assert len(set(entities)) == len(entities)

@@ -21,12 +21,23 @@ import contextlib
 import os
 import shutil
 import struct
+from collections.abc import Mapping
 from pathlib import Path
 
+import meshio
 import numpy as np
+
+from .mesh import TriMesh
 
 #: data keys for the groups of a cell beyond its first: ``gmsh:physical:TAG``
 EXTRA = "gmsh:physical:"
+#: cell data keys that hold Gmsh tags rather than data
+TAGS = ("gmsh:physical", "gmsh:geometrical")
+
+
+def _fill(like: np.ndarray, n: int) -> np.ndarray:
+    value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
+    return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
 
 
 def extra_tags(data) -> dict[int, str]:
@@ -257,3 +268,147 @@ def merge_duplicates(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
         col[out["gmsh:physical"].reshape(len(keep), -1)[:, 0] == tag] = 0
         out[key] = col
     return conn[keep], out
+
+
+# -- writing: blocks by entity and groups -----------------------------------------------
+def groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
+    """Cells grouped by entity and physical groups, in order of first appearance.
+
+    Returns ``(rows, physical tags, geometrical)`` per group: the tags are
+    ``gmsh:physical`` (0 or missing: none) and every ``gmsh:physical:TAG`` the
+    cells have. A geometrical tag used with two tag lists gets a fresh number
+    for the second (in Gmsh an entity's elements are all in the same groups).
+    Missing geometrical tags default to one new tag.
+    """
+    if n == 0:
+        return []
+    phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
+    geom = data.get("gmsh:geometrical")
+    geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
+    extra = extra_tags(data)
+    bits = [np.asarray(data[k]).reshape(n, -1)[:, 0] != 0 for k in extra.values()]
+    cols = [phys, geom, *(b.astype(np.int64) for b in bits)]
+    first, members = _runs(cols, n)
+    keys = np.array([[int(c[i]) for c in cols] for i in first.tolist()], dtype=np.int64)
+    out, used, top = [], set(), max(int(geom.max()), next_tag)
+    for g in range(len(first)):  # loop over tag groups, not cells
+        p, t = (int(x) for x in keys[g][:2])
+        tags = ([p] if p else []) + [tag for tag, b in zip(extra, keys[g][2:]) if b and tag != p]
+        if t in used:
+            t = top = max(top, *used) + 1
+        used.add(t)
+        out.append((members[g], tags, t))
+    return out
+
+
+def _runs(cols: list[np.ndarray], n: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The distinct rows of the integer columns ``cols``: the index of each one's first
+    row, in order of first appearance, and the rows of each. One stable sort of a
+    mixed-radix key (offset by each column's minimum); constant columns, the usual case,
+    cost a min and a max."""
+    key, radix = np.zeros(n, np.int64), 1
+    for c in cols:
+        lo, hi = int(c.min()), int(c.max())
+        if lo == hi:
+            continue
+        if radix * (hi - lo + 1) >= 2**62:  # too many combinations for one key: renumber
+            _, key = np.unique(key, return_inverse=True)
+            key, radix = key.ravel().astype(np.int64), int(key.max()) + 1
+        key = key * (hi - lo + 1) + (c - lo)
+        radix *= hi - lo + 1
+    if radix == 1:
+        return np.zeros(1, np.int64), [np.arange(n)]
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    starts = np.flatnonzero(np.r_[True, skey[1:] != skey[:-1]])
+    members = np.split(order, starts[1:])
+    first = order[starts]  # stable: the first row of each run
+    by_first = np.argsort(first)
+    return first[by_first], [members[i] for i in by_first.tolist()]
+
+
+def to_meshio(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) -> meshio.Mesh:
+    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block.
+
+    An entity in several physical groups is one block in Gmsh 4.1 (the groups
+    go into ``$Entities`` after writing, from the mesh's ``physicals``
+    attribute) and one block per group in Gmsh 2.2, as Gmsh writes it."""
+    kinds = [("triangle", mesh.triangles, mesh.cell_data, 2)]
+    if len(lines):
+        kinds.append(("line", lines, mesh.line_data, 1))
+    cells, tags, data = [], {k: [] for k in TAGS}, {}
+    extra = {*extra_tags(mesh.cell_data).values(), *extra_tags(mesh.line_data).values()}
+    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data])
+            if k not in TAGS and k not in extra]  # fmt: skip
+    dim_tags = np.zeros((len(points), 2), dtype=np.int64)
+    dim_tags[:, 0] = 2
+    physicals = {}
+    by_kind = [(k, groups(len(k[1]), k[2], next_tag=1)) for k in kinds]
+    grouped = any(plist for _, gs in by_kind for _, plist, _ in gs)
+    for (ctype, conn, cdata, dim), gs in by_kind:
+        for rows, plist, t in gs:
+            # meshio cannot read a Gmsh 4.1 file where only some entities have a group
+            physicals[(dim, t)] = plist or ([0] if grouped and fmt == "gmsh" else [])
+            copies = plist[:1] or [0]
+            if fmt == "gmsh22":
+                copies = plist or [0]
+            whole = len(rows) == len(conn)  # one group: no copies
+
+            def pick(a: np.ndarray, rows=rows, whole=whole) -> np.ndarray:
+                return a if whole else a[rows]
+
+            for p in copies:
+                cells.append((ctype, pick(conn)))
+                tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
+                tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
+                for key in keys:
+                    src = cdata.get(key)
+                    other = mesh.cell_data.get(key, mesh.line_data.get(key))
+                    data.setdefault(key, []).append(
+                        pick(src) if src is not None else _fill(other, len(rows))
+                    )
+            dim_tags[pick(conn).ravel()] = (dim, t)
+    used = np.zeros(len(points), bool)
+    for _, conn in cells:
+        used[conn.ravel()] = True
+    dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
+    _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
+    field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
+    out = meshio.Mesh(
+        points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
+        cell_data={**tags, **data}, field_data=field,
+    )  # fmt: skip
+    simple = all(len(p) == 1 for p in physicals.values())
+    out.physicals = None if simple else physicals  # for rewrite_entities
+    return out
+
+
+def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
+    """Give every block's entity at least one of its nodes, taken from an entity that
+    has more than one (a curve of one segment between two corners has none left after
+    its neighbours claimed the corners). Loops over blocks and, for an entity left
+    without nodes, over its nodes; :func:`tripart.io.write` falls back to Gmsh 2.2 if it fails."""
+    dims = {"triangle": 2, "line": 1}
+    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
+    count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
+    for (ctype, conn), g in zip(cells, geom):
+        entity = (dims[ctype], int(g[0]))
+        if count.get(entity):
+            continue
+        for node in np.unique(conn).tolist():
+            owner = tuple(dim_tags[node].tolist())
+            if count[owner] > 1:
+                count[owner] -= 1
+                count[entity] = 1
+                dim_tags[node] = entity
+                break
+
+
+def entities_covered(m: meshio.Mesh) -> bool:
+    """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
+    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
+    dims = {"triangle": 2, "line": 1}
+    return all(
+        (dims[c.type], int(g[0])) in node_entities
+        for c, g in zip(m.cells, m.cell_data["gmsh:geometrical"])
+    )

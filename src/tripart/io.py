@@ -8,6 +8,15 @@ cell data), every ``line`` block into ``TriMesh.lines`` (with its cell data as
 cell types are dropped with a warning that names them; a file without
 triangles is a ``ValueError`` that names the cell types it has.
 
+**Data about facets and groups.** scikit-fem's facet masks ``skfem:b:NAME``
+are read as tagged lines, split with the mesh, and written back as masks of
+the children (``tripart._skfem``). Every Gmsh physical group of every entity is
+kept: ``gmsh:physical`` is the first (0: none; no key when the file has no
+groups), ``gmsh:physical:TAG`` marks each further one, read from a Gmsh 4.1
+file's ``$Entities`` or from Gmsh 2.2's repeated elements, and written back
+the same way (``tripart._gmsh``). Other cell data named like a per-facet
+encoding is carried per cell with a warning (``tripart._celldata``).
+
 **Dimension.** Most formats store three coordinates even for a planar mesh.
 When the third coordinate of every point is exactly zero, :func:`read` drops
 it, so a 2-D mesh stays 2-D through a round trip (``dim=3`` keeps it).
@@ -250,7 +259,7 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
         )
         lines = lines[:0]
     if file_format in ("gmsh", "gmsh22"):
-        return _gmsh_mesh(mesh, points, lines, file_format)
+        return _gmsh.to_meshio(mesh, points, lines, file_format)
     cells = [("triangle", mesh.triangles)] + ([("line", lines)] if len(lines) else [])
     cell_data = {}
     for key in dict.fromkeys([*mesh.cell_data, *(mesh.line_data if len(lines) else {})]):
@@ -265,116 +274,6 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
         points, cells, point_data=dict(mesh.point_data), cell_data=cell_data,
         field_data=dict(mesh.field_data),
     )  # fmt: skip
-
-
-def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
-    """Cells grouped by entity and physical groups, in order of first appearance.
-
-    Returns ``(rows, physical tags, geometrical)`` per group: the tags are
-    ``gmsh:physical`` (0 or missing: none) and every ``gmsh:physical:TAG`` the
-    cells have. A geometrical tag used with two tag lists gets a fresh number
-    for the second (in Gmsh an entity's elements are all in the same groups).
-    Missing geometrical tags default to one new tag.
-    """
-    phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
-    geom = data.get("gmsh:geometrical")
-    geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
-    extra = _gmsh.extra_tags(data)
-    bits = [np.asarray(data[k]).reshape(n, -1)[:, 0] != 0 for k in extra.values()]
-    rows = np.column_stack([phys, geom, *bits]).astype(np.int64)
-    keys, first, inv = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-    members = np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
-    groups, used, taken = [], set(), set(geom.tolist()) | {next_tag}
-    for g in np.argsort(first):  # loop over tag groups, not cells
-        p, t = (int(x) for x in keys[g][:2])
-        tags = ([p] if p else []) + [tag for tag, b in zip(extra, keys[g][2:]) if b and tag != p]
-        if t in used:
-            t = max(used | taken) + 1
-        used.add(t)
-        groups.append((members[g], tags, t))
-    return groups
-
-
-def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) -> meshio.Mesh:
-    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block.
-
-    An entity in several physical groups is one block in Gmsh 4.1 (the groups
-    go into ``$Entities`` after writing, from the mesh's ``physicals``
-    attribute) and one block per group in Gmsh 2.2, as Gmsh writes it."""
-    kinds = [("triangle", mesh.triangles, mesh.cell_data, 2)]
-    if len(lines):
-        kinds.append(("line", lines, mesh.line_data, 1))
-    cells, tags, data = [], {k: [] for k in _GMSH_TAGS}, {}
-    extra = {*_gmsh.extra_tags(mesh.cell_data).values(), *_gmsh.extra_tags(mesh.line_data).values()}
-    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data])
-            if k not in _GMSH_TAGS and k not in extra]  # fmt: skip
-    dim_tags = np.zeros((len(points), 2), dtype=np.int64)
-    dim_tags[:, 0] = 2
-    physicals = {}
-    groups = [(k, _gmsh_groups(len(k[1]), k[2], next_tag=1)) for k in kinds]
-    grouped = any(plist for _, gs in groups for _, plist, _ in gs)
-    for (ctype, conn, cdata, dim), gs in groups:
-        for rows, plist, t in gs:
-            # meshio cannot read a Gmsh 4.1 file where only some entities have a group
-            physicals[(dim, t)] = plist or ([0] if grouped and fmt == "gmsh" else [])
-            copies = plist[:1] or [0]
-            if fmt == "gmsh22":
-                copies = plist or [0]
-            for p in copies:
-                cells.append((ctype, conn[rows]))
-                tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
-                tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
-                for key in keys:
-                    src = cdata.get(key)
-                    other = mesh.cell_data.get(key, mesh.line_data.get(key))
-                    data.setdefault(key, []).append(
-                        src[rows] if src is not None else _fill(other, len(rows))
-                    )
-            dim_tags[conn[rows].ravel()] = (dim, t)
-    used = np.zeros(len(points), bool)
-    for _, conn in cells:
-        used[conn.ravel()] = True
-    dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
-    _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
-    field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
-    out = meshio.Mesh(
-        points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
-        cell_data={**tags, **data}, field_data=field,
-    )  # fmt: skip
-    simple = all(len(p) == 1 for p in physicals.values())
-    out.physicals = None if simple else physicals  # for _gmsh.rewrite_entities
-    return out
-
-
-def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
-    """Give every block's entity at least one of its nodes, taken from an entity that
-    has more than one (a curve of one segment between two corners has none left after
-    its neighbours claimed the corners). Loops over blocks and, for an entity left
-    without nodes, over its nodes; :func:`write` falls back to Gmsh 2.2 if it fails."""
-    dims = {"triangle": 2, "line": 1}
-    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
-    count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
-    for (ctype, conn), g in zip(cells, geom):
-        entity = (dims[ctype], int(g[0]))
-        if count.get(entity):
-            continue
-        for node in np.unique(conn).tolist():
-            owner = tuple(dim_tags[node].tolist())
-            if count[owner] > 1:
-                count[owner] -= 1
-                count[entity] = 1
-                dim_tags[node] = entity
-                break
-
-
-def _entities_covered(m: meshio.Mesh) -> bool:
-    """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
-    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
-    dims = {"triangle": 2, "line": 1}
-    return all(
-        (dims[c.type], int(g[0])) in node_entities
-        for c, g in zip(m.cells, m.cell_data["gmsh:geometrical"])
-    )
 
 
 def _ascii_safe(m: meshio.Mesh) -> None:
@@ -418,7 +317,7 @@ def write(
     fmt = output_format(path, file_format)
     writer = _maps()[1][fmt]
     m = to_meshio(mesh, fmt)
-    if fmt == "gmsh" and not _entities_covered(m):
+    if fmt == "gmsh" and not _gmsh.entities_covered(m):
         warnings.warn(
             "too few nodes to give every Gmsh 4.1 entity one; writing Gmsh 2.2 instead",
             stacklevel=2,
