@@ -127,7 +127,7 @@ def test_groups_survive_a_second_round_and_local_refinement(tmp_path, capsys):
 @pytest.mark.parametrize("out_format", ["gmsh", "gmsh22"])
 def test_nothing_invented_without_groups(tmp_path, capsys, version, save_all, out_format):
     src = tmp_path / "in.msh"
-    make(src, version, groups=False, save_all=True)
+    make(src, version, groups=False, save_all=save_all)
     out = refine(tmp_path, src, "-f", out_format)
     capsys.readouterr()
     assert gmsh_groups(src) == {} and gmsh_groups(out) == {}
@@ -223,3 +223,14 @@ def test_groups_partition_cells_by_entity_and_tags(rows):
         assert tags == ([p0] if p0 else []) + ([9] if e0 and p0 != 9 else [])
     entities = [t for _, _, t in groups]
     assert len(set(entities)) == len(entities)
+
+
+def test_binary_gmsh41_output_keeps_every_group(tmp_path):
+    src = tmp_path / "in.msh"
+    make(src, "4.1")
+    mesh = io.read(src).refined("7t-le")
+    io.write(tmp_path / "out.msh", mesh, binary=True)
+    assert open(tmp_path / "out.msh", "rb").read(30).split(b"\n")[1] == b"4.1 1 8"
+    expected = {g: n * (3 if g[0] == 1 else 7) for g, n in gmsh_groups(src).items()}
+    assert gmsh_groups(tmp_path / "out.msh") == expected
+    assert _gmsh.read_entities(tmp_path / "out.msh")[(1, 1)] == [1, 2, 3]

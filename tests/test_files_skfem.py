@@ -305,3 +305,12 @@ def test_any_masks_round_trip_through_lines(seed, flip):
         new = fine.points[:, :2][fs[:, pairs]][fine_bits]
         same_side = old_cell[None, :] == result.parent[new_cell][:, None]
         assert np.all((inside(new, old) & same_side).any(axis=1))
+
+
+def test_xdmf_from_scikit_fem(tmp_path, capsys):
+    m = square()
+    m.save(tmp_path / "in.xdmf")
+    run(capsys, str(tmp_path / "in.xdmf"), "-o", str(tmp_path / "out.xdmf"))
+    r = skfem.MeshTri.load(tmp_path / "out.xdmf")
+    assert_refined_boundaries(m, r, 3)
+    assert poisson_error(r) < 5e-3
