@@ -21,6 +21,7 @@ from tripart.cli import main
 from tripart.partitions import SCHEMES
 
 skfem = pytest.importorskip("skfem")
+skfem_meshio = pytest.importorskip("skfem.io.meshio")
 
 CONFORMING = [name for name, s in SCHEMES.items() if s.conforming]
 
@@ -135,10 +136,11 @@ def test_vertex_order_in_the_file_does_not_matter(tmp_path, capsys):
     """A file storing each triangle's vertices in another order (scikit-fem numbers facets
     by the sorted ids) refines to the same boundaries."""
     m = square()
-    mio = skfem.io.meshio.to_meshio(m)
+    mio = skfem_meshio.to_meshio(m)
     rng = np.random.default_rng(0)
     t = mio.cells[0].data
-    mio.cells[0].data[:] = np.take_along_axis(t, rng.permuted(np.tile([0, 1, 2], (len(t), 1)), axis=1), 1)
+    order = rng.permuted(np.tile([0, 1, 2], (len(t), 1)), axis=1)
+    mio.cells[0].data[:] = np.take_along_axis(t, order, 1)
     meshio.write(tmp_path / "in.vtu", mio)
     assert_refined_boundaries(m, skfem.MeshTri.load(tmp_path / "in.vtu"), 1)
     run(capsys, str(tmp_path / "in.vtu"), "-o", str(tmp_path / "out.vtu"), "-s", "4t-le")
@@ -224,7 +226,7 @@ def test_reading_gives_tagged_lines_and_writing_removes_them(tmp_path):
 def test_user_lines_stay_beside_the_facets(tmp_path):
     """A file with its own line cells and scikit-fem masks keeps both."""
     m = square()
-    mio = skfem.io.meshio.to_meshio(m)
+    mio = skfem_meshio.to_meshio(m)
     edge = m.facets[:, m.boundaries["top"]].T
     mio = meshio.Mesh(
         mio.points, [("triangle", mio.cells[0].data), ("line", edge)],

@@ -189,7 +189,7 @@ def aligned_tags(m, entities: dict | None) -> dict[str, list]:
     if entities is not None:  # Gmsh 4.1: every tag of every entity, from the file itself
         lists = [entities.get((d, int(np.asarray(g).ravel()[0])), []) if len(g) else []
                  for d, g in zip(dims, geom)]  # fmt: skip
-        first = [np.full(k, tags[0] if tags else 0, dtype=np.int64) for k, tags in zip(sizes, lists)]
+        first = [np.full(k, (tags or [0])[0], dtype=np.int64) for k, tags in zip(sizes, lists)]
         more = [[(t, np.ones(k, bool)) for t in tags[1:]] for k, tags in zip(sizes, lists)]
     elif phys is not None and len(phys) == n:  # meshio's tags, and named groups as sets
         first = [np.asarray(p, dtype=np.int64).reshape(-1) for p in phys]
@@ -247,7 +247,7 @@ def merge_duplicates(conn: np.ndarray, data: dict) -> tuple[np.ndarray, dict]:
     srt = np.sort(conn, axis=1).astype(np.int64)
     if not _has_repeats(srt):  # the usual case, found by one sort of integer keys
         return conn, data
-    g = np.zeros(len(conn), np.int64) if geom is None else np.asarray(geom).reshape(len(conn), -1)[:, 0]
+    g = np.zeros(len(conn)) if geom is None else np.asarray(geom).reshape(len(conn), -1)[:, 0]
     rows = np.c_[srt, g.astype(np.int64)]
     _, first, inv = np.unique(rows, axis=0, return_index=True, return_inverse=True)
     inv = inv.ravel()

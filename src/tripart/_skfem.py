@@ -51,14 +51,17 @@ def _fill(like: np.ndarray, n: int) -> np.ndarray:
 
 
 def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
-    """The ``skfem:b:`` cell data that are valid facet masks, as ``(m, 3)`` booleans."""
+    """The ``skfem:b:`` cell data that are valid facet masks (an integer 0..7 a triangle)."""
     out = {}
     for key, val in mesh.cell_data.items():
         if not key.startswith(BOUNDARY):
             continue
         v = np.asarray(val)
-        ok = v.ndim == 1 and np.all(np.isfinite(v)) and np.array_equal(v, np.round(v))
-        ok = ok and bool(np.all((v >= 0) & (v < 8)))
+        real = np.issubdtype(v.dtype, np.integer) or np.issubdtype(v.dtype, np.floating)
+        ok = v.ndim == 1 and real
+        if ok and not np.issubdtype(v.dtype, np.integer):  # Gmsh and others store doubles
+            ok = bool(np.all(np.isfinite(v))) and np.array_equal(v, np.round(v))
+        ok = ok and (len(v) == 0 or (v.min() >= 0 and v.max() < 8))
         if not ok:
             warnings.warn(
                 f"cell data {key!r} looks like a scikit-fem facet mask but is not one "
@@ -66,8 +69,7 @@ def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
                 stacklevel=4,
             )
             continue
-        bits = v.astype(np.int64)[:, None] >> np.arange(3)
-        out[key] = (bits & 1).astype(bool)
+        out[key] = v.astype(np.int64)
     return out
 
 
@@ -89,19 +91,22 @@ def decode(mesh: TriMesh) -> TriMesh:
     if not masks and not recompute:
         return mesh
     t = mesh.triangles
-    any_bit = np.zeros((len(t), 3), dtype=bool)
+    any_bit = np.zeros(len(t), dtype=np.int64)
     for m in masks.values():
         any_bit |= m
-    cell, j = np.nonzero(any_bit)  # one line per flagged (triangle, local facet)
-    s = np.sort(t, axis=1)
-    new = _directions(mesh, cell, s[cell, _FACETS[j, 0]], s[cell, _FACETS[j, 1]])
+    flagged = np.flatnonzero(any_bit)
+    bits = (any_bit[flagged, None] >> np.arange(3)) & 1
+    row, j = np.nonzero(bits)  # one line per flagged (triangle, local facet)
+    cell = flagged[row]
+    s, at = np.sort(t[cell], axis=1), np.arange(len(cell))
+    new = _directions(mesh, cell, s[at, _FACETS[j, 0]], s[at, _FACETS[j, 1]])
     k_old, k_new = len(mesh.lines), len(new)
     line_data = {
         key: np.concatenate([val, _fill(val, k_new)]) for key, val in mesh.line_data.items()
     }
     line_data[FACET] = np.r_[np.zeros(k_old, np.int8), np.ones(k_new, np.int8)]
     for key, m in masks.items():
-        line_data[key] = np.r_[np.zeros(k_old, np.int8), m[cell, j].astype(np.int8)]
+        line_data[key] = np.r_[np.zeros(k_old, np.int8), ((m[cell] >> j) & 1).astype(np.int8)]
     field_data = dict(mesh.field_data)
     if recompute:
         field_data[POINT_DATA] = np.array(recompute)
@@ -139,10 +144,15 @@ def _directions(mesh: TriMesh, cell: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 def _owners(mesh: TriMesh, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each directed line, the triangle on the side the line names (see
     :func:`_directions`; the only one when one triangle has the edge) and its local edge
-    (``i`` to ``i + 1``); ``-1`` where no triangle has the edge."""
+    (``i`` to ``i + 1``); ``-1`` where no triangle has the edge. Only triangles with two
+    vertices on lines are searched."""
     t, n = mesh.triangles, np.int64(max(mesh.n_points, 1))
-    nxt = np.roll(t, -1, axis=1)
-    key = (np.minimum(t, nxt) * n + np.maximum(t, nxt)).ravel()
+    on = np.zeros(mesh.n_points, dtype=bool)
+    on[lines.ravel()] = True
+    near = np.flatnonzero(np.count_nonzero(on[t], axis=1) >= 2)
+    tn = t[near]
+    nxt = np.roll(tn, -1, axis=1)
+    key = (np.minimum(tn, nxt) * n + np.maximum(tn, nxt)).ravel()
     order = np.argsort(key, kind="stable")
     skey = key[order]
     u, v = lines[:, 0], lines[:, 1]
@@ -155,16 +165,19 @@ def _owners(mesh: TriMesh, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     two = np.flatnonzero(count > 1)  # an edge of two triangles: pick by side
     if len(two):
         a, b = order[first[two]], order[first[two] + 1]
-        found[two] = np.where(_named_side(mesh, a, u[two], v[two]), a, b)
-    return found // 3, found % 3
+        found[two] = np.where(_named_side(tn, mesh.points, a, u[two], v[two]), a, b)
+    cell = np.where(found >= 0, near[found // 3], -1)
+    return cell, found % 3
 
 
-def _named_side(mesh: TriMesh, half: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Is the triangle of half-edge ``half`` (``3 * cell + local``) on the side that the
-    directed line ``u -> v`` names?"""
-    t = mesh.triangles[half // 3]
-    if mesh.dim == 2:
-        return _on_left(mesh.points, u, v, t.sum(axis=1) - u - v)
+def _named_side(
+    triangles: np.ndarray, points: np.ndarray, half: np.ndarray, u: np.ndarray, v: np.ndarray
+) -> np.ndarray:
+    """Is the triangle of half-edge ``half`` (``3 * row + local`` of ``triangles``) on the
+    side that the directed line ``u -> v`` names?"""
+    t = triangles[half // 3]
+    if points.shape[1] == 2:
+        return _on_left(points, u, v, t.sum(axis=1) - u - v)
     return t[np.arange(len(half)), half % 3] == u
 
 
@@ -185,7 +198,6 @@ def encode(mesh: TriMesh) -> TriMesh:
             stacklevel=4,
         )
     ok = cell >= 0
-    s = np.sort(t, axis=1)
     cell_data = dict(mesh.cell_data)
     facet_vertices = {}
     for key in keys:
@@ -193,12 +205,12 @@ def encode(mesh: TriMesh) -> TriMesh:
         c, i = cell[on], local[on]
         u, v = t[c, i], t[c, (i + 1) % 3]
         lo, hi = np.minimum(u, v), np.maximum(u, v)
-        r_lo = np.argmax(s[c] == lo[:, None], axis=1)
-        r_hi = np.argmax(s[c] == hi[:, None], axis=1)
+        s = np.sort(t[c], axis=1)
+        r_lo, r_hi = np.argmax(s == lo[:, None], axis=1), np.argmax(s == hi[:, None], axis=1)
         j = np.where(r_lo + r_hi == 1, 0, np.where(r_lo + r_hi == 3, 1, 2))  # _FACETS order
-        mask = np.zeros((len(t), 3), dtype=bool)
-        mask[c, j] = True
-        cell_data[key] = mask.astype(np.int64) @ (1 << np.arange(3))
+        mask = np.zeros(len(t), dtype=np.int64)
+        np.bitwise_or.at(mask, c, np.left_shift(1, j))
+        cell_data[key] = mask
         facet_vertices[key] = np.r_[lo, hi]
     point_data = dict(mesh.point_data)
     for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
