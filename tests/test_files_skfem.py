@@ -316,3 +316,35 @@ def test_xdmf_from_scikit_fem(tmp_path, capsys):
     r = skfem.MeshTri.load(tmp_path / "out.xdmf")
     assert_refined_boundaries(m, r, 3)
     assert poisson_error(r) < 5e-3
+
+
+def test_masks_on_a_3d_surface_keep_their_side():
+    """On a 3-D surface (consistently oriented) the facet lines follow the flagged
+    triangle's walk: after 7T-LE each flagged child facet lies in a facet its own parent
+    flags."""
+    from tripart.examples import sphere
+
+    base = sphere(1)
+    rng = np.random.default_rng(5)
+    masks = {"skfem:b:a": rng.integers(0, 8, base.n_triangles)}
+    mesh = io.from_meshio(io.to_meshio(TriMesh(base.points, base.triangles, cell_data=masks)))
+    n_bits = np.unpackbits(masks["skfem:b:a"].astype(np.uint8)).sum()
+    assert mesh.dim == 3 and len(mesh.lines) == n_bits
+    result = refine(mesh, "7t-le")
+    fine = io.to_meshio(result.mesh)
+    pairs = np.array([[0, 1], [1, 2], [0, 2]])
+    bits = ((masks["skfem:b:a"][:, None] >> np.arange(3)) & 1).astype(bool)
+    fine_bits = ((fine.cell_data["skfem:b:a"][0][:, None] >> np.arange(3)) & 1).astype(bool)
+    assert fine_bits.sum() == 3 * bits.sum()
+    s, fs = np.sort(base.triangles, axis=1), np.sort(fine.cells[0].data, axis=1)
+    old_cell, new_cell = np.nonzero(bits)[0], np.nonzero(fine_bits)[0]
+    old = base.points[s[:, pairs]][bits]  # (k, 2, 3)
+    new = fine.points[fs[:, pairs]][fine_bits]
+    d = old[None, :, 1] - old[None, :, 0]
+    on = np.ones((len(new), len(old)), dtype=bool)
+    for end in (new[:, None, 0], new[:, None, 1]):
+        e = end - old[None, :, 0]
+        t = np.einsum("...i,...i", e, d) / np.einsum("...i,...i", d, d)
+        on &= (np.linalg.norm(np.cross(d, e), axis=-1) < 1e-9) & (t > -1e-9) & (t < 1 + 1e-9)
+    same = old_cell[None, :] == result.parent[new_cell][:, None]
+    assert np.all((on & same).any(axis=1))
