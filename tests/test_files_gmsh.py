@@ -105,6 +105,12 @@ def test_every_group_survives(tmp_path, capsys, version, binary, out_format, sch
                                     "inlet": expected[(1, 2, "inlet")],
                                     "dom": expected[(2, 4, "dom")]}  # fmt: skip
         assert _gmsh.read_entities(out)[(1, 1)] == [1, 2, 3]
+    else:  # meshio reads Gmsh 2.2 as one physical tag per element, repeated elements
+        def counts(path, scale):
+            tags = np.concatenate(meshio.read(path).cell_data["gmsh:physical"])
+            return {p: n * scale(p) for p, n in zip(*np.unique(tags, return_counts=True))}
+
+        assert counts(out, lambda p: 1) == counts(ref, lambda p: k if p < 4 else children)
 
 
 def test_groups_survive_a_second_round_and_local_refinement(tmp_path, capsys):

@@ -12,7 +12,9 @@ a line cell (line data ``skfem:b:NAME`` = 1, marked by line data
 3-D: in the direction that triangle walks it), which refinement splits like
 any boundary line, keeping its direction; and :func:`encode` turns the lines
 back into masks on the refined triangles, each child facet flagged on the
-child on the same side.
+child on the same side. (In 3-D the side is known only through orientation:
+on a surface whose neighbours walk a shared edge the same way, a facet
+flagged on one side may come back on the other.)
 
 **scikit-fem's local facet order.** ``MeshTri`` sorts the vertex ids of each
 triangle (``sort_t=True``) and numbers facets by its reference triangle,
