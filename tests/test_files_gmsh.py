@@ -240,3 +240,18 @@ def test_binary_gmsh41_output_keeps_every_group(tmp_path):
     expected = {g: n * (3 if g[0] == 1 else 7) for g, n in gmsh_groups(src).items()}
     assert gmsh_groups(tmp_path / "out.msh") == expected
     assert _gmsh.read_entities(tmp_path / "out.msh")[(1, 1)] == [1, 2, 3]
+
+
+def test_from_meshio_finds_named_further_groups_in_cell_sets(tmp_path):
+    """Without the file, a group beyond the first is known from meshio's ``cell_sets``
+    (named groups only): curve 1's ``inlet``; the unnamed group 3 on it is not."""
+    src = tmp_path / "in.msh"
+    make(src, "4.1")
+    mesh = io.from_meshio(meshio.read(src))
+    geom, phys = mesh.line_data["gmsh:geometrical"], mesh.line_data["gmsh:physical"]
+    inlet = mesh.line_data["gmsh:physical:2"]
+    assert np.all(phys[geom == 1] == 1) and np.all(inlet[geom == 1] == 1)
+    assert not np.any(inlet[geom != 1])  # curve 2 has inlet as its first group
+    assert "gmsh:physical:3" not in mesh.line_data
+    full = io.read(src)
+    assert np.all(full.line_data["gmsh:physical:3"][geom == 1] == 1)
