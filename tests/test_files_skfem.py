@@ -348,3 +348,13 @@ def test_masks_on_a_3d_surface_keep_their_side():
         on &= (np.linalg.norm(np.cross(d, e), axis=-1) < 1e-9) & (t > -1e-9) & (t < 1 + 1e-9)
     same = old_cell[None, :] == result.parent[new_cell][:, None]
     assert np.all((on & same).any(axis=1))
+
+
+def test_soup_says_the_boundaries_are_lost(tmp_path, capsys):
+    square().save(tmp_path / "in.vtu")
+    out = tmp_path / "out.vtu"
+    assert main(["refine", str(tmp_path / "in.vtu"), "-o", str(out), "--soup"]) == 0
+    err = capsys.readouterr().err
+    assert "'skfem:b:left'" in err and "without facets" in err
+    r = skfem.MeshTri.load(out)
+    assert all(len(f) == 0 for f in r.boundaries.values())

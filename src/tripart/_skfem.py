@@ -214,6 +214,13 @@ def encode(mesh: TriMesh) -> TriMesh:
         np.bitwise_or.at(mask, c, np.left_shift(1, j))
         cell_data[key] = mask
         facet_vertices[key] = np.r_[lo, hi]
+    empty = [k for k in keys if not np.any(cell_data[k])]
+    if empty and not synthetic.any():
+        warnings.warn(
+            f"scikit-fem boundaries {', '.join(map(repr, empty))} are written without facets "
+            "(the mesh has no facet lines left: --soup drops lines)",
+            stacklevel=4,
+        )
     point_data = dict(mesh.point_data)
     for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
         ind = np.zeros(n)
