@@ -151,7 +151,9 @@ def _owners(mesh: TriMesh, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t, n = mesh.triangles, np.int64(max(mesh.n_points, 1))
     on = np.zeros(mesh.n_points, dtype=bool)
     on[lines.ravel()] = True
-    near = np.flatnonzero(np.count_nonzero(on[t], axis=1) >= 2)
+    x = on[t]
+    a, b, c = x[:, 0], x[:, 1], x[:, 2]
+    near = np.flatnonzero((a & b) | (c & (a | b)))  # two of three vertices on lines
     tn = t[near]
     nxt = np.roll(tn, -1, axis=1)
     key = (np.minimum(tn, nxt) * n + np.maximum(tn, nxt)).ravel()
@@ -214,8 +216,8 @@ def encode(mesh: TriMesh) -> TriMesh:
         np.bitwise_or.at(mask, c, np.left_shift(1, j))
         cell_data[key] = mask
         facet_vertices[key] = np.r_[lo, hi]
-    empty = [k for k in keys if not np.any(cell_data[k])]
-    if empty and not synthetic.any():
+    empty = [] if synthetic.any() else [k for k in keys if not np.any(cell_data[k])]
+    if empty:
         warnings.warn(
             f"scikit-fem boundaries {', '.join(map(repr, empty))} are written without facets "
             "(the mesh has no facet lines left: --soup drops lines)",
