@@ -147,8 +147,9 @@ def _serialize(entities: list[list], binary: bool, size_t: int) -> bytes:
 
 def rewrite_entities(path: str | os.PathLike, physicals: dict[tuple[int, int], list[int]]) -> None:
     """Give each entity ``(dim, tag)`` in ``physicals`` exactly those physical tags, in the
-    ``$Entities`` section of the Gmsh 4.1 file at ``path`` (rewritten beside it, then
-    renamed over it; the rest of the file is copied as it is)."""
+    ``$Entities`` section of the Gmsh 4.1 file at ``path``: in place when the section
+    does not grow (ASCII, padded with blanks), else in a new file beside it that
+    replaces it (the rest copied as it is)."""
     path = Path(path)
     head = _head(path)
     if head is None:
@@ -157,11 +158,17 @@ def rewrite_entities(path: str | os.PathLike, physicals: dict[tuple[int, int], l
     entities = _parse(buf, start, binary, size_t)
     for e in entities:
         e[3] = list(physicals.get((e[0], e[1]), e[3]))
+    new = _serialize(entities, binary, size_t)
+    if not binary and len(new) <= end - start:  # ASCII: pad with blanks, rewrite in place
+        with open(path, "r+b") as f:
+            f.seek(start)
+            f.write(new[:-1] + b" " * (end - start - len(new)) + b"\n")
+        return
     tmp = path.with_name(path.name + ".entities")
     try:
         with open(path, "rb") as src, open(tmp, "wb") as dst:
             dst.write(buf[:start])
-            dst.write(_serialize(entities, binary, size_t))
+            dst.write(new)
             src.seek(end)
             shutil.copyfileobj(src, dst, 1 << 22)
         os.replace(tmp, path)
@@ -380,6 +387,10 @@ def to_meshio(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) ->
     )  # fmt: skip
     simple = all(len(p) == 1 for p in physicals.values())
     out.physicals = None if simple else physicals  # for rewrite_entities
+    if fmt == "gmsh" and not grouped and len(cells) == 1 and not tags["gmsh:geometrical"][0][0]:
+        # one block on entity 0 and no group: what scikit-fem writes, no $Entities at all
+        del out.point_data["gmsh:dim_tags"], out.cell_data["gmsh:physical"]
+        out.physicals = None
     return out
 
 
@@ -406,6 +417,8 @@ def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
 
 def entities_covered(m: meshio.Mesh) -> bool:
     """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
+    if "gmsh:dim_tags" not in m.point_data:
+        return len(m.cells) == 1
     node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
     dims = {"triangle": 2, "line": 1}
     return all(
