@@ -255,3 +255,18 @@ def test_from_meshio_finds_named_further_groups_in_cell_sets(tmp_path):
     assert "gmsh:physical:3" not in mesh.line_data
     full = io.read(src)
     assert np.all(full.line_data["gmsh:physical:3"][geom == 1] == 1)
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_triangles_without_tags_need_no_entities(tmp_path, binary):
+    """A mesh from a format without Gmsh tags, triangles only: one block on entity 0 and
+    no ``$Entities`` (nothing to rewrite), readable by Gmsh, meshio and tripart."""
+    from tripart.examples import example
+
+    mesh = example("pentagon")
+    mesh = type(mesh)(mesh.points, mesh.triangles).refined("7t-le")
+    io.write(tmp_path / "out.msh", mesh, binary=binary)
+    assert b"$Entities" not in (tmp_path / "out.msh").read_bytes()[:4096]
+    assert gmsh_groups(tmp_path / "out.msh") == {}
+    back = io.read(tmp_path / "out.msh")
+    assert back.n_triangles == mesh.n_triangles and "gmsh:physical" not in back.cell_data

@@ -387,9 +387,12 @@ def to_meshio(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) ->
     )  # fmt: skip
     simple = all(len(p) == 1 for p in physicals.values())
     out.physicals = None if simple else physicals  # for rewrite_entities
-    if fmt == "gmsh" and not grouped and len(cells) == 1 and not tags["gmsh:geometrical"][0][0]:
-        # one block on entity 0 and no group: what scikit-fem writes, no $Entities at all
+    untagged = "gmsh:geometrical" not in mesh.cell_data or not tags["gmsh:geometrical"][0][0]
+    if fmt == "gmsh" and not grouped and len(cells) == 1 and untagged:
+        # one block, no group, no entity of its own: as scikit-fem (through meshio) writes
+        # it, on entity 0 without $Entities, so there is nothing to rewrite
         del out.point_data["gmsh:dim_tags"], out.cell_data["gmsh:physical"]
+        out.cell_data["gmsh:geometrical"] = [np.zeros(len(cells[0][1]), dtype=np.int64)]
         out.physicals = None
     return out
 
