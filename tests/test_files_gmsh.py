@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tripart import _gmsh, io
+from tripart import _gmsh, _gmsh_entities, io
 from tripart.cli import main
 
 try:  # the wheel loads a shared library: a missing system library is an OSError
@@ -104,7 +104,7 @@ def test_every_group_survives(tmp_path, capsys, version, binary, out_format, sch
         assert meshio_sets(out) == {"wall": expected[(1, 1, "wall")],
                                     "inlet": expected[(1, 2, "inlet")],
                                     "dom": expected[(2, 4, "dom")]}  # fmt: skip
-        assert _gmsh.read_entities(out)[(1, 1)] == [1, 2, 3]
+        assert _gmsh_entities.read_entities(out)[(1, 1)] == [1, 2, 3]
     else:  # meshio reads Gmsh 2.2 as one physical tag per element, repeated elements
         def counts(path, scale):
             tags = np.concatenate(meshio.read(path).cell_data["gmsh:physical"])
@@ -181,10 +181,10 @@ def test_entities_section_round_trip_ascii_and_binary(tmp_path):
     for binary in (False, True):
         src = tmp_path / f"in{binary}.msh"
         make(src, "4.1", binary=binary)
-        ent = _gmsh.read_entities(src)
+        ent = _gmsh_entities.read_entities(src)
         assert ent[(1, 1)] == [1, 2, 3] and ent[(2, 1)] == [4] and ent[(1, 4)] == []
-        _gmsh.rewrite_entities(src, {(1, 4): [7, 8], (1, 1): [2]})
-        ent2 = _gmsh.read_entities(src)
+        _gmsh_entities.rewrite_entities(src, {(1, 4): [7, 8], (1, 1): [2]})
+        ent2 = _gmsh_entities.read_entities(src)
         assert ent2 == {**ent, (1, 4): [7, 8], (1, 1): [2]}
         assert meshio.read(src).points.shape[0] > 0
         assert (1, 7) in {(d, p) for d, p, _ in gmsh_groups(src)}
@@ -239,7 +239,7 @@ def test_binary_gmsh41_output_keeps_every_group(tmp_path):
     assert open(tmp_path / "out.msh", "rb").read(30).split(b"\n")[1] == b"4.1 1 8"
     expected = {g: n * (3 if g[0] == 1 else 7) for g, n in gmsh_groups(src).items()}
     assert gmsh_groups(tmp_path / "out.msh") == expected
-    assert _gmsh.read_entities(tmp_path / "out.msh")[(1, 1)] == [1, 2, 3]
+    assert _gmsh_entities.read_entities(tmp_path / "out.msh")[(1, 1)] == [1, 2, 3]
 
 
 def test_from_meshio_finds_named_further_groups_in_cell_sets(tmp_path):

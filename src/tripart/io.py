@@ -14,8 +14,9 @@ the children (``tripart._skfem``). Every Gmsh physical group of every entity is
 kept: ``gmsh:physical`` is the first (0: none; no key when the file has no
 groups), ``gmsh:physical:TAG`` marks each further one, read from a Gmsh 4.1
 file's ``$Entities`` or from Gmsh 2.2's repeated elements, and written back
-the same way (``tripart._gmsh``). Other cell data named like a per-facet
-encoding is carried per cell with a warning (``tripart._celldata``).
+the same way (``tripart._gmsh``, ``tripart._gmsh_entities``). Other cell data
+named like a per-facet encoding is carried per cell with a warning
+(``tripart._celldata``).
 
 **Dimension.** Most formats store three coordinates even for a planar mesh.
 When the third coordinate of every point is exactly zero, :func:`read` drops
@@ -54,7 +55,7 @@ from typing import Any
 import meshio
 import numpy as np
 
-from . import _celldata, _gmsh, _skfem
+from . import _celldata, _gmsh, _gmsh_entities, _skfem
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -146,7 +147,7 @@ def read(
             errors.append(f"as {fmt}: {why} ({type(exc).__name__})")
     else:
         raise ValueError(f"cannot read {str(path)!r} " + "; ".join(errors))
-    entities = _gmsh.read_entities(path) if fmt == "gmsh" else None
+    entities = _gmsh_entities.read_entities(path) if fmt == "gmsh" else None
     try:
         return _from_meshio(m, dim, entities)
     except ValueError as exc:
@@ -340,7 +341,7 @@ def write(
             with _meshio_messages():
                 writer(str(target), m, **kwargs)
             if fmt == "gmsh" and getattr(m, "physicals", None) is not None:
-                _gmsh.rewrite_entities(target, m.physicals)
+                _gmsh_entities.rewrite_entities(target, m.physicals)
         except Exception as exc:  # meshio raises many types when it cannot write
             raise ValueError(
                 f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"
