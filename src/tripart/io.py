@@ -8,6 +8,16 @@ cell data), every ``line`` block into ``TriMesh.lines`` (with its cell data as
 cell types are dropped with a warning that names them; a file without
 triangles is a ``ValueError`` that names the cell types it has.
 
+**Data about facets and groups.** scikit-fem's facet masks ``skfem:b:NAME``
+are read as tagged lines, split with the mesh, and written back as masks of
+the children (``tripart._skfem``). Every Gmsh physical group of every entity is
+kept: ``gmsh:physical`` is the first (0: none; no key when the file has no
+groups), ``gmsh:physical:TAG`` marks each further one, read from a Gmsh 4.1
+file's ``$Entities`` or from Gmsh 2.2's repeated elements, and written back
+the same way (``tripart._gmsh``, ``tripart._gmsh_entities``). Other cell data
+named like a per-facet encoding is carried per cell with a warning
+(``tripart._celldata``).
+
 **Dimension.** Most formats store three coordinates even for a planar mesh.
 When the third coordinate of every point is exactly zero, :func:`read` drops
 it, so a 2-D mesh stays 2-D through a round trip (``dim=3`` keeps it).
@@ -45,6 +55,7 @@ from typing import Any
 import meshio
 import numpy as np
 
+from . import _celldata, _gmsh, _gmsh_entities, _skfem
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -136,8 +147,9 @@ def read(
             errors.append(f"as {fmt}: {why} ({type(exc).__name__})")
     else:
         raise ValueError(f"cannot read {str(path)!r} " + "; ".join(errors))
+    entities = _gmsh_entities.read_entities(path) if fmt == "gmsh" else None
     try:
-        return from_meshio(m, dim=dim)
+        return _from_meshio(m, dim, entities)
     except ValueError as exc:
         raise ValueError(f"{str(path)!r}: {exc}") from None
 
@@ -162,6 +174,19 @@ def _concat(blocks: list[int], data: Mapping[str, list], n: int, what: str) -> d
 
 def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
     """A :class:`~tripart.TriMesh` from a ``meshio.Mesh`` (see :func:`read`)."""
+    return _from_meshio(m, dim, None)
+
+
+def _tagged(conn: np.ndarray, data: dict, merge: bool) -> tuple[np.ndarray, dict]:
+    """Cells given once per physical group merged (``merge``: not needed for Gmsh 4.1,
+    whose entities hold all their groups); further-group keys a kind lacks dropped."""
+    if merge:
+        conn, data = _gmsh.merge_duplicates(conn, data)
+    extra = _gmsh.extra_tags(data).values()
+    return conn, {k: v for k, v in data.items() if k not in extra or np.any(v)}
+
+
+def _from_meshio(m: meshio.Mesh, dim: int | None, entities: dict | None) -> TriMesh:
     types = [c.type for c in m.cells]
     tri_blocks = [i for i, t in enumerate(types) if t == "triangle"]
     line_blocks = [i for i, t in enumerate(types) if t == "line"]
@@ -178,16 +203,24 @@ def from_meshio(m: meshio.Mesh, dim: int | None = None) -> TriMesh:
             points = points[:, :2]
         elif dim == 2:
             raise ValueError("dim=2 asked for, but the points have non-zero z coordinates")
-    empty = np.empty((0, 2), dtype=np.int64)
-    return TriMesh(
-        points,
+    tags = _gmsh.aligned_tags(m, entities)
+    triangles, cell_data = _tagged(
         np.concatenate([m.cells[i].data for i in tri_blocks]),
-        point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
-        cell_data=_concat(tri_blocks, m.cell_data, len(types), "cell data"),
-        lines=np.concatenate([m.cells[i].data for i in line_blocks]) if line_blocks else empty,
-        line_data=_concat(line_blocks, m.cell_data, len(types), "line data") if line_blocks else {},
-        field_data=dict(m.field_data),
+        _concat(tri_blocks, tags, len(types), "cell data"), entities is None,
     )
+    lines, line_data = np.empty((0, 2), dtype=np.int64), {}
+    if line_blocks:
+        lines, line_data = _tagged(
+            np.concatenate([m.cells[i].data for i in line_blocks]),
+            _concat(line_blocks, tags, len(types), "line data"), entities is None,
+        )
+    mesh = TriMesh(
+        points, triangles,
+        point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
+        cell_data=cell_data, lines=lines, line_data=line_data, field_data=dict(m.field_data),
+    )  # fmt: skip
+    _celldata.warn_facet_keys(cell_data)
+    return _skfem.decode(mesh)
 
 
 def _counts(m: meshio.Mesh) -> dict[str, int]:
@@ -214,6 +247,7 @@ def _fill(like: np.ndarray, n: int) -> np.ndarray:
 
 def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
     """A ``meshio.Mesh`` for ``file_format``: triangles, then lines (see :func:`write`)."""
+    mesh = _skfem.encode(mesh)
     points = np.asarray(mesh.points)
     if points.shape[1] == 2 and file_format not in _KEEPS_2D:
         points = np.column_stack([points, np.zeros(len(points))])
@@ -226,7 +260,7 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
         )
         lines = lines[:0]
     if file_format in ("gmsh", "gmsh22"):
-        return _gmsh_mesh(mesh, points, lines)
+        return _gmsh.to_meshio(mesh, points, lines, file_format)
     cells = [("triangle", mesh.triangles)] + ([("line", lines)] if len(lines) else [])
     cell_data = {}
     for key in dict.fromkeys([*mesh.cell_data, *(mesh.line_data if len(lines) else {})]):
@@ -241,93 +275,6 @@ def to_meshio(mesh: TriMesh, file_format: str = "vtu") -> meshio.Mesh:
         points, cells, point_data=dict(mesh.point_data), cell_data=cell_data,
         field_data=dict(mesh.field_data),
     )  # fmt: skip
-
-
-def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
-    """Cells grouped by (physical, geometrical) tag, in order of first appearance.
-
-    Returns ``(rows, physical, geometrical)`` per group; a geometrical tag used
-    with two physical tags gets a fresh number for the second (Gmsh 4.1 gives
-    each entity one physical tag). Missing tags default to physical 0 and one
-    new geometrical tag.
-    """
-    phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
-    geom = data.get("gmsh:geometrical")
-    geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
-    pairs, first, inv = np.unique(np.c_[phys, geom], axis=0, return_index=True, return_inverse=True)
-    members = np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
-    groups, used, taken = [], set(), set(geom.tolist()) | {next_tag}
-    for g in np.argsort(first):  # loop over tag groups, not cells
-        p, t = (int(x) for x in pairs[g])
-        if t in used:
-            t = max(used | taken) + 1
-        used.add(t)
-        groups.append((members[g], p, t))
-    return groups
-
-
-def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray) -> meshio.Mesh:
-    """Blocks by tag group, with ``gmsh:physical``/``gmsh:geometrical`` on every block."""
-    kinds = [("triangle", mesh.triangles, mesh.cell_data, 2)]
-    if len(lines):
-        kinds.append(("line", lines, mesh.line_data, 1))
-    cells, tags, data = [], {k: [] for k in _GMSH_TAGS}, {}
-    keys = [k for k in dict.fromkeys([*mesh.cell_data, *mesh.line_data]) if k not in _GMSH_TAGS]
-    dim_tags = np.zeros((len(points), 2), dtype=np.int64)
-    dim_tags[:, 0] = 2
-    for ctype, conn, cdata, dim in kinds:
-        for rows, p, t in _gmsh_groups(len(conn), cdata, next_tag=1):
-            cells.append((ctype, conn[rows]))
-            tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
-            tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
-            dim_tags[conn[rows].ravel()] = (dim, t)
-            for key in keys:
-                src = cdata.get(key)
-                other = mesh.cell_data.get(key, mesh.line_data.get(key))
-                data.setdefault(key, []).append(
-                    src[rows] if src is not None else _fill(other, len(rows))
-                )
-    used = np.zeros(len(points), bool)
-    for _, conn in cells:
-        used[conn.ravel()] = True
-    dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
-    _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
-    field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
-    return meshio.Mesh(
-        points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
-        cell_data={**tags, **data}, field_data=field,
-    )  # fmt: skip
-
-
-def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
-    """Give every block's entity at least one of its nodes, taken from an entity that
-    has more than one (a curve of one segment between two corners has none left after
-    its neighbours claimed the corners). Loops over blocks and, for an entity left
-    without nodes, over its nodes; :func:`write` falls back to Gmsh 2.2 if it fails."""
-    dims = {"triangle": 2, "line": 1}
-    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
-    count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
-    for (ctype, conn), g in zip(cells, geom):
-        entity = (dims[ctype], int(g[0]))
-        if count.get(entity):
-            continue
-        for node in np.unique(conn).tolist():
-            owner = tuple(dim_tags[node].tolist())
-            if count[owner] > 1:
-                count[owner] -= 1
-                count[entity] = 1
-                dim_tags[node] = entity
-                break
-
-
-def _entities_covered(m: meshio.Mesh) -> bool:
-    """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
-    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
-    dims = {"triangle": 2, "line": 1}
-    return all(
-        (dims[c.type], int(g[0])) in node_entities
-        for c, g in zip(m.cells, m.cell_data["gmsh:geometrical"])
-    )
 
 
 def _ascii_safe(m: meshio.Mesh) -> None:
@@ -371,12 +318,13 @@ def write(
     fmt = output_format(path, file_format)
     writer = _maps()[1][fmt]
     m = to_meshio(mesh, fmt)
-    if fmt == "gmsh" and not _entities_covered(m):
+    if fmt == "gmsh" and not _gmsh.entities_covered(m):
         warnings.warn(
             "too few nodes to give every Gmsh 4.1 entity one; writing Gmsh 2.2 instead",
             stacklevel=2,
         )
         fmt, writer = "gmsh22", _maps()[1]["gmsh22"]
+        m = to_meshio(mesh, fmt)
     if fmt == "gmsh22":
         _drop_element_data(m)
     if fmt in ("gmsh", "gmsh22"):
@@ -392,6 +340,8 @@ def write(
         try:
             with _meshio_messages():
                 writer(str(target), m, **kwargs)
+            if fmt == "gmsh" and getattr(m, "physicals", None) is not None:
+                _gmsh_entities.rewrite_entities(target, m.physicals)
         except Exception as exc:  # meshio raises many types when it cannot write
             raise ValueError(
                 f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"
