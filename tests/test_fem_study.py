@@ -13,7 +13,7 @@ from tripart.fem_study import (
     predicted_h1_rate,
     solve_errors,
 )
-from tripart.refine import refine
+from tripart.global_refinement import refine
 
 
 @pytest.fixture(scope="module")

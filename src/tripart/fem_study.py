@@ -31,7 +31,7 @@ import numpy as np
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, get_scheme
 from .quality import eta
-from .refine import refine_once
+from .global_refinement import refine_once
 
 #: the problem, in words
 PROBLEM = (

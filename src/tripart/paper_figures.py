@@ -13,7 +13,7 @@ from .geometry import areas, canonical_vertices, squared_edge_lengths
 from .mesh import TriMesh
 from .partitions import SCHEMES, T7_LE, partition
 from .plot import draw_diagram, new_figure
-from .refine import refine
+from .global_refinement import refine
 from .shapes import B_MAX, MAPS, apex, apex_angles, canonical_triangle, chain, triangle
 from .shapes.chains import sweep_chains
 from .shapes.classes import unique_classes
