@@ -1,0 +1,195 @@
+"""Refinement in blocks of input triangles, each refined on its own (issue 13, SPEC 5.2).
+
+The input triangles are ordered along a Morton (Z-order) curve of their
+centroids and cut into ``B`` contiguous runs of that order, so each block is
+compact. The input's edges are numbered once, for the whole mesh. A block is
+then a small mesh of its own (its triangles, their edges, their points, in the
+order of their global ids) and is refined ``L`` levels by the very engine of
+:func:`tripart.refine`: its new points, edges and triangles come out in the
+block's own numbering, which is a monotone image of the global one (edge
+points by edge, then each triangle's own points, then segments by edge and
+inner edges by triangle), so the global id of every entity follows by the
+formulas of SPEC 5.2 from the global counts of the level:
+
+* edge point ``k`` of edge ``e``: ``N + (n - 1) e + (k - 1)``;
+* own point ``j`` of triangle ``t``: ``N + (n - 1) E + o t + j``;
+* segment ``k`` of edge ``e``: ``n e + k``; inner edge ``j`` of ``t``: ``n E + q t + j``;
+* child ``j`` of triangle ``t``: ``c t + j``.
+
+Labelling ties are broken by comparing vertex ids, and a monotone
+renumbering keeps every comparison, so each block labels, splits and
+interpolates its triangles exactly as the whole mesh would: coordinates, data
+and ids are bitwise identical to :func:`tripart.refine`'s. That needs every
+table of the scheme to have the same numbers of children, own points and inner
+edges (all conforming schemes but ``hybrid-trisect``).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh import TriMesh
+from .partitions import Scheme, get_scheme
+from .refine import refine_once
+
+__all__ = ["Block", "BlockPlan", "morton_order", "plan_blocks"]
+
+
+def morton_order(points: np.ndarray) -> np.ndarray:
+    """Indices that sort ``points (m, d)`` along a Morton (Z-order) curve.
+
+    Coordinates are scaled to an integer grid of ``2**(63 // d)`` cells a side
+    (bounding box of the points) and their bits interleaved into one key.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    m, d = pts.shape
+    if m == 0:
+        return np.arange(0)
+    bits = 63 // d
+    lo, span = pts.min(axis=0), np.ptp(pts, axis=0)
+    span[span == 0] = 1.0
+    grid = ((pts - lo) / span * ((1 << bits) - 1)).astype(np.uint64)
+    key = np.zeros(m, dtype=np.uint64)
+    for b in range(bits - 1, -1, -1):  # a loop over bits, never over points
+        for j in range(d):
+            key <<= np.uint64(1)
+            key |= (grid[:, j] >> np.uint64(b)) & np.uint64(1)
+    return np.argsort(key, kind="stable")
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """One block, refined: a piece of the output in its own numbering.
+
+    ``mesh``: the refined block (points, triangles, data carried as
+    :func:`tripart.refine` carries them); ``global_id (n,)``: the global point
+    id of every point; ``parent (k,)``: the input triangle of every triangle;
+    ``triangle_ids (k,)``: each triangle's row in the whole refined mesh.
+    """
+
+    index: int
+    mesh: TriMesh
+    global_id: np.ndarray
+    parent: np.ndarray
+    triangle_ids: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class BlockPlan:
+    """Everything a block needs to refine itself with global ids, and nothing more.
+
+    ``rows``: the input triangles of every block (sorted); ``counts``: the
+    global ``(points, edges)`` before each level. Small (the size of the
+    input), picklable: a block is a task on any machine that has this.
+    """
+
+    scheme: str
+    levels: int
+    rows: tuple[np.ndarray, ...]
+    counts: tuple[tuple[int, int], ...]
+    n_output_triangles: int
+    n_output_points: int
+
+    @property
+    def n_blocks(self) -> int:
+        return len(self.rows)
+
+
+def _uniform(s: Scheme) -> tuple[int, int, int]:
+    """``(children, own points, inner edges)`` per triangle, the same for every table."""
+    per = {(t.n_children, len(t.interior_nodes), t.n_inner) for t in s.tables}
+    if len(per) != 1:
+        raise ValueError(
+            f"scheme {s.name!r} mixes tables with different numbers of children, so a block "
+            "cannot know its first ids without the others; refine it in memory"
+        )
+    return per.pop()
+
+
+def plan_blocks(mesh: TriMesh, scheme: str | Scheme, levels: int, blocks: int) -> BlockPlan:
+    """Cut ``mesh`` into ``blocks`` compact blocks along the Morton order of the centroids
+    and compute the global counts of every level (numbering the input's edges once).
+
+    Raises ``ValueError`` for ``blocks < 1``, a negative ``levels``, or a
+    scheme that cannot refine conformingly or in blocks.
+    """
+    s = get_scheme(scheme)
+    if int(blocks) != blocks or blocks < 1:
+        raise ValueError(f"blocks must be a whole number >= 1, got {blocks!r}")
+    if int(levels) != levels or levels < 0:
+        raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
+    if not s.conforming:
+        raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
+    c, own, inner = _uniform(s)
+    n_div = s.edge_division
+    m = mesh.n_triangles
+    order = morton_order(mesh.points[mesh.triangles].mean(axis=1))
+    rows = tuple(np.sort(r) for r in np.array_split(order, min(int(blocks), max(m, 1))))
+    counts, n, e, t = [], mesh.n_points, len(mesh.edges), m
+    for _ in range(int(levels)):
+        counts.append((n, e))
+        n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
+    return BlockPlan(s.name, int(levels), rows, tuple(counts), t, n)
+
+
+def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np.ndarray]:
+    """The sub-mesh of triangles ``rows`` in its own numbering (monotone in the global ids),
+    with the global ids of its points and of its edges. Floating point data is kept; the
+    input's line cells are not part of a block."""
+    tri = mesh.triangles[rows]
+    tedges = mesh.triangle_edges[rows]
+    pid, local_tri = np.unique(tri, return_inverse=True)
+    eid, local_te = np.unique(tedges, return_inverse=True)
+    local_edges = np.searchsorted(pid, mesh.edges[eid])
+    pdata = {k: v[pid] for k, v in mesh.point_data.items() if np.issubdtype(v.dtype, np.inexact)}
+    cdata = {k: np.take(v, rows, axis=0) for k, v in mesh.cell_data.items()}
+    sub = TriMesh._trusted(
+        mesh.points[pid], local_tri.reshape(-1, 3), pdata, cdata, field_data=mesh.field_data,
+        topology=(local_edges, local_te.reshape(-1, 3)),
+    )  # fmt: skip
+    return sub, pid, eid
+
+
+def refine_block(
+    sub: TriMesh, pid: np.ndarray, eid: np.ndarray, rows: np.ndarray, plan: BlockPlan,
+    index: int = 0, workers: int = 1,
+) -> Block:  # fmt: skip
+    """Refine one block ``plan.levels`` times; see the module docstring for the ids."""
+    s = get_scheme(plan.scheme)
+    c, own, inner = _uniform(s)
+    n_div = s.edge_division
+    tid = rows.astype(np.int64)
+    parent = np.arange(len(rows))
+    for level, (n, e) in enumerate(plan.counts):
+        last = level == plan.levels - 1
+        step = refine_once(sub, s, workers=workers, topology=not last)
+        sub = step.mesh
+        parent = np.take(parent, step.parent)
+        ids = [pid, (n + (n_div - 1) * eid[:, None] + np.arange(n_div - 1)).ravel()]
+        if own:
+            ids.append((n + (n_div - 1) * e + own * tid[:, None] + np.arange(own)).ravel())
+        pid = np.concatenate(ids)
+        if not last:
+            eid = np.concatenate([(n_div * eid[:, None] + np.arange(n_div)).ravel(),
+                                  (n_div * e + inner * tid[:, None] + np.arange(inner)).ravel()])  # fmt: skip
+        tid = (c * tid[:, None] + np.arange(c)).ravel()
+    if len(pid) != sub.n_points or len(tid) != sub.n_triangles:  # pragma: no cover
+        raise RuntimeError("internal error: block ids do not match the refined block")
+    return Block(index, sub, pid, np.take(rows, parent), tid)
+
+
+def iter_blocks(mesh: TriMesh, plan: BlockPlan, workers: int = 1):
+    """Yield every :class:`Block` of ``plan`` in turn (one in memory at a time)."""
+    dropped = [k for k, v in mesh.point_data.items() if not np.issubdtype(v.dtype, np.inexact)]
+    for key in dropped:
+        warnings.warn(
+            f"point data {key!r} is not floating point ({mesh.point_data[key].dtype}), so it "
+            "cannot be interpolated to the new points; it is dropped",
+            stacklevel=2,
+        )
+    for i, rows in enumerate(plan.rows):
+        sub, pid, eid = block_mesh(mesh, rows)
+        yield refine_block(sub, pid, eid, rows, plan, i, workers)
