@@ -1,0 +1,143 @@
+"""``tripart refine --blocks B [--scheduler ADDRESS]``: refinement streamed to pieces.
+
+Called early by ``tripart refine`` when ``--blocks`` is given; everything the
+block path needs (arguments, checks, the Dask connection) lives here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import os
+import shutil
+from pathlib import Path
+
+from ..blocks import plan_blocks
+from ..distributed import largest_block_triangles, predicted_disk_bytes, refine_blocks
+from ..partitions import SCHEMES
+from ..quality import summary
+from . import DataError, UsageError
+from ._common import BYTES_PER_TRIANGLE, available_memory, load_input, positive_int
+
+#: seconds to wait for a Dask scheduler before giving up
+CONNECT_TIMEOUT = 3
+
+
+def add_block_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--blocks``, ``--scheduler``, ``--block-workers`` for ``tripart refine``."""
+    g = parser.add_argument_group(
+        "refinement in blocks (output past one machine's memory)",
+        "OUT must be a .pvtu index: one .vtu piece per block is written to the folder "
+        "OUT without its extension, with point data global_id and cell data parent",
+    )  # fmt: skip
+    g.add_argument(
+        "--blocks", type=positive_int, default=None, metavar="B",
+        help="refine in B blocks of input triangles along a Morton curve, each on its own, "
+        "and stream one piece per block",
+    )  # fmt: skip
+    g.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="run the blocks on this dask.distributed scheduler (e.g. tcp://host:8786); "
+        "OUT must be on a file system every worker sees",
+    )  # fmt: skip
+    g.add_argument(
+        "--block-workers", type=positive_int, default=None, metavar="N",
+        help="local threads running blocks at once without --scheduler (default: up to 2)",
+    )  # fmt: skip
+
+
+def wants_blocks(args: argparse.Namespace) -> bool:
+    return args.blocks is not None or args.scheduler is not None
+
+
+def _check_args(args: argparse.Namespace) -> Path:
+    if args.blocks is None:
+        raise UsageError("--scheduler needs --blocks")
+    if args.local or args.soup:
+        raise UsageError("--blocks refines globally and conformingly: --local and --soup "
+                         "do not apply")  # fmt: skip
+    if args.mark_box or args.mark_file or args.mark_cells or args.tag_key or args.rounds != 1:
+        raise UsageError("marking options need --local, which --blocks does not apply to")
+    if args.format is not None:
+        raise UsageError("--format does not apply to --blocks: the output is a .pvtu index")
+    out = Path(args.output)
+    if out.suffix != ".pvtu":
+        raise UsageError(f"with --blocks the output is a .pvtu index, got {args.output!r}")
+    scheme = SCHEMES[args.scheme]
+    if not scheme.conforming:
+        raise UsageError(f"scheme {scheme.name!r} cannot refine conformingly: {scheme.refusal}")
+    parent = out.absolute().parent
+    if not parent.is_dir():
+        raise DataError(f"output folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise DataError(f"output folder {str(parent)!r} is not writable")
+    return parent
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT):
+    """A ``dask.distributed.Client`` on ``address``; ``DataError`` in one line if it
+    cannot be reached within ``timeout`` seconds (or dask is not installed)."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise DataError("--scheduler needs dask.distributed: pip install 'tripart[dask]'") from None
+    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client", "tornado")]
+    levels = [q.level for q in quiet]
+    try:
+        for q in quiet:
+            q.setLevel(logging.CRITICAL)
+        return Client(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # noqa: BLE001 -- distributed raises OSError, TimeoutError, ValueError
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise DataError(f"cannot reach the Dask scheduler {address!r}: {why}") from None
+    finally:
+        for q, lv in zip(quiet, levels):
+            q.setLevel(lv)
+
+
+def run_blocks(args: argparse.Namespace) -> int:
+    """The ``--blocks`` path of ``tripart refine``."""
+    folder = _check_args(args)
+    mesh, name = load_input(args)
+    scheme = SCHEMES[args.scheme]
+    try:
+        plan = plan_blocks(mesh, scheme, args.levels, args.blocks)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.max_triangles is not None and plan.n_output_triangles > args.max_triangles:
+        raise DataError(
+            f"the output would have {plan.n_output_triangles:,} triangles, over the limit of "
+            f"--max-triangles {args.max_triangles:,}"
+        )
+    at_once = 1 if args.scheduler else min(args.block_workers or 2, plan.n_blocks)
+    per_block = largest_block_triangles(plan)
+    memory, per = available_memory(), BYTES_PER_TRIANGLE[mesh.dim]
+    if memory is not None and at_once * per_block * per > memory:
+        raise DataError(
+            f"the largest block would have {per_block:,} triangles; {at_once} at a time need "
+            f"about {at_once * per_block * per / 2**30:.1f} GiB, over the "
+            f"{memory / 2**30:.1f} GiB of available memory; use more --blocks"
+        )
+    need, free = predicted_disk_bytes(mesh, plan), shutil.disk_usage(folder).free
+    if need > free:
+        raise DataError(
+            f"the pieces would take about {need / 2**30:.2f} GiB, over the "
+            f"{free / 2**30:.2f} GiB free in {str(folder)!r}"
+        )
+    client = connect(args.scheduler) if args.scheduler else None
+    before = summary(mesh)
+    with client if client is not None else contextlib.nullcontext():
+        s = refine_blocks(mesh, scheme, args.levels, args.blocks, args.output, client=client,
+                          workers=args.block_workers)  # fmt: skip
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{at_once} local thread(s)"
+    print(f"input:   {name}")
+    print(f"refine:  {scheme.name}, {args.levels} level(s), conforming, "
+          f"{s.pieces} blocks on {where}")  # fmt: skip
+    print(f"before:  {before.format()}")
+    print(
+        f"wrote:   {args.output} (pvtu index; {s.pieces} pieces in "
+        f"{Path(args.output).with_suffix('')}/, {s.triangles} triangles, {s.points} points, "
+        f"{s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
+    )
+    return 0

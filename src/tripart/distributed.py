@@ -1,0 +1,185 @@
+"""``refine_blocks``: block refinement streamed to partitioned files, locally or on Dask.
+
+Each block of :mod:`tripart.blocks` is one task: build the block's mesh,
+refine it, write its piece, return a few numbers. Tasks run on local threads
+(default) or processes, or on a ``dask.distributed`` cluster through a
+``Client``; the driver only ever holds the input, the plan and the small
+summaries, and each worker one block at a time. With Dask the pieces are
+written by the workers straight to the output folder, which must therefore be
+on a file system every worker sees (the same path on every machine).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import wait as wait_futures
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._pieces import PieceFolder, write_piece
+from .blocks import BlockPlan, block_mesh, plan_blocks, refine_block
+from .mesh import TriMesh
+from .partitions import Scheme, get_scheme
+
+__all__ = ["BlocksSummary", "predicted_disk_bytes", "refine_blocks"]
+
+
+@dataclass(frozen=True)
+class BlocksSummary:
+    """What :func:`refine_blocks` wrote: the index, how many pieces, triangles, points
+    (distinct global ids), bytes of pieces, and the wall time in seconds."""
+
+    path: Path
+    pieces: int
+    triangles: int
+    points: int
+    bytes: int
+    seconds: float
+
+
+def _payload(mesh: TriMesh, rows: np.ndarray) -> dict[str, Any]:
+    """Plain arrays for one block task (picklable, a few MB)."""
+    sub, pid, eid = block_mesh(mesh, rows)
+    return {
+        "points": np.asarray(sub.points), "triangles": np.asarray(sub.triangles),
+        "edges": np.asarray(sub.edges), "triangle_edges": np.asarray(sub.triangle_edges),
+        "point_data": {k: np.asarray(v) for k, v in sub.point_data.items()},
+        "cell_data": {k: np.asarray(v) for k, v in sub.cell_data.items()},
+        "pid": pid, "eid": eid, "rows": rows,
+    }  # fmt: skip
+
+
+def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -> dict[str, Any]:
+    """One task: refine one block and write its piece to ``path``; returns small numbers
+    and the names and types of the piece's data (for the index)."""
+    sub = TriMesh._trusted(
+        payload["points"], payload["triangles"], payload["point_data"], payload["cell_data"],
+        topology=(payload["edges"], payload["triangle_edges"]),
+    )  # fmt: skip
+    b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index)
+    pdata = {**b.mesh.point_data, "global_id": b.global_id}
+    cdata = {**b.mesh.cell_data, "parent": b.parent.astype(np.int64)}
+    size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata)
+    schema = {"point": {k: v[:1] for k, v in pdata.items()},
+              "cell": {k: v[:1] for k, v in cdata.items()}}  # fmt: skip
+    return {"index": index, "triangles": b.mesh.n_triangles, "points": b.mesh.n_points,
+            "bytes": size, "schema": schema}  # fmt: skip
+
+
+def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
+    """Upper estimate of the pieces' size: per triangle its connectivity, offset, type,
+    ``parent`` and cell data; per point (10 % more for the copies on block borders) its
+    coordinates, ``global_id`` and point data; plus a little per piece."""
+    per_tri = 3 * 8 + 8 + 1 + 8 + sum(v[:1].nbytes for v in mesh.cell_data.values())
+    pdata = [v for v in mesh.point_data.values() if np.issubdtype(v.dtype, np.inexact)]
+    per_point = 3 * 8 + 8 + sum(v[:1].nbytes for v in pdata)
+    return int(plan.n_output_triangles * per_tri + 1.1 * plan.n_output_points * per_point
+               + 4096 * plan.n_blocks)  # fmt: skip
+
+
+def largest_block_triangles(plan: BlockPlan) -> int:
+    """Output triangles of the largest block."""
+    c = get_scheme(plan.scheme).max_children
+    return max((len(r) for r in plan.rows), default=0) * c**plan.levels
+
+
+def _local_tasks(executor: Executor, calls: Iterator[tuple], limit: int) -> Iterator[dict]:
+    """Submit ``run_piece`` calls, at most ``limit`` at a time (payloads made on demand)."""
+    pending = set()
+    for args in calls:
+        if len(pending) >= limit:
+            done, pending = wait_futures(pending, return_when=FIRST_COMPLETED)
+            yield from (f.result() for f in done)
+        pending.add(executor.submit(run_piece, *args))
+    while pending:
+        done, pending = wait_futures(pending, return_when=FIRST_COMPLETED)
+        yield from (f.result() for f in done)
+
+
+def _dask_tasks(client: Any, calls: Iterator[tuple]) -> Iterator[dict]:
+    from distributed import as_completed
+
+    futures = [client.submit(run_piece, *args, pure=False) for args in calls]
+    try:
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        client.cancel(futures)
+
+
+def refine_blocks(
+    mesh: TriMesh,
+    scheme: str | Scheme = "7t-le",
+    levels: int = 1,
+    blocks: int = 16,
+    out: str | os.PathLike = "refined.pvtu",
+    client: Any = None,
+    workers: int | None = None,
+    processes: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> BlocksSummary:
+    """Refine ``mesh`` by ``scheme`` ``levels`` times in ``blocks`` blocks, streaming one
+    ``.vtu`` piece per block and the ``.pvtu`` index ``out``.
+
+    The blocks follow a Morton curve of the centroids; every point carries its
+    ``global_id`` (the row it has in ``tripart.refine(mesh, scheme,
+    levels).mesh``) and every triangle its ``parent`` (input triangle); point
+    and cell data are carried as :func:`tripart.refine` carries them (input
+    line cells are not written). ``client``: a ``dask.distributed.Client``
+    whose workers run the blocks (the output folder must be shared with them);
+    without one, ``workers`` local threads (default: up to 2), or processes
+    when ``processes``. Returns a :class:`BlocksSummary`. Nothing is left
+    behind on failure (see :mod:`tripart._pieces`). Raises ``ValueError`` for
+    bad arguments, ``FileNotFoundError``/``PermissionError`` for an output
+    folder that is missing or not writable.
+
+    >>> import tripart, tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> s = tripart.refine_blocks(tripart.examples.example("square"), "7t-le", 2, 4,
+    ...                           os.path.join(d, "out.pvtu"))
+    >>> s.pieces, s.triangles == tripart.refine(tripart.examples.example("square"), "7t-le", 2).mesh.n_triangles
+    (4, True)
+    """
+    start = time.perf_counter()
+    out = Path(out)
+    if out.suffix != ".pvtu":
+        raise ValueError(f"block output is a .pvtu index, got {str(out)!r}")
+    plan = plan_blocks(mesh, scheme, levels, blocks)
+    folder = PieceFolder(out)
+    try:
+        calls = ((_payload(mesh, rows), plan, i, str(folder.piece(i)))
+                 for i, rows in enumerate(plan.rows))  # fmt: skip
+        done, results = 0, []
+        if client is not None:
+            stream = _dask_tasks(client, calls)
+            results = _consume(stream, plan, progress)
+        else:
+            n = max(1, min(int(workers or min(2, os.cpu_count() or 1)), plan.n_blocks))
+            pool = ProcessPoolExecutor(n) if processes else ThreadPoolExecutor(n)
+            with pool:
+                results = _consume(_local_tasks(pool, calls, n + 1), plan, progress)
+        done = len(results)
+        schema = results[0]["schema"]
+        path = folder.commit(done, schema["point"], schema["cell"])
+    except BaseException:
+        folder.discard()
+        raise
+    return BlocksSummary(
+        path, done, sum(r["triangles"] for r in results), plan.n_output_points,
+        sum(r["bytes"] for r in results), time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def _consume(stream: Iterator[dict], plan: BlockPlan, progress) -> list[dict]:
+    results = []
+    for r in stream:
+        results.append(r)
+        if progress is not None:
+            progress(len(results), plan.n_blocks)
+    return results
