@@ -1,12 +1,14 @@
 """tripart: longest-edge and self-similar partitions of triangles and triangle meshes."""
 
 from .adaptive import LocalRefineResult, LocalRefineStats, refine_local, refine_local_rounds
+from .distributed import BlocksSummary, refine_blocks
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, Scheme, get_scheme, partition
 from .refine import RefineResult, refine
 
 __all__ = [
     "CONFORMING",
+    "BlocksSummary",
     "SCHEMES",
     "LocalRefineResult",
     "LocalRefineStats",
@@ -16,6 +18,7 @@ __all__ = [
     "get_scheme",
     "partition",
     "refine",
+    "refine_blocks",
     "refine_local",
     "refine_local_rounds",
 ]

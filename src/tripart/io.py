@@ -45,6 +45,7 @@ from typing import Any
 import meshio
 import numpy as np
 
+from ._pieces import read_pieces  # noqa: F401  (partitioned output of refine_blocks)
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
