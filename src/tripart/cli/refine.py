@@ -10,6 +10,7 @@ from ..partitions import SCHEMES
 from ..quality import summary
 from ..refine import predicted_triangles, refine
 from . import UsageError
+from ._blocks import add_block_arguments, run_blocks, wants_blocks
 from ._common import add_input_arguments, check_size, load_input, positive_int, whole_number
 
 DESCRIPTION = """\
@@ -97,10 +98,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "-f", "--format", default=None, choices=io.writer_names(), metavar="FORMAT",
         help="meshio output format, e.g. gmsh22 for Gmsh 2.2 (default: from OUT's extension)",
     )  # fmt: skip
+    add_block_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if wants_blocks(args):  # --blocks / --scheduler: streamed pieces (cli/_blocks.py)
+        return run_blocks(args)
     marking = args.mark_box or args.mark_file or args.mark_cells
     if args.local:
         return run_local(args)
