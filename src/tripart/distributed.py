@@ -107,7 +107,7 @@ def _dask_tasks(client: Any, calls: Iterator[tuple]) -> Iterator[dict]:
 
     futures = [client.submit(run_piece, *args, pure=False) for args in calls]
     try:
-        for fut in as_completed(futures):
+        for fut in as_completed(futures, loop=client.loop):
             yield fut.result()
     finally:
         client.cancel(futures)

@@ -75,7 +75,7 @@ def _check_args(args: argparse.Namespace) -> Path:
     return parent
 
 
-def connect(address: str, timeout: float = CONNECT_TIMEOUT):
+def connect(address: str, timeout: float | None = None):
     """A ``dask.distributed.Client`` on ``address``; ``DataError`` in one line if it
     cannot be reached within ``timeout`` seconds (or dask is not installed)."""
     try:
@@ -87,7 +87,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
     try:
         for q in quiet:
             q.setLevel(logging.CRITICAL)
-        return Client(address, timeout=timeout, set_as_default=False)
+        return Client(address, timeout=timeout or CONNECT_TIMEOUT, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 -- distributed raises OSError, TimeoutError, ValueError
         why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise DataError(f"cannot reach the Dask scheduler {address!r}: {why}") from None
