@@ -241,3 +241,57 @@ def test_dask_cli_scheduler(tmp_path, capsys, cluster):
     assert got == 0, err
     assert "scheduler tcp://127.0.0.1" in text
     assert_pieces_equal(tmp_path / "s.pvtu", tripart.examples.example("sphere"), "7t-le", 1, 4)
+
+
+# -- XDMF: one merged mesh, one HDF5 file ----------------------------------------------
+
+
+@pytest.mark.parametrize("mesh_name", ["random", "sphere"])
+def test_xdmf_output_equals_in_memory(tmp_path, monkeypatch, mesh_name):
+    from tripart import _xdmf_blocks
+
+    monkeypatch.setattr(_xdmf_blocks, "RANGE_ROWS", 500)  # several ranges of points
+    mesh = _mesh() if mesh_name == "random" else tripart.examples.example("sphere")
+    mesh = mesh.with_point_data(v=np.asarray(mesh.points) * 3)
+    s = tripart.refine_blocks(mesh, "7t-le", 2, 5, tmp_path / "o.xdmf")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.h5", "o.xdmf"]
+    ref = tripart.refine(mesh, "7t-le", 2)
+    assert (s.triangles, s.points) == (ref.mesh.n_triangles, ref.mesh.n_points)
+    back = io.read(tmp_path / "o.xdmf")
+    np.testing.assert_array_equal(back.points, ref.mesh.points)
+    for key, val in ref.mesh.point_data.items():
+        np.testing.assert_array_equal(back.point_data[key], val)
+    order, ref_order = np.lexsort(back.triangles.T[::-1]), np.lexsort(ref.mesh.triangles.T[::-1])
+    np.testing.assert_array_equal(back.triangles[order], ref.mesh.triangles[ref_order])
+    np.testing.assert_array_equal(back.cell_data["parent"][order], ref.parent[ref_order])
+    for key, val in ref.mesh.cell_data.items():
+        np.testing.assert_array_equal(back.cell_data[key][order], val[ref_order])
+    import h5py
+
+    with h5py.File(tmp_path / "o.h5") as f:
+        assert f["triangles"].chunks is not None and f["points"].chunks is not None
+
+
+def test_xdmf_failure_leaves_nothing(tmp_path, monkeypatch):
+    from tripart import _xdmf_blocks
+
+    monkeypatch.setattr(_xdmf_blocks, "refine_block", _raise)
+    with pytest.raises(OSError, match="injected"):
+        tripart.refine_blocks(_mesh(), "7t-le", 1, 3, tmp_path / "o.xdmf")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_xdmf_cli_and_refusals(tmp_path, capsys, cluster):
+    from distributed import Client
+
+    got, text, err = run(capsys, "refine", "--example", "sphere", "-o", tmp_path / "s.xdmf",
+                         "--blocks", "3")  # fmt: skip
+    assert got == 0, err
+    assert "s.h5 beside it" in text
+    assert io.read(tmp_path / "s.xdmf").n_triangles == 320 * 7
+    got, _, err = run(capsys, "refine", "--example", "sphere", "-o", tmp_path / "t.xdmf",
+                      "--blocks", "3", "--scheduler", cluster.scheduler_address)  # fmt: skip
+    assert got == 2 and "one machine" in one_line(err)
+    with Client(cluster) as client, pytest.raises(ValueError, match="one machine"):
+        tripart.refine_blocks(_mesh(), "7t-le", 1, 2, tmp_path / "u.xdmf", client=client)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.h5", "s.xdmf"]

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ._pieces import PieceFolder, write_piece
+from ._xdmf_blocks import write_xdmf
 from .blocks import BlockPlan, block_mesh, plan_blocks, refine_block
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
@@ -41,6 +42,24 @@ class BlocksSummary:
     points: int
     bytes: int
     seconds: float
+
+
+def limit_heap_growth() -> bool:
+    """Have glibc return big freed arrays to the system at once (a fixed 1 MiB mmap
+    threshold instead of its dynamic one); returns whether it applied.
+
+    Block after block allocates and frees arrays of the same sizes; with the
+    dynamic threshold, glibc soon serves them from the heap, whose freed pages
+    are kept, and resident memory creeps up over the run. For a process that
+    streams blocks (``tripart refine --blocks``); a no-op off glibc.
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(-3, 1 << 20))  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):  # pragma: no cover - not glibc
+        return False
 
 
 def _payload(mesh: TriMesh, rows: np.ndarray) -> dict[str, Any]:
@@ -125,7 +144,9 @@ def refine_blocks(
     progress: Callable[[int, int], None] | None = None,
 ) -> BlocksSummary:
     """Refine ``mesh`` by ``scheme`` ``levels`` times in ``blocks`` blocks, streaming one
-    ``.vtu`` piece per block and the ``.pvtu`` index ``out``.
+    ``.vtu`` piece per block and the ``.pvtu`` index ``out`` (or, for ``out`` ending in
+    ``.xdmf``, one merged mesh in ``out`` and one HDF5 file beside it, on this machine:
+    see :mod:`tripart._xdmf_blocks`).
 
     The blocks follow a Morton curve of the centroids; every point carries its
     ``global_id`` (the row it has in ``tripart.refine(mesh, scheme,
@@ -148,9 +169,16 @@ def refine_blocks(
     """
     start = time.perf_counter()
     out = Path(out)
-    if out.suffix != ".pvtu":
-        raise ValueError(f"block output is a .pvtu index, got {str(out)!r}")
+    if out.suffix not in (".pvtu", ".xdmf"):
+        raise ValueError(f"block output is a .pvtu index or an .xdmf file, got {str(out)!r}")
+    if out.suffix == ".xdmf" and client is not None:
+        raise ValueError("XDMF output is written on one machine; use a .pvtu index with Dask")
     plan = plan_blocks(mesh, scheme, levels, blocks)
+    if out.suffix == ".xdmf":
+        n = int(workers or min(2, os.cpu_count() or 1))
+        tris, size = write_xdmf(mesh, plan, out, n)
+        return BlocksSummary(out, plan.n_blocks, tris, plan.n_output_points, size,
+                             time.perf_counter() - start)  # fmt: skip
     folder = PieceFolder(out)
     try:
         calls = ((_payload(mesh, rows), plan, i, str(folder.piece(i)))

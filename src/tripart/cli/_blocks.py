@@ -14,7 +14,12 @@ import shutil
 from pathlib import Path
 
 from ..blocks import plan_blocks
-from ..distributed import largest_block_triangles, predicted_disk_bytes, refine_blocks
+from ..distributed import (
+    largest_block_triangles,
+    limit_heap_growth,
+    predicted_disk_bytes,
+    refine_blocks,
+)
 from ..partitions import SCHEMES
 from ..quality import summary
 from . import DataError, UsageError
@@ -28,8 +33,9 @@ def add_block_arguments(parser: argparse.ArgumentParser) -> None:
     """``--blocks``, ``--scheduler``, ``--block-workers`` for ``tripart refine``."""
     g = parser.add_argument_group(
         "refinement in blocks (output past one machine's memory)",
-        "OUT must be a .pvtu index: one .vtu piece per block is written to the folder "
-        "OUT without its extension, with point data global_id and cell data parent",
+        "OUT is a .pvtu index: one .vtu piece per block is written to the folder OUT "
+        "without its extension, with point data global_id and cell data parent; or an "
+        ".xdmf file with one HDF5 file beside it (one merged mesh, one machine)",
     )  # fmt: skip
     g.add_argument(
         "--blocks", type=positive_int, default=None, metavar="B",
@@ -62,8 +68,12 @@ def _check_args(args: argparse.Namespace) -> Path:
     if args.format is not None:
         raise UsageError("--format does not apply to --blocks: the output is a .pvtu index")
     out = Path(args.output)
-    if out.suffix != ".pvtu":
-        raise UsageError(f"with --blocks the output is a .pvtu index, got {args.output!r}")
+    if out.suffix not in (".pvtu", ".xdmf"):
+        raise UsageError(
+            f"with --blocks the output is a .pvtu index or an .xdmf file, got {args.output!r}"
+        )
+    if out.suffix == ".xdmf" and args.scheduler:
+        raise UsageError("--scheduler writes .pvtu pieces; .xdmf output is for one machine")
     scheme = SCHEMES[args.scheme]
     if not scheme.conforming:
         raise UsageError(f"scheme {scheme.name!r} cannot refine conformingly: {scheme.refusal}")
@@ -127,6 +137,7 @@ def run_blocks(args: argparse.Namespace) -> int:
         )
     client = connect(args.scheduler) if args.scheduler else None
     before = summary(mesh)
+    limit_heap_growth()
     with client if client is not None else contextlib.nullcontext():
         s = refine_blocks(mesh, scheme, args.levels, args.blocks, args.output, client=client,
                           workers=args.block_workers)  # fmt: skip
@@ -135,9 +146,10 @@ def run_blocks(args: argparse.Namespace) -> int:
     print(f"refine:  {scheme.name}, {args.levels} level(s), conforming, "
           f"{s.pieces} blocks on {where}")  # fmt: skip
     print(f"before:  {before.format()}")
+    where = (f"{Path(args.output).with_suffix('.h5').name} beside it" if s.path.suffix == ".xdmf"
+             else f"{s.pieces} pieces in {Path(args.output).with_suffix('')}/")  # fmt: skip
     print(
-        f"wrote:   {args.output} (pvtu index; {s.pieces} pieces in "
-        f"{Path(args.output).with_suffix('')}/, {s.triangles} triangles, {s.points} points, "
-        f"{s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
+        f"wrote:   {args.output} ({s.path.suffix[1:]}; {where}, {s.triangles} triangles, "
+        f"{s.points} points, {s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
     )
     return 0
