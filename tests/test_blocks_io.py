@@ -75,20 +75,33 @@ def test_rerun_replaces_old_pieces(tmp_path):
     assert_pieces_equal(out, _mesh(), "7t-le", 1, 2)
 
 
-def test_failure_leaves_nothing_behind(tmp_path, monkeypatch):
+@pytest.mark.parametrize("error", [OSError, KeyboardInterrupt])
+@pytest.mark.parametrize("workers", [1, 2])
+def test_failure_leaves_nothing_behind(tmp_path, monkeypatch, error, workers):
     calls = []
 
     def failing(path, *args):
         calls.append(path)
         if len(calls) == 2:
-            raise OSError("disk full (injected)")
+            raise error("disk full (injected)")
         return real(path, *args)
 
     real = _pieces.write_piece
     monkeypatch.setattr(tripart.distributed, "write_piece", failing)
-    with pytest.raises(OSError, match="injected"):
-        tripart.refine_blocks(_mesh(), "7t-le", 1, 4, tmp_path / "out.pvtu", workers=1)
+    with pytest.raises(error, match="injected"):
+        tripart.refine_blocks(_mesh(), "7t-le", 1, 6, tmp_path / "out.pvtu", workers=workers)
     assert list(tmp_path.iterdir()) == []
+    assert len(calls) < 6  # blocks still queued did not run
+
+
+def test_predicted_disk_size_is_an_upper_bound(tmp_path):
+    from tripart.blocks import plan_blocks
+    from tripart.distributed import predicted_disk_bytes
+
+    for mesh, levels, n in [(_mesh(), 2, 3), (icosphere(1), 3, 5), (right_isosceles_grid(4), 1, 8)]:
+        s = tripart.refine_blocks(mesh, "7t-le", levels, n, tmp_path / "o.pvtu")
+        predicted = predicted_disk_bytes(mesh, plan_blocks(mesh, "7t-le", levels, n))
+        assert s.bytes <= predicted < 2 * s.bytes + 4096 * n
 
 
 def test_failure_keeps_previous_output_whole(tmp_path, monkeypatch):

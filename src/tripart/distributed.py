@@ -30,6 +30,9 @@ from .partitions import Scheme, get_scheme
 
 __all__ = ["BlocksSummary", "predicted_disk_bytes", "refine_blocks"]
 
+#: size of base64-encoded binary data (what meshio writes in .vtu) per raw byte, with margin
+BASE64 = 4 / 3 * 1.1
+
 
 @dataclass(frozen=True)
 class BlocksSummary:
@@ -91,15 +94,33 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
             "bytes": size, "schema": schema}  # fmt: skip
 
 
+def piece_sizes(mesh: TriMesh, plan: BlockPlan) -> tuple[np.ndarray, np.ndarray]:
+    """Exact points and triangles of every piece, by the counting formulas of a level
+    (from each block's input points, edges and triangles)."""
+    s = get_scheme(plan.scheme)
+    c, own, inner = s.max_children, len(s.tables[0].interior_nodes), s.tables[0].n_inner
+    n_div = s.edge_division
+    pts, tris = [], []
+    for rows in plan.rows:
+        n, e, t = len(np.unique(mesh.triangles[rows])), len(np.unique(mesh.triangle_edges[rows])), len(rows)
+        for _ in range(plan.levels):
+            n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
+        pts.append(n)
+        tris.append(t)
+    return np.array(pts, dtype=np.int64), np.array(tris, dtype=np.int64)
+
+
 def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
-    """Upper estimate of the pieces' size: per triangle its connectivity, offset, type,
-    ``parent`` and cell data; per point (10 % more for the copies on block borders) its
-    coordinates, ``global_id`` and point data; plus a little per piece."""
-    per_tri = 3 * 8 + 8 + 1 + 8 + sum(v[:1].nbytes for v in mesh.cell_data.values())
+    """Upper estimate of the pieces' size from their exact point and triangle counts:
+    per triangle its connectivity, offset, type, ``parent`` and cell data, per point its
+    coordinates, ``global_id`` and point data, times 4/3 and a margin (meshio writes
+    binary VTU data base64-encoded), plus a little per piece."""
+    per_tri = 3 * 8 + 8 + 8 + 8 + sum(v[:1].nbytes for v in mesh.cell_data.values())
     pdata = [v for v in mesh.point_data.values() if np.issubdtype(v.dtype, np.inexact)]
     per_point = 3 * 8 + 8 + sum(v[:1].nbytes for v in pdata)
-    return int(plan.n_output_triangles * per_tri + 1.1 * plan.n_output_points * per_point
-               + 4096 * plan.n_blocks)  # fmt: skip
+    n_points, n_tri = piece_sizes(mesh, plan)
+    raw = int(n_tri.sum()) * per_tri + int(n_points.sum()) * per_point
+    return int(BASE64 * raw + 4096 * plan.n_blocks)
 
 
 def largest_block_triangles(plan: BlockPlan) -> int:
@@ -160,11 +181,11 @@ def refine_blocks(
     bad arguments, ``FileNotFoundError``/``PermissionError`` for an output
     folder that is missing or not writable.
 
-    >>> import tripart, tempfile, os
-    >>> d = tempfile.mkdtemp()
-    >>> s = tripart.refine_blocks(tripart.examples.example("square"), "7t-le", 2, 4,
-    ...                           os.path.join(d, "out.pvtu"))
-    >>> s.pieces, s.triangles == tripart.refine(tripart.examples.example("square"), "7t-le", 2).mesh.n_triangles
+    >>> import os, tempfile, tripart
+    >>> from tripart.examples import example
+    >>> out = os.path.join(tempfile.mkdtemp(), "out.pvtu")
+    >>> s = tripart.refine_blocks(example("square"), "7t-le", 2, 4, out)
+    >>> s.pieces, s.triangles == tripart.refine(example("square"), "7t-le", 2).mesh.n_triangles
     (4, True)
     """
     start = time.perf_counter()
@@ -190,8 +211,10 @@ def refine_blocks(
         else:
             n = max(1, min(int(workers or min(2, os.cpu_count() or 1)), plan.n_blocks))
             pool = ProcessPoolExecutor(n) if processes else ThreadPoolExecutor(n)
-            with pool:
+            try:
                 results = _consume(_local_tasks(pool, calls, n + 1), plan, progress)
+            finally:  # on failure: no queued block starts, running ones finish first
+                pool.shutdown(wait=True, cancel_futures=True)
         done = len(results)
         schema = results[0]["schema"]
         path = folder.commit(done, schema["point"], schema["cell"])
