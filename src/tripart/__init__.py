@@ -4,7 +4,7 @@ from .adaptive import LocalRefineResult, LocalRefineStats, refine_local, refine_
 from .distributed import BlocksSummary, refine_blocks
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, Scheme, get_scheme, partition
-from .refine import RefineResult, refine
+from .global_refinement import RefineResult, refine
 
 __all__ = [
     "CONFORMING",
