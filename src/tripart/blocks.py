@@ -33,7 +33,7 @@ import numpy as np
 
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
-from .refine import refine_once
+from .global_refinement import refine_once
 
 __all__ = ["Block", "BlockPlan", "morton_order", "plan_blocks"]
 
