@@ -12,6 +12,7 @@ on a file system every worker sees (the same path on every machine).
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, ThreadPoolExecutor
@@ -29,6 +30,10 @@ from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 
 __all__ = ["BlocksSummary", "predicted_disk_bytes", "refine_blocks"]
+
+#: pieces are written one at a time per process (the next block refines meanwhile): meshio
+#: builds a piece's whole XML text in memory, 2 to 3 times the piece's arrays
+_WRITING = threading.Lock()
 
 #: size of base64-encoded binary data (what meshio writes in .vtu) per raw byte, with margin
 BASE64 = 4 / 3 * 1.1
@@ -87,7 +92,8 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
     b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index)
     pdata = {**b.mesh.point_data, "global_id": b.global_id}
     cdata = {**b.mesh.cell_data, "parent": b.parent.astype(np.int64)}
-    size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata)
+    with _WRITING:  # one piece written at a time per process: meshio holds the whole text
+        size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata)
     schema = {"point": {k: v[:1] for k, v in pdata.items()},
               "cell": {k: v[:1] for k, v in cdata.items()}}  # fmt: skip
     return {"index": index, "triangles": b.mesh.n_triangles, "points": b.mesh.n_points,
