@@ -19,7 +19,7 @@ MESHES = {
     "icosphere": lambda: icosphere(1),
     "bent-strip": lambda: bent_strip(6),
 }
-SCHEMES = ["7t-le", "4t-le", "7t-d", "9t-similar", "hybrid-bisect", "4t-similar"]
+SCHEMES = ["7t-le", "4t-le", "7t-d", "9t-similar", "hybrid-bisect", "4t-similar", "hybrid-trisect"]
 
 
 def _with_data(mesh: tripart.TriMesh) -> tripart.TriMesh:
@@ -67,6 +67,18 @@ def test_blocks_equal_more_levels(levels):
     for mesh in (random_delaunay(5, n_inner=15), right_isosceles_grid(2), icosphere(0)):
         assert_blocks_equal(mesh, "7t-le", levels, 4)
         assert_blocks_equal(mesh, "4t-le", levels, 7)
+        assert_blocks_equal(mesh, "hybrid-trisect", levels, 5)
+
+
+def test_mixed_child_counts_take_the_counting_pass():
+    """hybrid-trisect: 7 children on obtuse triangles, 9 on the others, so first ids are
+    prefix sums over all triangles before; the counting pass gives every block its offsets."""
+    mesh = random_delaunay(4, n_inner=30)
+    plan = plan_blocks(mesh, "hybrid-trisect", 2, 4)
+    assert plan.made is not None and set(np.unique(plan.made[0, :, 0])) == {7, 9}
+    assert plan_blocks(mesh, "7t-le", 2, 4).made is None
+    for n_blocks in (1, 2, 6):
+        assert_blocks_equal(_with_data(mesh), "hybrid-trisect", 2, n_blocks)
 
 
 def test_more_blocks_than_triangles():
@@ -117,7 +129,6 @@ def test_morton_order_is_a_z_curve():
         (("7t-le", 1, 2.5), "blocks must be"),
         (("7t-le", -1, 2), "levels must be"),
         (("hybrid-paper", 1, 2), "conformingly"),
-        (("hybrid-trisect", 1, 2), "different numbers of children"),
     ],
 )
 def test_plan_refuses(args, match):

@@ -60,7 +60,8 @@ def test_refine_blocks_pieces_merge_back(tmp_path, processes):
 
 
 def test_refine_blocks_3d_and_ties(tmp_path):
-    for k, (mesh, scheme) in enumerate([(icosphere(1), "4t-le"), (right_isosceles_grid(3), "7t-d")]):
+    cases = [(icosphere(1), "4t-le"), (right_isosceles_grid(3), "7t-d"), (_mesh(), "hybrid-trisect")]
+    for k, (mesh, scheme) in enumerate(cases):
         out = tmp_path / f"m{k}.pvtu"
         s = tripart.refine_blocks(mesh, scheme, 2, 3, out)
         assert_pieces_equal(out, mesh, scheme, 2, s.pieces)
@@ -175,7 +176,6 @@ def test_cli_blocks(tmp_path, capsys):
         (["--blocks", "2", "--soup"], 2, "--soup"),
         (["--blocks", "2", "--local", "--mark-box", "0", "0", "1", "1"], 2, "--local"),
         (["--scheduler", "tcp://127.0.0.1:9"], 2, "needs --blocks"),
-        (["--blocks", "2", "-s", "hybrid-trisect"], 2, "different numbers of children"),
         (["--blocks", "2", "-s", "hybrid-paper"], 2, "conformingly"),
         (["--blocks", "2", "--max-triangles", "10"], 1, "--max-triangles"),
     ],
@@ -242,9 +242,11 @@ def test_dask_client(tmp_path, cluster):
 
     mesh = _mesh()
     with Client(cluster) as client:
-        s = tripart.refine_blocks(mesh, "7t-le", 2, 5, tmp_path / "d.pvtu", client=client)
-    assert s.pieces == 5
-    assert_pieces_equal(tmp_path / "d.pvtu", mesh, "7t-le", 2, 5)
+        for scheme in ("7t-le", "hybrid-trisect"):
+            out = tmp_path / f"{scheme}.pvtu"
+            s = tripart.refine_blocks(mesh, scheme, 2, 5, out, client=client)
+            assert s.pieces == 5
+            assert_pieces_equal(out, mesh, scheme, 2, 5)
 
 
 def test_dask_cli_scheduler(tmp_path, capsys, cluster):

@@ -25,7 +25,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .blocks import BlockPlan, block_mesh, refine_block
+from .blocks import BlockPlan, block_counts, block_mesh, refine_block
 from .mesh import TriMesh
 
 #: rows of points gathered at once (and the HDF5 chunk length)
@@ -92,7 +92,7 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
     def one(i: int):
         rows = plan.rows[i]
         sub, pid, eid = block_mesh(mesh, rows)
-        return refine_block(sub, pid, eid, rows, plan, i)
+        return refine_block(sub, pid, eid, rows, plan, i, 1, *block_counts(plan, i))
 
     with h5py.File(h5, "w") as f, h5py.File(scratch, "w") as s:
         def dset(name, shape, dtype):

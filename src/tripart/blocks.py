@@ -19,21 +19,26 @@ formulas of SPEC 5.2 from the global counts of the level:
 Labelling ties are broken by comparing vertex ids, and a monotone
 renumbering keeps every comparison, so each block labels, splits and
 interpolates its triangles exactly as the whole mesh would: coordinates, data
-and ids are bitwise identical to :func:`tripart.refine`'s. That needs every
-table of the scheme to have the same numbers of children, own points and inner
-edges (all conforming schemes but ``hybrid-trisect``).
+and ids are bitwise identical to :func:`tripart.refine`'s. When the tables of
+a scheme have different numbers of children, own points or inner edges
+(``hybrid-trisect``), the first ids of a triangle are prefix sums over all the
+triangles before it: a counting pass (:func:`count_block`, the block refined
+``L - 1`` levels, about a seventh of the work) finds how many of each every
+input triangle's descendants make at each level; their prefix sums over the
+input triangles give each block the offset of each of its input triangles.
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 from .global_refinement import refine_once
+from .labelling import label
 
 __all__ = ["Block", "BlockPlan", "morton_order", "plan_blocks"]
 
@@ -92,21 +97,44 @@ class BlockPlan:
     counts: tuple[tuple[int, int], ...]
     n_output_triangles: int
     n_output_points: int
+    #: mixed child counts only: ``(levels, m, 3)`` kids, own points and inner edges made
+    #: at each level by each input triangle's descendants, and their prefix sums
+    made: np.ndarray | None = None
+    first: np.ndarray | None = None
 
     @property
     def n_blocks(self) -> int:
         return len(self.rows)
 
 
-def _uniform(s: Scheme) -> tuple[int, int, int]:
-    """``(children, own points, inner edges)`` per triangle, the same for every table."""
-    per = {(t.n_children, len(t.interior_nodes), t.n_inner) for t in s.tables}
-    if len(per) != 1:
-        raise ValueError(
-            f"scheme {s.name!r} mixes tables with different numbers of children, so a block "
-            "cannot know its first ids without the others; refine it in memory"
-        )
-    return per.pop()
+def _per_table(s: Scheme) -> np.ndarray:
+    """``(tables, 3)``: children, own points and inner edges of every table."""
+    return np.array([(t.n_children, len(t.interior_nodes), t.n_inner) for t in s.tables],
+                    dtype=np.int64)  # fmt: skip
+
+
+def _uniform(s: Scheme) -> tuple[int, int, int] | None:
+    """``(children, own points, inner edges)`` per triangle when every table has the same."""
+    per = {tuple(int(x) for x in row) for row in _per_table(s)}
+    return per.pop() if len(per) == 1 else None
+
+
+def count_block(sub: TriMesh, s: Scheme, levels: int) -> np.ndarray:
+    """``(levels, m, 3)``: the kids, own points and inner edges that the descendants of
+    each of the ``m`` triangles of ``sub`` make at each level (their tables are chosen
+    from their shapes, which do not depend on ids)."""
+    per = _per_table(s)
+    m = sub.n_triangles
+    out = np.zeros((levels, m, 3), dtype=np.int64)
+    parent = np.arange(m)
+    for level in range(levels):
+        choice = s.select(label(sub).sq)
+        for col in range(3):
+            out[level, :, col] = np.bincount(parent, weights=per[choice, col], minlength=m)
+        if level < levels - 1:
+            step = refine_once(sub, s, topology=level < levels - 2)
+            sub, parent = step.mesh, np.take(parent, step.parent)
+    return out
 
 
 def plan_blocks(mesh: TriMesh, scheme: str | Scheme, levels: int, blocks: int) -> BlockPlan:
@@ -123,16 +151,27 @@ def plan_blocks(mesh: TriMesh, scheme: str | Scheme, levels: int, blocks: int) -
         raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
     if not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
-    c, own, inner = _uniform(s)
+    uniform = _uniform(s)
     n_div = s.edge_division
     m = mesh.n_triangles
     order = morton_order(mesh.points[mesh.triangles].mean(axis=1))
     rows = tuple(np.sort(r) for r in np.array_split(order, min(int(blocks), max(m, 1))))
+    made = first = None
+    if uniform is None:  # the counting pass, block by block
+        made = np.zeros((int(levels), m, 3), dtype=np.int64)
+        for r in rows:
+            made[:, r] = count_block(block_mesh(mesh, r)[0], s, int(levels))
+        first = np.cumsum(made, axis=1) - made
     counts, n, e, t = [], mesh.n_points, len(mesh.edges), m
-    for _ in range(int(levels)):
+    for level in range(int(levels)):
         counts.append((n, e))
-        n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
-    return BlockPlan(s.name, int(levels), rows, tuple(counts), t, n)
+        if uniform is None:
+            kids, own, inner = (int(x) for x in made[level].sum(axis=0))
+            n, e, t = n + (n_div - 1) * e + own, n_div * e + inner, kids
+        else:
+            c, own, inner = uniform
+            n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
+    return BlockPlan(s.name, int(levels), rows, tuple(counts), t, n, made, first)
 
 
 def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np.ndarray]:
@@ -155,11 +194,18 @@ def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np
 
 def refine_block(
     sub: TriMesh, pid: np.ndarray, eid: np.ndarray, rows: np.ndarray, plan: BlockPlan,
-    index: int = 0, workers: int = 1,
+    index: int = 0, workers: int = 1, made: np.ndarray | None = None,
+    first: np.ndarray | None = None,
 ) -> Block:  # fmt: skip
-    """Refine one block ``plan.levels`` times; see the module docstring for the ids."""
+    """Refine one block ``plan.levels`` times; see the module docstring for the ids.
+
+    ``made``, ``first``: this block's rows of ``plan.made`` and ``plan.first`` (taken
+    from the plan when not given; a task can carry just these, see :func:`light`).
+    """
     s = get_scheme(plan.scheme)
-    c, own, inner = _uniform(s)
+    uniform = _uniform(s)
+    if uniform is None and made is None:
+        made, first = plan.made[:, rows], plan.first[:, rows]
     n_div = s.edge_division
     tid = rows.astype(np.int64)
     parent = np.arange(len(rows))
@@ -168,17 +214,38 @@ def refine_block(
         step = refine_once(sub, s, workers=workers, topology=not last)
         sub = step.mesh
         parent = np.take(parent, step.parent)
-        ids = [pid, (n + (n_div - 1) * eid[:, None] + np.arange(n_div - 1)).ravel()]
-        if own:
-            ids.append((n + (n_div - 1) * e + own * tid[:, None] + np.arange(own)).ravel())
-        pid = np.concatenate(ids)
+        if uniform is not None:  # first ids by formula
+            c, own, inner = uniform
+            own_ids = (own * tid[:, None] + np.arange(own)).ravel()
+            inner_ids = (inner * tid[:, None] + np.arange(inner)).ravel()
+            tid = (c * tid[:, None] + np.arange(c)).ravel()
+        else:  # local prefix sums, shifted by each input triangle's global offset
+            mk, fk = made[level], first[level]
+            shift = fk - (np.cumsum(mk, axis=0) - mk)
+            tid, own_ids, inner_ids = (
+                np.arange(mk[:, k].sum()) + np.repeat(shift[:, k], mk[:, k]) for k in range(3)
+            )
+        pid = np.concatenate([pid, (n + (n_div - 1) * eid[:, None] + np.arange(n_div - 1)).ravel(),
+                              n + (n_div - 1) * e + own_ids])  # fmt: skip
         if not last:
             eid = np.concatenate([(n_div * eid[:, None] + np.arange(n_div)).ravel(),
-                                  (n_div * e + inner * tid[:, None] + np.arange(inner)).ravel()])  # fmt: skip
-        tid = (c * tid[:, None] + np.arange(c)).ravel()
+                                  n_div * e + inner_ids])  # fmt: skip
     if len(pid) != sub.n_points or len(tid) != sub.n_triangles:  # pragma: no cover
         raise RuntimeError("internal error: block ids do not match the refined block")
     return Block(index, sub, pid, np.take(rows, parent), tid)
+
+
+def light(plan: BlockPlan) -> BlockPlan:
+    """``plan`` without the per-triangle arrays (for tasks that carry their own rows)."""
+    return replace(plan, rows=(), made=None, first=None)
+
+
+def block_counts(plan: BlockPlan, i: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Block ``i``'s rows of ``plan.made`` and ``plan.first`` (``None`` for uniform schemes)."""
+    if plan.made is None:
+        return None, None
+    rows = plan.rows[i]
+    return plan.made[:, rows], plan.first[:, rows]
 
 
 def iter_blocks(mesh: TriMesh, plan: BlockPlan, workers: int = 1):
@@ -192,4 +259,4 @@ def iter_blocks(mesh: TriMesh, plan: BlockPlan, workers: int = 1):
         )
     for i, rows in enumerate(plan.rows):
         sub, pid, eid = block_mesh(mesh, rows)
-        yield refine_block(sub, pid, eid, rows, plan, i, workers)
+        yield refine_block(sub, pid, eid, rows, plan, i, workers, *block_counts(plan, i))

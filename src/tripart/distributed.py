@@ -25,7 +25,7 @@ import numpy as np
 
 from ._pieces import PieceFolder, write_piece
 from ._xdmf_blocks import write_xdmf
-from .blocks import BlockPlan, block_mesh, plan_blocks, refine_block
+from .blocks import BlockPlan, block_counts, block_mesh, light, plan_blocks, refine_block
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 
@@ -70,15 +70,17 @@ def limit_heap_growth() -> bool:
         return False
 
 
-def _payload(mesh: TriMesh, rows: np.ndarray) -> dict[str, Any]:
-    """Plain arrays for one block task (picklable, a few MB)."""
+def _payload(mesh: TriMesh, plan: BlockPlan, i: int) -> dict[str, Any]:
+    """Plain arrays for block task ``i`` (picklable, a few MB)."""
+    rows = plan.rows[i]
     sub, pid, eid = block_mesh(mesh, rows)
+    made, first = block_counts(plan, i)
     return {
         "points": np.asarray(sub.points), "triangles": np.asarray(sub.triangles),
         "edges": np.asarray(sub.edges), "triangle_edges": np.asarray(sub.triangle_edges),
         "point_data": {k: np.asarray(v) for k, v in sub.point_data.items()},
         "cell_data": {k: np.asarray(v) for k, v in sub.cell_data.items()},
-        "pid": pid, "eid": eid, "rows": rows,
+        "pid": pid, "eid": eid, "rows": rows, "made": made, "first": first,
     }  # fmt: skip
 
 
@@ -89,7 +91,8 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
         payload["points"], payload["triangles"], payload["point_data"], payload["cell_data"],
         topology=(payload["edges"], payload["triangle_edges"]),
     )  # fmt: skip
-    b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index)
+    b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index,
+                     made=payload["made"], first=payload["first"])  # fmt: skip
     pdata = {**b.mesh.point_data, "global_id": b.global_id}
     cdata = {**b.mesh.cell_data, "parent": b.parent.astype(np.int64)}
     with _WRITING:  # one piece written at a time per process: meshio holds the whole text
@@ -104,13 +107,20 @@ def piece_sizes(mesh: TriMesh, plan: BlockPlan) -> tuple[np.ndarray, np.ndarray]
     """Exact points and triangles of every piece, by the counting formulas of a level
     (from each block's input points, edges and triangles)."""
     s = get_scheme(plan.scheme)
-    c, own, inner = s.max_children, len(s.tables[0].interior_nodes), s.tables[0].n_inner
+    per = s.tables[0]
+    c, own, inner = per.n_children, len(per.interior_nodes), per.n_inner
     n_div = s.edge_division
     pts, tris = [], []
-    for rows in plan.rows:
-        n, e, t = len(np.unique(mesh.triangles[rows])), len(np.unique(mesh.triangle_edges[rows])), len(rows)
-        for _ in range(plan.levels):
-            n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
+    for i, rows in enumerate(plan.rows):
+        made = block_counts(plan, i)[0]
+        n, e = len(np.unique(mesh.triangles[rows])), len(np.unique(mesh.triangle_edges[rows]))
+        t = len(rows)
+        for level in range(plan.levels):
+            if made is not None:
+                c_t, own_t, inner_t = (int(x) for x in made[level].sum(axis=0))
+            else:
+                c_t, own_t, inner_t = c * t, own * t, inner * t
+            n, e, t = n + (n_div - 1) * e + own_t, n_div * e + inner_t, c_t
         pts.append(n)
         tris.append(t)
     return np.array(pts, dtype=np.int64), np.array(tris, dtype=np.int64)
@@ -208,8 +218,9 @@ def refine_blocks(
                              time.perf_counter() - start)  # fmt: skip
     folder = PieceFolder(out)
     try:
-        calls = ((_payload(mesh, rows), plan, i, str(folder.piece(i)))
-                 for i, rows in enumerate(plan.rows))  # fmt: skip
+        task_plan = light(plan)
+        calls = ((_payload(mesh, plan, i), task_plan, i, str(folder.piece(i)))
+                 for i in range(plan.n_blocks))  # fmt: skip
         done, results = 0, []
         if client is not None:
             stream = _dask_tasks(client, calls)
