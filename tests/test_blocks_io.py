@@ -60,7 +60,8 @@ def test_refine_blocks_pieces_merge_back(tmp_path, processes):
 
 
 def test_refine_blocks_3d_and_ties(tmp_path):
-    cases = [(icosphere(1), "4t-le"), (right_isosceles_grid(3), "7t-d"), (_mesh(), "hybrid-trisect")]
+    cases = [(icosphere(1), "4t-le"), (right_isosceles_grid(3), "7t-d"),
+             (_mesh(), "hybrid-trisect")]  # fmt: skip
     for k, (mesh, scheme) in enumerate(cases):
         out = tmp_path / f"m{k}.pvtu"
         s = tripart.refine_blocks(mesh, scheme, 2, 3, out)

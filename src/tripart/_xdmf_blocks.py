@@ -121,11 +121,13 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 splits.append(np.searchsorted(b.global_id, np.r_[starts, n]))
         cdata_like = {"parent": np.zeros(1, np.int64), **cdata_like}
         pts = dset("points", (n, mesh.dim), np.float64)
-        pdata = {k: dset(f"point_data/{k}", (n,) + v.shape[1:], v.dtype) for k, v in pdata_like.items()}
+        pdata = {k: dset(f"point_data/{k}", (n,) + v.shape[1:], v.dtype)
+                 for k, v in pdata_like.items()}  # fmt: skip
         for r, lo in enumerate(starts):  # points by ranges of global ids
             hi = min(lo + RANGE_ROWS, n)
             bufs = {"points": np.empty((hi - lo, mesh.dim))}
-            bufs.update({k: np.empty((hi - lo,) + v.shape[1:], v.dtype) for k, v in pdata_like.items()})
+            for k, v in pdata_like.items():
+                bufs[k] = np.empty((hi - lo,) + v.shape[1:], v.dtype)
             for i, sp in enumerate(splits):
                 a, z = int(sp[r]), int(sp[r + 1])
                 if a == z:
