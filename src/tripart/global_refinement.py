@@ -84,10 +84,23 @@ class _Plan:
         return slice(self.at(key, rows.start), self.at(key, rows.stop))
 
 
+#: triangles per piece of a block: node ids and children of a piece stay in cache
+PIECE = 1 << 15
+
+
 def _block(
     rows: slice, lab: Labelling, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
 ) -> None:
-    """Write the children (or only their edges) of a block of triangles into ``out``."""
+    """Write the children (or only their edges) of a block of triangles into ``out``,
+    piece by piece (a loop over pieces of ``PIECE`` triangles, not over triangles)."""
+    for a in range(rows.start, rows.stop, PIECE):
+        _piece(slice(a, min(a + PIECE, rows.stop)), lab, plan, n_points, out)
+
+
+def _piece(
+    rows: slice, lab: Labelling, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
+) -> None:
+    """Write the children (or only their edges) of a piece of triangles into ``out``."""
     abc, cedges, flipped = lab.abc[rows], lab.edges[rows], lab.flipped[rows]
     choice = None if plan.choice is None else plan.choice[rows]
     fwd = forward(abc)
@@ -152,6 +165,15 @@ def _topology(
     return edges, tri_edges
 
 
+def _kept(lab: Labelling, plan: _Plan) -> Labelling:
+    """The labelling the pending topology needs, as int32 when every id it leads to fits
+    (checked against the refined mesh's point and edge counts, so nothing can overflow)."""
+    n_ids = max(plan.first_own + plan.total["own"], plan.first_inner + plan.total["inner"])
+    if n_ids >= np.iinfo(np.int32).max:
+        return lab
+    return Labelling(lab.abc.astype(np.int32), lab.edges.astype(np.int32), None, lab.flipped)
+
+
 def refine_once(
     mesh: TriMesh,
     scheme: str | Scheme,
@@ -210,11 +232,12 @@ def refine_once(
         n_edges = len(mesh.edges)
         lines, src, line_edges = split_lines(mesh, np.arange(n_edges), n, s.edge_division)
         if topo is None:
-            edges, w = mesh.edges, n_workers
+            edges, w, kept = mesh.edges, n_workers, _kept(lab, plan)
+            del lab
 
             def topo() -> tuple[np.ndarray, np.ndarray]:  # on first use of the mesh's edges
                 with ThreadPoolExecutor(w) if w > 1 else nullcontext() as pool:
-                    return _topology(edges, lab, plan, n, parts, pool)
+                    return _topology(edges, kept, plan, n, parts, pool)
 
     result = assemble(mesh, interp, out["triangles"], out["parent"], lines, src, points,
                       topology=topo, line_edges=line_edges)  # fmt: skip
@@ -258,8 +281,15 @@ def refine(
     parent = np.arange(mesh.n_triangles)
     for level in range(int(levels)):  # each level hands its topology to the next
         step = refine_once(mesh, s, soup=soup, workers=workers, topology=level < levels - 1)
-        mesh, parent = step.mesh, step.parent if level == 0 else np.take(parent, step.parent)
+        mesh, parent = step.mesh, step.parent if level == 0 else _compose(parent, step.parent)
     return RefineResult(mesh, parent, s.name, int(levels))
+
+
+def _compose(parent: np.ndarray, step: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:
+    """``parent[step]``, written over ``step`` a chunk at a time (no second full array)."""
+    for a in range(0, len(step), chunk):
+        np.take(parent, step[a : a + chunk], out=step[a : a + chunk], mode="clip")
+    return step
 
 
 def predicted_triangles(mesh: TriMesh, scheme: str | Scheme, levels: int) -> int:

@@ -68,12 +68,11 @@ def node_ids(
     if len(idx):
         base = blocks * (n_div - 1)  # the edge's point k from the lower id: base + k
         base += first - 1
-        back = base + n_div  # walked backwards: step s is k = n_div - s
-        np.copyto(back, base, where=fwd)
-        sign = np.where(fwd, 1, -1)
         for node, edge, s in zip(idx.tolist(), e.tolist(), step.tolist(), strict=True):
-            np.multiply(sign[:, edge], s, out=out[:, node])
-            out[:, node] += back[:, edge]
+            col = out[:, node]  # k = s walked forwards, n_div - s backwards
+            np.copyto(col, n_div - s)
+            np.copyto(col, s, where=fwd[:, edge])
+            col += base[:, edge]
     if table.interior_nodes:
         out[:, list(table.interior_nodes)] = own[:, None] + np.arange(len(table.interior_nodes))
     return out

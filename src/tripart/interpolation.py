@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: edges per piece when interpolating (the temporaries of a piece stay in cache)
+PIECE = 1 << 15
+
 
 class Interpolation:
     """New point values as fixed linear combinations of old ones (exact for P1 fields).
@@ -43,14 +46,17 @@ class Interpolation:
         values = np.asarray(values)
         out = np.empty((self.n_old + self.n_new,) + values.shape[1:], np.result_type(values, 0.0))
         out[: self.n_old] = values
-        for start, edges, n_div in self._edge_blocks:
-            lo = np.take(values, edges[:, 0], axis=0)
-            d = np.take(values, edges[:, 1], axis=0) - lo
-            block = out[start : start + len(edges) * (n_div - 1)]
-            block = block.reshape((len(edges), n_div - 1) + values.shape[1:])
-            for k in range(1, n_div):
-                np.multiply(d, k / n_div, out=block[:, k - 1])
-                block[:, k - 1] += lo
+        for start, all_edges, n_div in self._edge_blocks:
+            for a in range(0, len(all_edges), PIECE):  # pieces that stay in cache
+                edges = all_edges[a : a + PIECE]
+                lo = np.take(values, edges[:, 0], axis=0)
+                d = np.take(values, edges[:, 1], axis=0) - lo
+                at = start + a * (n_div - 1)
+                block = out[at : at + len(edges) * (n_div - 1)]
+                block = block.reshape((len(edges), n_div - 1) + values.shape[1:])
+                for k in range(1, n_div):
+                    np.multiply(d, k / n_div, out=block[:, k - 1])
+                    block[:, k - 1] += lo
         for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no

@@ -21,6 +21,10 @@ VERTEX_SWAP = (1, 2)
 EDGE_SWAP = (0, 2)
 
 
+#: rows per chunk when flipped and kept rows are merged (small enough to stay in cache)
+CHUNK = 16384
+
+
 def gather(
     nodes: np.ndarray,
     columns: np.ndarray,
@@ -33,24 +37,33 @@ def gather(
 
     ``nodes (r, p, ...)``: the value of every table node on each of ``r``
     triangles; ``columns (c, 3)``: node numbers (children, or edge codes).
-    One ``np.take`` gathers everything, then two masked copies restore the
-    orientation of the flipped rows. ``out``, when given, is ``(r, c * 3, ...)``
-    or any array of that size and layout.
+    Each chunk of rows is gathered with one ``np.take`` through the table and
+    once through the table with the ``swap`` columns exchanged, and the flipped
+    rows are taken from the second: much faster than swapping strided columns.
+    ``out``, when given, is ``(r, c * 3, ...)`` or any array of that size and layout.
     """
     r, tail = len(nodes), nodes.shape[2:]
     c = len(columns)
-    if out is not None:
-        out = out.reshape((r, 3 * c) + tail)
-    # mode="clip": the indices are valid, and "raise" would buffer the output
-    got = np.take(nodes, columns.ravel(), axis=1, out=out, mode="clip")
-    kids = got.reshape((r, c, 3) + tail)
-    if flipped is not None and flipped.any():
+    shape = (r, 3 * c) + tail
+    out = np.empty(shape, nodes.dtype) if out is None else out.reshape(shape)
+    cols = columns.ravel()
+    n_flip = 0 if flipped is None else int(np.count_nonzero(flipped))
+    if 0 < n_flip:
         i, j = swap
-        f = flipped.reshape((r, 1) + (1,) * len(tail))
-        first = np.take(nodes, columns[:, i], axis=1)
-        np.copyto(kids[:, :, i], kids[:, :, j], where=f)
-        np.copyto(kids[:, :, j], first, where=f)
-    return kids
+        mirrored = columns.copy()
+        mirrored[:, [i, j]] = columns[:, [j, i]]
+        mcols = mirrored.ravel()
+    if n_flip == 0 or n_flip == r:  # mode="clip": the indices are valid, and "raise"
+        np.take(nodes, cols if n_flip == 0 else mcols, axis=1, out=out, mode="clip")  # buffers
+        return out.reshape((r, c, 3) + tail)
+    tmp = np.empty((min(CHUNK, r), 3 * c) + tail, nodes.dtype)
+    for a in range(0, r, CHUNK):  # a loop over chunks of rows, not over triangles
+        b = min(a + CHUNK, r)
+        o, t = out[a:b], tmp[: b - a]
+        np.take(nodes[a:b], cols, axis=1, out=o, mode="clip")
+        np.take(nodes[a:b], mcols, axis=1, out=t, mode="clip")
+        np.copyto(o, t, where=flipped[a:b].reshape((b - a, 1) + (1,) * len(tail)))
+    return out.reshape((r, c, 3) + tail)
 
 
 #: one row of three int64 as a single item, for fast row scatters

@@ -15,6 +15,9 @@ from ._threads import blocks, run
 from .geometry import canonical_from_comparisons, pairwise_longer
 from .mesh import TriMesh
 
+#: triangles per piece when labelling a big block
+PIECE = 1 << 15
+
 
 @dataclass(frozen=True, eq=False)
 class Labelling:
@@ -53,20 +56,24 @@ def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelli
     of the edge's vertex ids: the rule depends only on the edge, so two
     neighbours always agree which of their edges is longest. ``rows`` labels
     a slice of the triangles only; ``workers > 1`` labels blocks of it on threads.
+    Big blocks are labelled piece by piece (``PIECE`` triangles), so that the
+    temporaries of a piece stay in cache.
     """
-    if workers > 1:
+    start, stop, _ = rows.indices(mesh.n_triangles)
+    m = stop - start
+    if workers > 1 or m > 2 * PIECE:
         _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
-        start, stop, _ = rows.indices(mesh.n_triangles)
-        m = stop - start
         out = Labelling(
             np.empty((m, 3), np.int64), np.empty((m, 3), np.int64), np.empty((m, 3)),
             np.empty(m, bool),
         )  # fmt: skip
 
-        def part(b: slice) -> None:
-            lab = label(mesh, slice(start + b.start, start + b.stop))
-            for name in ("abc", "edges", "sq", "flipped"):
-                getattr(out, name)[b] = getattr(lab, name)
+        def part(block: slice) -> None:
+            for a in range(block.start, block.stop, PIECE):  # a loop over pieces
+                b = slice(a, min(a + PIECE, block.stop))
+                lab = label(mesh, slice(start + b.start, start + b.stop))
+                for name in ("abc", "edges", "sq", "flipped"):
+                    getattr(out, name)[b] = getattr(lab, name)
 
         run(part, blocks(m, workers), workers)
         return out
