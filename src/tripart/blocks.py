@@ -189,7 +189,7 @@ def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np
         mesh.points[pid], local_tri.reshape(-1, 3), pdata, cdata, field_data=mesh.field_data,
         topology=(local_edges, local_te.reshape(-1, 3)),
     )  # fmt: skip
-    return sub, pid, eid
+    return sub, pid.astype(np.int64, copy=False), eid.astype(np.int64, copy=False)
 
 
 def refine_block(
