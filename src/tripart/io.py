@@ -56,6 +56,7 @@ import meshio
 import numpy as np
 
 from . import _celldata, _gmsh, _gmsh_entities, _skfem
+from ._pieces import read_pieces  # noqa: F401  (partitioned output of refine_blocks)
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
