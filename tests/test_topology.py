@@ -18,7 +18,7 @@ from meshes import (
     with_boundary_lines,
 )
 
-import tripart.mesh as mesh_module
+import tripart._edges as edges_module
 from tripart import CONFORMING, SCHEMES, TriMesh, partition, refine
 from tripart.mesh import unique_edges
 from tripart.partitions import Table
@@ -113,7 +113,7 @@ def test_bucketed_edge_numbering_equals_the_packed_sort(monkeypatch) -> None:
     m = random_delaunay(5, n_inner=60)
     want = unique_edges(m.triangles, m.n_points)
     for bits in (20, 16, 14):
-        monkeypatch.setattr(mesh_module, "_KEY_BITS", bits)
+        monkeypatch.setattr(edges_module, "_KEY_BITS", bits)
         got = unique_edges(m.triangles, m.n_points)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
