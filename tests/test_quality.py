@@ -8,6 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tripart import TriMesh, quality
+from tripart.geometry import areas
 from tripart.quality import angles_deg, class_area_shares, eta, quality_class, summary
 
 EQUILATERAL = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3) / 2]])
@@ -68,3 +69,21 @@ def test_summary_is_the_same_in_chunks(monkeypatch) -> None:
 def test_summary_of_nothing_is_an_error() -> None:
     with pytest.raises(ValueError, match="empty mesh"):
         summary(np.empty((0, 3, 2)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_pass_summary_matches_the_per_angle_reference(dim, monkeypatch) -> None:
+    """Random triangles, some nearly flat and some with a tiny angle, in 2-D and 3-D:
+    the one-pass summary agrees with eta, angles_deg and class_area_shares."""
+    rng = np.random.default_rng(dim)
+    xyz = rng.normal(size=(500, 3, dim))
+    xyz[:50, 2] = xyz[:50, 0] + 1e-7 * rng.normal(size=(50, dim))  # a tiny angle
+    xyz[50:100, 2] = 0.5 * (xyz[50:100, 0] + xyz[50:100, 1]) + 1e-6  # nearly flat
+    monkeypatch.setattr(quality, "SUMMARY_CHUNK", 64)
+    s = summary(xyz)
+    e, ang = eta(xyz), angles_deg(xyz)
+    assert s.mean_eta == pytest.approx(e.mean(), rel=1e-12)
+    assert s.min_eta == pytest.approx(e.min(), rel=1e-9)
+    assert s.min_angle == pytest.approx(ang.min(), rel=1e-7)
+    assert s.max_angle == pytest.approx(ang.max(), rel=1e-12)
+    assert s.class_area == pytest.approx(class_area_shares(e, areas(xyz)), rel=1e-12)

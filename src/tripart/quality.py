@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import _threads
 from .geometry import angles, areas, squared_edge_lengths
 
 #: quality classes by eta: A (0.6, 1], B (0.3, 0.6], C (0, 0.3]
@@ -65,48 +66,82 @@ class Summary:
 
 
 #: triangles per chunk in :func:`summary`, which bounds its temporary memory
-SUMMARY_CHUNK = 1 << 18
+SUMMARY_CHUNK = 1 << 15
+
+
+def _chunk_stats(cols: list[np.ndarray]) -> tuple[float, ...]:
+    """One pass over a chunk of triangles given by coordinate ``cols[k] (3, c)`` (axis
+    ``k`` of the three vertices): sum and minimum of eta, the smallest and largest
+    angle (degrees), the area in class A, in class B and in total.
+
+    Edge vectors, squared lengths and the doubled area ``|w|`` are computed once,
+    on rows of the chunk. The angle opposite a side of squared length ``s`` is
+    ``atan2(|w|, (S - 2 s) / 2)`` with ``S`` the sum of the three, so the smallest
+    angle is opposite the shortest side and the largest opposite the longest; only
+    the two extreme triangles go through ``atan2``, found by the cotangent
+    ``(S - 2 s) / (2 |w|)``.
+    """
+    u = [c[1] - c[0] for c in cols]
+    v = [c[2] - c[0] for c in cols]
+    t = [c[2] - c[1] for c in cols]
+    s_u, s_v, s_t = (sum(x * x for x in a) for a in (u, v, t))
+    if len(cols) == 2:
+        w = np.abs(u[0] * v[1] - u[1] * v[0])
+    else:
+        w = np.sqrt(
+            (u[1] * v[2] - u[2] * v[1]) ** 2
+            + (u[2] * v[0] - u[0] * v[2]) ** 2
+            + (u[0] * v[1] - u[1] * v[0]) ** 2
+        )
+    total = s_u + s_v + s_t
+    e = (2.0 * np.sqrt(3.0)) * w / total
+    s_lo = np.minimum(np.minimum(s_u, s_v), s_t)
+    s_hi = np.maximum(np.maximum(s_u, s_v), s_t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        i = int(np.argmax((total - 2 * s_lo) / w))
+        j = int(np.argmin((total - 2 * s_hi) / w))
+    ang_lo = float(np.degrees(np.arctan2(w[i], 0.5 * (total[i] - 2 * s_lo[i]))))
+    ang_hi = float(np.degrees(np.arctan2(w[j], 0.5 * (total[j] - 2 * s_hi[j]))))
+    in_a = 0.5 * float((w * (e > 0.6)).sum())  # the same summation as w.sum()
+    in_b = 0.5 * float((w * (e > 0.3)).sum()) - in_a
+    return float(e.sum()), float(e.min()), ang_lo, ang_hi, in_a, in_b, 0.5 * float(w.sum())
 
 
 def summary(mesh_or_xyz) -> Summary:
     """Quality summary of a :class:`~tripart.TriMesh` or of triangles ``(m, 3, d)``.
 
     Count, mean and minimum ``eta``, minimum and maximum angle (degrees), and
-    the share of the area in each class. Computed in chunks of
-    ``SUMMARY_CHUNK`` triangles, so the temporaries stay small on big meshes.
+    the share of the area in each class. One vectorized pass over the
+    triangles, in chunks of ``SUMMARY_CHUNK`` so the temporaries stay small on
+    big meshes; on threads for big meshes.
     """
     if hasattr(mesh_or_xyz, "triangles"):
         points, tris = mesh_or_xyz.points, mesh_or_xyz.triangles
         m = len(tris)
 
-        def chunk(lo: int, hi: int) -> np.ndarray:
-            return np.take(points, tris[lo:hi], axis=0)
+        def chunk(part: slice) -> tuple[float, ...]:
+            xyz = np.take(points, np.ascontiguousarray(tris[part].T), axis=0)  # (3, c, d)
+            return _chunk_stats([xyz[..., k] for k in range(xyz.shape[-1])])
     else:
         xyz_all = np.asarray(mesh_or_xyz, dtype=float)
         m = len(xyz_all)
 
-        def chunk(lo: int, hi: int) -> np.ndarray:
-            return xyz_all[lo:hi]
+        def chunk(part: slice) -> tuple[float, ...]:
+            xyz = xyz_all[part]
+            return _chunk_stats([xyz[..., k].T for k in range(xyz.shape[-1])])
 
     if m == 0:
         raise ValueError("cannot summarise an empty mesh (no triangles)")
-    eta_sum, eta_min, ang_min, ang_max = 0.0, np.inf, np.inf, -np.inf
-    class_area = dict.fromkeys(CLASS_BOUNDS, 0.0)
-    for lo in range(0, m, SUMMARY_CHUNK):  # chunks of triangles, each vectorized
-        xyz = chunk(lo, min(lo + SUMMARY_CHUNK, m))
-        e, ang, area = eta(xyz), angles_deg(xyz), areas(xyz)
-        eta_sum += float(e.sum())
-        eta_min = min(eta_min, float(e.min()))
-        ang_min, ang_max = min(ang_min, float(ang.min())), max(ang_max, float(ang.max()))
-        cls = quality_class(e)
-        for k in class_area:
-            class_area[k] += float(area[cls == k].sum())
-    total = sum(class_area.values())
+    parts = [slice(lo, min(lo + SUMMARY_CHUNK, m)) for lo in range(0, m, SUMMARY_CHUNK)]
+    # chunks of triangles, each vectorized, on threads (numpy releases the GIL)
+    parts = np.array(_threads.run(chunk, parts, _threads.default_workers(m)))
+    eta_sum, in_a, in_b, total = parts[:, [0, 4, 5, 6]].sum(axis=0)
+    shares = {"A": in_a, "B": in_b, "C": total - in_a - in_b}
     return Summary(
         triangles=int(m),
-        mean_eta=eta_sum / m,
-        min_eta=eta_min,
-        min_angle=ang_min,
-        max_angle=ang_max,
-        class_area={k: (v / total if total > 0 else 0.0) for k, v in class_area.items()},
+        mean_eta=float(eta_sum / m),
+        min_eta=float(parts[:, 1].min()),
+        min_angle=float(parts[:, 2].min()),
+        max_angle=float(parts[:, 3].max()),
+        class_area={k: (max(v, 0.0) / total if total > 0 else 0.0) for k, v in shares.items()},
     )
