@@ -66,7 +66,7 @@ def test_refine_format_option(tmp_path, capsys):
     code, _, err = run(capsys, "refine", "--example", "square", "-o", tmp_path / "sq.msh",
                        "--format", "gmsh22")  # fmt: skip
     assert code == 0, err
-    assert (tmp_path / "sq.msh").read_text().splitlines()[1].startswith("2.2")
+    assert (tmp_path / "sq.msh").read_bytes().split(b"\n")[1] == b"2.2 1 8"  # binary
 
 
 @pytest.mark.parametrize("name", ["square41.msh", "square22.msh"])
@@ -75,7 +75,7 @@ def test_refine_keeps_gmsh_physical_groups(tmp_path, capsys, name):
     code, _, err = run(capsys, "refine", DATA / name, "--scheme", "7t-le", "-o", out_file)
     assert code == 0, err
     assert "Gmsh 2.2 instead" not in err
-    assert out_file.read_text().splitlines()[1].startswith("4.1")
+    assert out_file.read_bytes().split(b"\n")[1] == b"4.1 1 8"  # Gmsh 4.1 binary
     coarse, fine = io.read(DATA / "square41.msh"), io.read(out_file)
     assert {k: v.tolist() for k, v in fine.field_data.items()} == {
         k: v.tolist() for k, v in coarse.field_data.items()

@@ -128,7 +128,7 @@ def test_gmsh22_round_trip_keeps_order_and_tags(tmp_path):
     with pytest.warns(UserWarning, match="cell data 'mat' is not written"):
         io.write(tmp_path / "out.msh", m, file_format="gmsh22")
     r = io.read(tmp_path / "out.msh")
-    assert "2.2" in (tmp_path / "out.msh").read_text().splitlines()[1]
+    assert (tmp_path / "out.msh").read_bytes().split(b"\n")[1] == b"2.2 1 8"  # binary
     np.testing.assert_array_equal(r.points, m.points)
     np.testing.assert_array_equal(r.triangles, m.triangles)
     np.testing.assert_array_equal(r.lines, m.lines)

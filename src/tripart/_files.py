@@ -1,32 +1,105 @@
-"""Atomic file output: write to a temporary file in the same folder, then rename.
+"""Atomic file output: write to temporary files in the same folder, then rename.
 
-A failure part way leaves nothing behind, and readers never see half a file.
+A failure part way (an exception, a full disk, a signal that the command line
+turns into an exception) leaves nothing behind, and readers never see half a
+file. Temporary names are short (``.tripart-XXXXXXXX.SUFFIX``) so that any
+name the file system accepts can be written. Several files written together
+(XDMF's ``.xdmf`` and ``.h5``) are renamed only when all are complete, the
+companions first and the main file last; if a rename fails, files that were
+replaced are put back.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+
+#: prefix of every temporary file; short, so long output names still fit
+TMP_PREFIX = ".tripart-"
+
+
+def _folder(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _temp_beside(path: Path) -> Path:
+    """A new empty file in ``path``'s folder, with a normal file's mode."""
+    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=path.suffix[:16], dir=_folder(path))
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; give it a normal file's mode
+    return Path(tmp)
+
+
+@contextlib.contextmanager
+def atomic_paths(paths: Sequence[str | os.PathLike]) -> Iterator[list[Path]]:
+    """Yield one temporary path beside each of ``paths``; on success rename them all.
+
+    ``paths[-1]`` is the main file and is renamed last; the others (companion
+    files it refers to) before it. An existing target is kept under a
+    temporary name until every rename has succeeded, and restored if one
+    fails. On any exception (``BaseException``: interrupts too) every
+    temporary file is removed and the targets are as they were.
+    """
+    targets = [Path(p) for p in paths]
+    temps: list[Path] = []
+    try:
+        for t in targets:
+            temps.append(_temp_beside(t))
+        yield list(temps)
+        _commit(temps, targets)
+    except BaseException:
+        for tmp in temps:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise
+
+
+def _commit(temps: list[Path], targets: list[Path]) -> None:
+    """Rename ``temps`` onto ``targets`` in order, all or nothing."""
+    backups: dict[Path, Path] = {}  # target -> a second name of the file it replaced
+    done: list[Path] = []
+    try:
+        for tmp, target in zip(temps, targets):
+            if len(targets) > 1 and target.exists():
+                backups[target] = _backup(target)
+            os.replace(tmp, target)
+            done.append(target)
+    except BaseException:
+        for target in done:
+            with contextlib.suppress(OSError):
+                if target in backups:
+                    os.replace(backups.pop(target), target)
+                else:
+                    os.unlink(target)
+        for backup in backups.values():
+            with contextlib.suppress(OSError):
+                os.unlink(backup)
+        raise
+    for backup in backups.values():
+        with contextlib.suppress(OSError):
+            os.unlink(backup)
+
+
+def _backup(target: Path) -> Path:
+    """A second name (hard link) for ``target``, so it can be put back after a replace."""
+    backup = _temp_beside(target)
+    try:
+        os.unlink(backup)
+        os.link(target, backup)
+    except OSError:  # no hard links here: a copy
+        shutil.copy2(target, backup)
+    return backup
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it is renamed to ``path``."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; give it a normal file's mode
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_paths([path]) as (tmp,):
+        yield tmp
 
 
 def _umask() -> int:

@@ -12,14 +12,19 @@ triangles is a ``ValueError`` that names the cell types it has.
 When the third coordinate of every point is exactly zero, :func:`read` drops
 it, so a 2-D mesh stays 2-D through a round trip (``dim=3`` keeps it).
 
-:func:`write` writes to a temporary directory next to the target and renames
-the result into place, so a failure leaves no file behind. Points are padded
-to 3-D for formats that need it. Formats that store only triangles (STL, OFF,
-OBJ) lose the lines, with a warning. In other formats every cell data key
+:func:`write` writes under a short temporary name beside the target (XDMF: the
+``.xdmf`` and its ``.h5``) and renames into place only when every file is
+complete, so a failure leaves no file behind and an existing file is kept.
+Binary wherever the format has it: VTU as appended binary data, raw or
+compressed by ``compression`` (zlib or lzma, in blocks on threads), Gmsh, STL,
+VTK and PLY binary. Points are padded to 3-D for formats that need it. Formats that
+store triangles only (STL, OFF, OBJ) lose the lines, with a warning, and data a
+format cannot store is named in a warning (:func:`write_files` returns what the
+files hold). In other formats every cell data key
 must exist on every block: a key that only the triangles (or only the lines)
 have is filled with 0 (integers) or NaN (floats) on the other kind, so after
 a round trip both ``cell_data`` and ``line_data`` hold it. ``.msh`` is written
-as Gmsh 4.1 ASCII: the physical and geometrical tags of triangles and lines,
+as Gmsh 4.1 (binary): the physical and geometrical tags of triangles and lines,
 and the physical names, survive. Cells are written in blocks by tag pair, and
 nodes by entity (a node on a line belongs to its curve, the others to their
 surface), so cells and points come back grouped that way, in another order
@@ -35,8 +40,6 @@ import contextlib
 import io as _stdio
 import os
 import re
-import shutil
-import tempfile
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -45,6 +48,7 @@ from typing import Any
 import meshio
 import numpy as np
 
+from . import _files, _formats, _vtu, _xdmf
 from .mesh import TriMesh
 
 #: formats whose writers keep 2-D points as they are; the others get a zero z column
@@ -305,7 +309,7 @@ def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
     its neighbours claimed the corners). Loops over blocks and, for an entity left
     without nodes, over its nodes; :func:`write` falls back to Gmsh 2.2 if it fails."""
     dims = {"triangle": 2, "line": 1}
-    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
+    keys, counts = _formats.unique_rows(dim_tags, return_counts=True)
     count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
     for (ctype, conn), g in zip(cells, geom):
         entity = (dims[ctype], int(g[0]))
@@ -322,7 +326,7 @@ def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
 
 def _entities_covered(m: meshio.Mesh) -> bool:
     """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
-    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
+    node_entities = {tuple(r) for r in _formats.unique_rows(m.point_data["gmsh:dim_tags"])}
     dims = {"triangle": 2, "line": 1}
     return all(
         (dims[c.type], int(g[0])) in node_entities
@@ -356,16 +360,34 @@ def _drop_element_data(m: meshio.Mesh) -> None:
 
 
 def write(
-    path: str | os.PathLike, mesh: TriMesh, file_format: str | None = None, **kwargs: Any
-) -> Path:
+    path: str | os.PathLike, mesh: TriMesh, file_format: str | None = None,
+    compression: str | None = None, **kwargs: Any,
+) -> Path:  # fmt: skip
     """Write ``mesh`` to ``path`` atomically; returns the path written.
 
     ``file_format`` is a meshio writer name (default: from the extension;
-    ``.msh`` is Gmsh 4.1 ASCII, ``gmsh22`` gives Gmsh 2.2). Extra keywords go
-    to meshio's writer. The file (and any companion file, such as XDMF's
-    ``.h5``) is written in a temporary directory beside ``path`` and renamed
-    into place only when complete. Raises ``ValueError`` if meshio cannot
-    write it; nothing is left behind.
+    ``.msh`` is Gmsh 4.1 binary, ``gmsh22`` gives Gmsh 2.2). Binary wherever
+    the format has it (``binary=False`` for ASCII). ``compression`` for
+    ``.vtu`` and ``.xdmf``: ``"none"`` (the default, fastest), ``"zlib"``,
+    ``"zlib:LEVEL"`` or (VTU only) ``"lzma[:LEVEL]"``; level 1 unless given.
+    Other keywords go to meshio's writer. See :func:`write_files`, which also
+    says what was written.
+    """
+    return write_files(path, mesh, file_format, compression, **kwargs).path
+
+
+def write_files(
+    path: str | os.PathLike, mesh: TriMesh, file_format: str | None = None,
+    compression: str | None = None, **kwargs: Any,
+) -> _formats.Written:  # fmt: skip
+    """:func:`write`, returning a record of every file written and what they hold.
+
+    The file (and any companion file, such as XDMF's ``.h5``) is written under a
+    short temporary name beside ``path`` and renamed into place only when all
+    are complete. Raises ``ValueError`` if the file cannot be written (a full
+    disk is an ``OSError``); nothing is left behind, and an existing file of the
+    same name is kept. Data that the format cannot store is named in a warning
+    and is not in the record.
     """
     path = Path(path)
     fmt = output_format(path, file_format)
@@ -379,26 +401,32 @@ def write(
         fmt, writer = "gmsh22", _maps()[1]["gmsh22"]
     if fmt == "gmsh22":
         _drop_element_data(m)
-    if fmt in ("gmsh", "gmsh22"):
-        kwargs.setdefault("binary", False)
-        if not kwargs["binary"]:
-            _ascii_safe(m)
+    _formats.dtype_safe(m)
+    plan = _formats.plan(fmt, m, compression, kwargs)
+    if fmt in ("gmsh", "gmsh22") and not plan.kwargs["binary"]:
+        _ascii_safe(m)
+    if "gmsh:dim_tags" in m.point_data:  # fast node grouping in meshio's writer
+        m.point_data["gmsh:dim_tags"] = np.asarray(m.point_data["gmsh:dim_tags"]).view(
+            _formats.DimTags
+        )
     parent = path.resolve().parent
     if not parent.is_dir():
         raise FileNotFoundError(f"output directory {str(parent)!r} does not exist")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
-    try:
-        target = tmp / path.name
+    files = [path.with_suffix(".h5"), path] if fmt == "xdmf" else [path]
+    with _files.atomic_paths(files) as temps:
         try:
             with _meshio_messages():
-                writer(str(target), m, **kwargs)
+                if plan.own == "vtu":
+                    with open(temps[-1], "wb") as f:
+                        _vtu.write(f, m, *plan.compression)
+                elif plan.own == "xdmf":
+                    _xdmf.write(temps[1], temps[0], files[0].name, m, *plan.compression)
+                else:
+                    writer(str(temps[-1]), m, **plan.kwargs)
+        except OSError:
+            raise
         except Exception as exc:  # meshio raises many types when it cannot write
             raise ValueError(
                 f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"
             ) from exc
-        produced = sorted(tmp.iterdir(), key=lambda p: p.name == path.name)  # main file last
-        for f in produced:
-            os.replace(f, parent / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return path
+        return _formats.contents(plan, m, tuple(reversed(files)), temps[-1])
