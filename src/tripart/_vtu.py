@@ -150,3 +150,82 @@ def write(
         for p in parts:
             f.write(p)
     f.write(b"\n</AppendedData>\n</VTKFile>\n")
+
+
+# -- reading what this writer (or VTK) writes as raw appended data ---------------------
+_VTK_TO_NUMPY = {n: t for t, n in _NUMPY_TO_VTK.items()}
+_CELL_TYPES = {v: k for k, v in VTK_TYPES.items()}
+
+
+def read(path: str) -> meshio.Mesh | None:
+    """A ``meshio.Mesh`` from a VTU file with raw appended data of triangles and lines,
+    read with one pass over the file (meshio re-encodes such data as base64 first,
+    minutes on big files); ``None`` for any other VTU file (meshio reads those)."""
+    from xml.etree import ElementTree as ET
+
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+        at = head.find(b'<AppendedData encoding="raw">')
+        if at < 0:
+            return None
+        start = head.index(b"_", at) + 1
+        try:
+            root = ET.fromstring(head[:at].decode() + "</VTKFile>")
+        except ET.ParseError:
+            return None
+        f.seek(0, 2)
+        size = f.tell()
+    raw = np.memmap(path, dtype=np.uint8, mode="r", offset=start, shape=(size - start,))
+    header = _VTK_TO_NUMPY.get(root.get("header_type", "UInt32"))
+    compressor = root.get("compressor")
+    unpack = {v[0]: v[1] for v in COMPRESSORS.values()}
+    if root.get("byte_order", "LittleEndian") != "LittleEndian" or sys.byteorder != "little":
+        return None
+    if header is None or (compressor is not None and compressor not in unpack):
+        return None
+    piece = root.find("UnstructuredGrid/Piece")
+    if piece is None:
+        return None
+
+    def array(da) -> np.ndarray:
+        dtype = _VTK_TO_NUMPY[da.get("type")]
+        pos = int(da.get("offset"))
+        if compressor is None:
+            n = int(raw[pos : pos + header.itemsize].view(header)[0])
+            out = np.array(raw[pos + header.itemsize : pos + header.itemsize + n].view(dtype))
+        else:
+            k = int(raw[pos : pos + header.itemsize].view(header)[0])
+            head = raw[pos : pos + (3 + k) * header.itemsize].view(header).astype(np.int64)
+            ends = pos + (3 + k) * header.itemsize + np.cumsum(head[3:])
+            begins = np.concatenate([[pos + (3 + k) * header.itemsize], ends[:-1]])
+            decompress = zlib.decompress if "ZLib" in compressor else lzma.decompress
+            out = np.frombuffer(
+                b"".join(decompress(raw[a:b].tobytes()) for a, b in zip(begins, ends)), dtype
+            )
+        comps = int(da.get("NumberOfComponents", 1))
+        return out.reshape(-1, comps) if da.get("NumberOfComponents") else out
+
+    try:
+        points = array(piece.find("Points/DataArray"))
+        cells = {da.get("Name"): array(da) for da in piece.findall("Cells/DataArray")}
+        types = cells["types"]
+        if not np.isin(types, list(_CELL_TYPES)).all():
+            return None
+        sizes = np.diff(np.concatenate([[0], cells["offsets"]]))
+        if not np.array_equal(sizes, np.where(types == VTK_TYPES["line"], 2, 3)):
+            return None
+        runs = np.flatnonzero(np.diff(types)) + 1
+        bounds = np.concatenate([[0], runs, [len(types)]])
+        blocks, conn, ends = [], cells["connectivity"].astype(np.int64), cells["offsets"]
+        for a, b in zip(bounds[:-1], bounds[1:]):  # loops over blocks of one cell type
+            lo = ends[a - 1] if a else 0
+            width = 2 if types[a] == VTK_TYPES["line"] else 3
+            blocks.append((_CELL_TYPES[int(types[a])], conn[lo : ends[b - 1]].reshape(-1, width)))
+        point_data = {da.get("Name"): array(da) for da in piece.findall("PointData/DataArray")}
+        cell_data = {
+            da.get("Name"): np.split(array(da), bounds[1:-1])
+            for da in piece.findall("CellData/DataArray")
+        }
+    except (KeyError, TypeError, ValueError):
+        return None
+    return meshio.Mesh(points, blocks, point_data=point_data, cell_data=cell_data)

@@ -133,7 +133,8 @@ def read(
             raise ValueError(f"unknown mesh format {fmt!r}; known: {', '.join(sorted(readers))}")
         try:
             with _meshio_messages():
-                m = readers[fmt](str(path))
+                fast = _vtu.read(str(path)) if fmt == "vtu" else None  # raw appended data
+                m = fast if fast is not None else readers[fmt](str(path))
             break
         except Exception as exc:  # noqa: BLE001 -- meshio raises many types on bad files
             why = str(exc).strip() or f"not a readable {fmt} file"

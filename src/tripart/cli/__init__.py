@@ -2,7 +2,9 @@
 
 Every subcommand module defines ``register(subparsers)``, which adds its parser
 and sets ``func`` to a function ``run(args) -> int``. Errors are one line on
-stderr: exit 2 for usage errors, 1 for bad data; never a traceback.
+stderr: exit 2 for usage errors, 1 for bad data; never a traceback. SIGINT
+(Ctrl-C) and every catchable termination signal (SIGTERM, SIGHUP, ...) stop the
+command cleanly: no output file is left behind, exit ``128 + signal``.
 """
 
 from __future__ import annotations
@@ -49,21 +51,29 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for name in COMMANDS:
         importlib.import_module(f".{name}", __name__).register(sub)
+    parser.set_defaults(_subparsers=sub.choices)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    from ._progress import Terminated, signals_as_exceptions
+
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # name the subcommand whose --help lists its options
+            args._subparsers[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse already printed its one-line message
         return int(exc.code or 0)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always")
+        with warnings.catch_warnings(), signals_as_exceptions():
+            warnings.simplefilter("ignore" if getattr(args, "quiet", False) else "always")
             warnings.showwarning = _show_warning
             return int(args.func(args) or 0)
+    except Terminated as exc:
+        print(f"tripart {args.command}: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except UsageError as exc:
         print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -10,6 +10,10 @@ from ..examples import EXAMPLES, example
 from ..mesh import TriMesh
 from . import DataError, UsageError
 
+#: the one --max-triangles default of every command (refine, study, paper); the
+#: available memory lowers it further
+DEFAULT_MAX_TRIANGLES = 50_000_000
+
 #: generous estimate of the peak memory per output triangle, by dimension: measured
 #: (tracemalloc, 7t-le) about 90 B while refining and 150 B while writing .vtu; the
 #: quality summary works in fixed-size chunks
@@ -89,3 +93,8 @@ def whole_number(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be 0 or more, got {text!r}")
     return value
+
+
+def scheme_name(text: str) -> str:
+    """argparse type of a scheme name: any case (``7T-LE`` as the docs write it)."""
+    return text.strip().lower()

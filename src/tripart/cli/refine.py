@@ -3,14 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io as io_
+import json
+import os
+import sys
 
 from .. import io
+from .._formats import COMPRESSIBLE
+from .._vtu import parse_compression
 from ..adaptive import FAMILY_TABLES
+from ..mesh import TriMesh
 from ..partitions import SCHEMES
 from ..quality import summary
 from ..refine import predicted_triangles, refine
 from . import UsageError
-from ._common import add_input_arguments, check_size, load_input, positive_int, whole_number
+from ._common import (
+    DEFAULT_MAX_TRIANGLES, add_input_arguments, check_size, load_input, positive_int,
+    scheme_name, whole_number,
+)  # fmt: skip
+from ._progress import Phases, human_bytes
+
+#: phase lines on stderr for jobs with at least this many input or output triangles
+PHASE_LINES_FROM = 100_000
 
 DESCRIPTION = """\
 Refine every triangle of a mesh by one partition scheme, LEVELS times, and
@@ -31,7 +46,17 @@ data array --tag-key). --rounds repeats marking and refinement.
 
 Before refining, the output size is predicted and refused past the limit
 that fits in the available memory (and --max-triangles). The quality
-summary (eta, angles, class area shares) is printed before and after.
+summary (eta, angles, class area shares) is printed before and after
+(--no-summary skips it), then a line naming every file written and what it
+holds (data a format cannot store is named in a warning before it).
+
+Output is binary wherever the format has it (.vtu raw appended data unless
+--compression, .msh Gmsh 4.1 binary, .stl, .vtk, .ply), written under a
+temporary name and renamed when complete (.xdmf: both the .xdmf and its .h5).
+On jobs of 100,000 triangles or more (or on a terminal) one line per phase
+(read, refine level k, write) goes to stderr with sizes and seconds, and a
+progress bar on a terminal; --quiet silences all but errors. Ctrl-C, SIGTERM
+and the other termination signals leave no file behind (exit 128 + signal).
 """
 
 
@@ -48,6 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument(
         "-s", "--scheme", default="7t-le", choices=list(SCHEMES), metavar="SCHEME",
+        type=scheme_name,
         help="partition scheme (see 'tripart schemes'); conforming ones: "
         + ", ".join(n for n, s in SCHEMES.items() if s.conforming) + " (default: %(default)s)",
     )  # fmt: skip
@@ -90,12 +116,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="rounds of marking and local refinement (default: %(default)s)",
     )  # fmt: skip
     p.add_argument(
-        "--max-triangles", type=positive_int, default=None, metavar="N",
-        help="refuse if the output could exceed N triangles (default: only the memory limit)",
+        "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
+        help="refuse if the output could exceed N triangles (default: %(default)s; and "
+        "never more than fit in the available memory)",
     )  # fmt: skip
     p.add_argument(
         "-f", "--format", default=None, choices=io.writer_names(), metavar="FORMAT",
         help="meshio output format, e.g. gmsh22 for Gmsh 2.2 (default: from OUT's extension)",
+    )  # fmt: skip
+    p.add_argument(
+        "--compression", metavar="C", default=None,
+        help="for .vtu and .xdmf: none (default, fastest: raw binary), zlib[:LEVEL] or, "
+        "for .vtu, lzma[:LEVEL] (level 1 unless given; zlib:1 makes files about half "
+        "the size and is about ten times slower to write)",
+    )  # fmt: skip
+    out = p.add_argument_group("output on the terminal")
+    out.add_argument(
+        "--no-summary", action="store_true",
+        help="skip the quality summaries before and after (saves a pass over the mesh)",
+    )  # fmt: skip
+    out.add_argument(
+        "--json", action="store_true",
+        help="print one JSON object on stdout (keys: input, scheme, levels, mode, before, "
+        "after, files {files, format, encoding, triangles, points, lines, point_data, "
+        "cell_data}, seconds) instead of the text lines",
+    )  # fmt: skip
+    out.add_argument(
+        "-q", "--quiet", action="store_true",
+        help="print nothing but errors (no phase lines, progress bar, warnings or report)",
     )  # fmt: skip
     p.set_defaults(func=run)
 
@@ -111,28 +159,86 @@ def run(args: argparse.Namespace) -> int:
     scheme = SCHEMES[args.scheme]
     if not args.soup and not scheme.conforming:
         raise UsageError(f"scheme {scheme.name!r} needs --soup: {scheme.refusal}")
+    check_output(args)
+    phases = Phases("refine", total=args.levels + 2, lines=big_file(args), quiet=args.quiet)
+    try:
+        mesh, name = read_phase(args, phases)
+        predicted = predicted_triangles(mesh, scheme, args.levels)
+        check_size(predicted, args.max_triangles, mesh.dim)
+        phases.lines = not args.quiet and big(mesh.n_triangles, predicted)
+        before = None if args.no_summary else summary(mesh)
+        out = mesh
+        for level in range(1, args.levels + 1):
+            with phases.phase(f"refine level {level}/{args.levels}") as info:
+                out = refine(out, scheme, levels=1, soup=args.soup).mesh
+                info.append(f"{scheme.name}, {out.n_triangles} triangles, {out.n_points} points")
+        after = None if args.no_summary else summary(out)
+        written = write_phase(args, out, phases)
+    finally:
+        phases.close()
+    mode = "soup" if args.soup else "conforming"
+    report = {
+        "input": name, "scheme": scheme.name, "levels": args.levels, "mode": mode,
+        "before": before.as_dict() if before else None,
+        "after": after.as_dict() if after else None,
+        "files": written.as_dict(), "seconds": phases.times,
+    }  # fmt: skip
+    if args.json:
+        print(json.dumps(report))
+    elif not args.quiet:
+        print(f"input:   {name}")
+        print(f"refine:  {scheme.name}, {args.levels} level(s), {mode}")
+        if before and after:
+            print(f"before:  {before.format()}")
+            print(f"after:   {after.format()}")
+        print(f"wrote:   {written.names()} ({written.describe()})")
+    return 0
+
+
+def big(n_in: int, n_out: int) -> bool:
+    """Whether a job is big enough for phase lines (or stderr is a terminal)."""
+    return max(n_in, n_out) >= PHASE_LINES_FROM or sys.stderr.isatty()
+
+
+def big_file(args: argparse.Namespace) -> bool:
+    """Before reading: is the input file big enough (1 MB) for a "read" phase line?"""
+    try:
+        return sys.stderr.isatty() or os.path.getsize(args.input) >= 1_000_000
+    except (TypeError, OSError):
+        return sys.stderr.isatty()
+
+
+def check_output(args: argparse.Namespace) -> None:
+    """``-o`` and ``--format`` and ``--compression`` agree (``UsageError`` otherwise)."""
     try:
         fmt = io.output_format(args.output, args.format)
+        if args.compression is not None:
+            parse_compression(args.compression)
+            if fmt not in COMPRESSIBLE:
+                raise ValueError(
+                    f"--compression applies to {' and '.join(COMPRESSIBLE)} output, not {fmt}"
+                )
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    mesh, name = load_input(args)
-    predicted = predicted_triangles(mesh, scheme, args.levels)
-    check_size(predicted, args.max_triangles, mesh.dim)
-    before = summary(mesh)
-    result = refine(mesh, scheme, levels=args.levels, soup=args.soup)
-    out = result.mesh
-    after = summary(out)
-    io.write(args.output, out, file_format=args.format)
-    mode = "soup" if args.soup else "conforming"
-    print(f"input:   {name}")
-    print(f"refine:  {scheme.name}, {args.levels} level(s), {mode}")
-    print(f"before:  {before.format()}")
-    print(f"after:   {after.format()}")
-    print(
-        f"wrote:   {args.output} ({fmt}; {out.n_triangles} triangles, {out.n_points} points, "
-        f"{len(out.lines)} lines)"
-    )
-    return 0
+
+
+def read_phase(args: argparse.Namespace, phases: Phases) -> tuple[TriMesh, str]:
+    with phases.phase("read") as info:
+        mesh, name = load_input(args)
+        size = os.path.getsize(args.input) if args.input else 0
+        info.append(
+            f"{name}{f' ({human_bytes(size)})' if size else ''}: "
+            f"{mesh.n_triangles} triangles, {mesh.n_points} points"
+        )
+    return mesh, name
+
+
+def write_phase(args: argparse.Namespace, out: TriMesh, phases: Phases):
+    with phases.phase("write") as info:
+        written = io.write_files(args.output, out, args.format, args.compression)
+        size = sum(os.path.getsize(f) for f in written.files)
+        info.append(f"{written.names()} ({written.format}, {human_bytes(size)})")
+    return written
 
 
 def run_local(args: argparse.Namespace) -> int:
@@ -143,25 +249,41 @@ def run_local(args: argparse.Namespace) -> int:
         raise UsageError("--local needs one of --mark-box, --mark-file or --mark-cells")
     if args.soup or args.levels != 1:
         raise UsageError("--local refines by marking: --soup and --levels do not apply")
+    check_output(args)
+    phases = Phases("refine", total=2, lines=big_file(args), quiet=args.quiet)
     try:
-        fmt = io.output_format(args.output, args.format)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    mesh, name = load_input(args)
-    marker = make_marker(mesh, args)
-    before = summary(mesh)
-    print(f"input:   {name}")
-    print(f"refine:  local, {args.family} family, {args.rounds} round(s)")
-    print(f"before:  {before.format()}")
-    out = local_rounds(
-        mesh, marker, args.rounds, args.family,
-        lambda n: check_size(n, None, mesh.dim), args.max_triangles,
-    )  # fmt: skip
-    after = summary(out)
-    io.write(args.output, out, file_format=args.format)
-    print(f"after:   {after.format()}")
-    print(
-        f"wrote:   {args.output} ({fmt}; {out.n_triangles} triangles, {out.n_points} points, "
-        f"{len(out.lines)} lines)"
-    )
+        mesh, name = read_phase(args, phases)
+        phases.lines = not args.quiet and big(mesh.n_triangles, mesh.n_triangles)
+        marker = make_marker(mesh, args)
+        before = None if args.no_summary else summary(mesh)
+        with contextlib.redirect_stdout(io_.StringIO()) if args.quiet or args.json else _nothing():
+            if not (args.quiet or args.json):
+                print(f"input:   {name}")
+                print(f"refine:  local, {args.family} family, {args.rounds} round(s)")
+                if before:
+                    print(f"before:  {before.format()}")
+            out = local_rounds(
+                mesh, marker, args.rounds, args.family,
+                lambda n: check_size(n, None, mesh.dim), args.max_triangles,
+            )  # fmt: skip
+        after = None if args.no_summary else summary(out)
+        written = write_phase(args, out, phases)
+    finally:
+        phases.close()
+    if args.json:
+        print(json.dumps({
+            "input": name, "family": args.family, "rounds": args.rounds,
+            "before": before.as_dict() if before else None,
+            "after": after.as_dict() if after else None,
+            "files": written.as_dict(), "seconds": phases.times,
+        }))  # fmt: skip
+    elif not args.quiet:
+        if after:
+            print(f"after:   {after.format()}")
+        print(f"wrote:   {written.names()} ({written.describe()})")
     return 0
+
+
+@contextlib.contextmanager
+def _nothing():
+    yield

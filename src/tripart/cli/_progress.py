@@ -1,0 +1,122 @@
+"""Phase lines and a progress bar on stderr, and signals turned into a clean exit.
+
+:class:`Phases` prints one line per phase of a long command (read, refine
+level k, write) with sizes and seconds, flushed as soon as the phase ends, so
+a batch log shows where the time went; on a terminal a progress bar over the
+phases shows which one is running. ``quiet`` silences both.
+
+:func:`signals_as_exceptions` makes every catchable termination signal
+(SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU, ...) raise
+:class:`Terminated` in the main thread, like SIGINT raises
+``KeyboardInterrupt``: the ``finally`` blocks of the file writers run and
+remove their temporary files, and the command exits with ``128 + signal``.
+A second signal during that cleanup is ignored. Signals set to be ignored
+(``nohup``) stay ignored.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+
+#: signals whose default action ends the process and that Python can catch
+#: (SIGINT is Python's KeyboardInterrupt; SIGPIPE and SIGXFSZ Python ignores)
+TERMINATING = tuple(
+    getattr(signal, name)
+    for name in (
+        "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM", "SIGVTALRM",
+        "SIGPROF", "SIGXCPU", "SIGPWR", "SIGIO", "SIGSTKFLT",
+    )
+    if hasattr(signal, name)
+)  # fmt: skip
+
+
+class Terminated(BaseException):
+    """The process got a termination signal (a ``BaseException``, like
+    ``KeyboardInterrupt``, so that no ``except Exception`` swallows it)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def signals_as_exceptions() -> Iterator[None]:
+    """Within the block, a termination signal raises :class:`Terminated` once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    fired: list[int] = []
+
+    def handler(signum, frame):
+        if fired:  # already unwinding: let the cleanup finish
+            return
+        fired.append(signum)
+        raise Terminated(signum)
+
+    previous = {}
+    for s in TERMINATING:
+        with contextlib.suppress(OSError, ValueError):
+            old = signal.getsignal(s)
+            if old is signal.SIG_IGN:
+                continue
+            previous[s] = old
+            signal.signal(s, handler)
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            with contextlib.suppress(OSError, ValueError, TypeError):
+                signal.signal(s, old if old is not None else signal.SIG_DFL)
+
+
+def human_bytes(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} GB"  # pragma: no cover
+
+
+class Phases:
+    """Phase lines ``tripart COMMAND: PHASE: DETAILS (S s)`` on stderr, and a bar.
+
+    ``lines``: print the phase lines (``False`` for small jobs, where they are
+    noise); ``quiet``: print nothing. The bar shows only on a terminal.
+    """
+
+    def __init__(self, command: str, total: int, lines: bool = True, quiet: bool = False):
+        self.command = command
+        self.lines = lines and not quiet
+        self.times: dict[str, float] = {}
+        self._bar = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, file=sys.stderr, leave=False, unit="phase")
+
+    @contextlib.contextmanager
+    def phase(self, name: str) -> Iterator[list[str]]:
+        """Time the block; the details it appends to the yielded list go in its line."""
+        details: list[str] = []
+        if self._bar is not None:
+            self._bar.set_description_str(f"{self.command}: {name}")
+        start = time.perf_counter()
+        yield details
+        seconds = time.perf_counter() - start
+        self.times[name] = round(seconds, 4)
+        text = f"tripart {self.command}: {name}: {'; '.join(details)} ({seconds:.2f} s)"
+        if self._bar is not None:
+            self._bar.update(1)
+            if self.lines:
+                self._bar.write(text, file=sys.stderr)
+        elif self.lines:
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
