@@ -98,3 +98,9 @@ def whole_number(text: str) -> int:
 def scheme_name(text: str) -> str:
     """argparse type of a scheme name: any case (``7T-LE`` as the docs write it)."""
     return text.strip().lower()
+
+
+def check_folder(path: str) -> None:
+    """``-o DIR``: refuse (``UsageError``) a path that exists and is not a folder."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"-o {path!r} is a file, not a folder; give a folder for the output")

@@ -7,7 +7,7 @@ import json
 
 from ..shapes import ATOL, MAPS, chain
 from . import DataError
-from ._common import positive_int
+from ._common import positive_int, scheme_name
 from ._triangle import add_triangle_arguments, triangle_apex
 
 
@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     add_triangle_arguments(p)
-    p.add_argument("--scheme", required=True, choices=tuple(MAPS), help="the partition")
+    p.add_argument(
+        "--scheme", required=True, type=scheme_name, choices=tuple(MAPS), help="the partition"
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(
         "--plot", metavar="FILE",

@@ -8,7 +8,7 @@ import warnings
 
 from ..partitions import SCHEMES
 from ..shapes import ATOL, closure
-from ._common import positive_int
+from ._common import positive_int, scheme_name
 from ._triangle import add_triangle_arguments, triangle_apex
 
 
@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     add_triangle_arguments(p)
-    p.add_argument("--scheme", required=True, choices=tuple(SCHEMES), help="the partition")
+    p.add_argument(
+        "--scheme", required=True, type=scheme_name, choices=tuple(SCHEMES), help="the partition"
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--cap", type=positive_int, default=10_000, help="stop after this many classes")
     p.add_argument("--atol", type=float, default=ATOL, help=f"class tolerance (default {ATOL:g})")

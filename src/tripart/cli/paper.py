@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..report import DEFAULT_TRIANGLES, PaperSettings, paper_steps, parse_triangle, write_paper
-from ..study import DEFAULT_MAX_TRIANGLES
-from ._common import positive_int, whole_number
+from ._common import DEFAULT_MAX_TRIANGLES, check_folder, positive_int, whole_number
 from .study import budget, progress_bar
 
 #: (resolution, samples, levels) by default and with --quick
@@ -67,6 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_folder(args.output)
     resolution, samples, levels = QUICK if args.quick else DEFAULTS
     kwargs = {}
     if args.triangle:

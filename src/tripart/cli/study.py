@@ -11,9 +11,11 @@ from .. import io
 from ..examples import EXAMPLES, example
 from ..mesh import TriMesh
 from ..partitions import CONFORMING, SCHEMES
-from ..study import DEFAULT_MAX_TRIANGLES, run_study
+from ..study import run_study
 from . import DataError, UsageError
-from ._common import BYTES_PER_TRIANGLE, available_memory, positive_int, whole_number
+from ._common import (
+    BYTES_PER_TRIANGLE, DEFAULT_MAX_TRIANGLES, available_memory, positive_int, whole_number,
+)  # fmt: skip
 
 DESCRIPTION = f"""\
 The refinement study: apply each global scheme to a mesh level after level and
@@ -36,8 +38,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "study", help="quality per refinement level for every conforming scheme",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )  # fmt: skip
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--mesh", metavar="FILE", help="a mesh file, any format meshio reads")
+    p.add_argument(
+        "input", nargs="?", metavar="FILE", help="a mesh file, any format meshio reads"
+    )
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--mesh", metavar="FILE", help="the same as FILE (an older spelling)")
     src.add_argument(
         "--example", metavar="NAME", choices=list(EXAMPLES),
         help=f"a built-in mesh: {', '.join(EXAMPLES)} (the study meshes: delaunay, pentagon)",
@@ -58,14 +63,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument(
         "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
-        help="size budget: no level with more than N triangles (default: %(default)s)",
+        help="size budget: no level with more than N triangles (default: %(default)s; and "
+        "never more than fit in the available memory)",
     )  # fmt: skip
     p.set_defaults(func=run)
 
 
 def parse_schemes(text: str) -> list[str]:
     """The ``--schemes`` list: known, conforming, not repeated (``UsageError`` otherwise)."""
-    names = [n.strip() for n in text.split(",") if n.strip()]
+    names = [n.strip().lower() for n in text.split(",") if n.strip()]
     if not names:
         raise UsageError("--schemes: no scheme given")
     for name in names:
@@ -89,11 +95,15 @@ def budget(max_triangles: int, dim: int) -> int:
 
 
 def load(args: argparse.Namespace) -> tuple[TriMesh, str]:
-    """The mesh of ``--mesh`` or ``--example`` and its name in the study."""
+    """The mesh of ``FILE`` (or ``--mesh``) or ``--example`` and its name in the study."""
+    given = [x for x in (args.input, args.mesh, args.example) if x is not None]
+    if len(given) != 1:
+        raise UsageError("give one mesh: FILE (or --mesh FILE) or --example NAME")
     if args.example is not None:
         return example(args.example), args.example
+    path = args.input if args.input is not None else args.mesh
     try:
-        return io.read(args.mesh), Path(args.mesh).stem
+        return io.read(path), Path(path).stem
     except ValueError as exc:
         raise DataError(str(exc)) from None
 

@@ -7,7 +7,7 @@ import json
 
 from ..shapes import ATOL, MAPS, sweep
 from . import DataError
-from ._common import positive_int
+from ._common import positive_int, scheme_name
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -20,7 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "chains at once."
         ),
     )
-    p.add_argument("--scheme", required=True, choices=tuple(MAPS), help="the partition")
+    p.add_argument(
+        "--scheme", required=True, type=scheme_name, choices=tuple(MAPS), help="the partition"
+    )
     p.add_argument(
         "--resolution",
         type=positive_int,
