@@ -156,7 +156,7 @@ def test_cli_mesh_file_and_budget_note(tmp_path, capsys):
      (["--example", "pentagon", "--schemes", "4t-le,hybrid-paper"], 2,
       "'hybrid-paper' cannot refine a mesh conformingly: it mixes bisection"),
      (["--example", "pentagon", "--schemes", "7t-le,7t-le"], 2, "repeated"),
-     ([], 2, "one of the arguments --mesh --example is required"),
+     ([], 2, "give one mesh: FILE (or --mesh FILE) or --example NAME"),
      (["--example", "pentagon", "--mesh", "x.vtu"], 2, "not allowed with"),
      (["--example", "pentagon", "--levels", "-1"], 2, "must be 0 or more"),
      (["--mesh", "missing.vtu"], 1, "no such file")],
