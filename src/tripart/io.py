@@ -37,9 +37,11 @@ Gmsh 2.2 ``$ElementData`` back). Messages meshio prints are turned into warnings
 from __future__ import annotations
 
 import contextlib
+import errno
 import io as _stdio
 import os
 import re
+import shutil
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -424,8 +426,11 @@ def write_files(
                     _xdmf.write(temps[1], temps[0], files[0].name, m, *plan.compression)
                 else:
                     writer(str(temps[-1]), m, **plan.kwargs)
-        except OSError:
-            raise
+        except OSError as exc:  # a full disk, no permission: one line, whoever raised it
+            why = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
+            if not exc.errno and shutil.disk_usage(parent).free < 2**20:  # numpy's short write
+                why = f"{os.strerror(errno.ENOSPC)} ({why})"
+            raise OSError(exc.errno, f"cannot write {str(path)!r}: {why}") from None
         except Exception as exc:  # meshio raises many types when it cannot write
             raise ValueError(
                 f"cannot write {str(path)!r} as {fmt}: {type(exc).__name__}: {exc}"

@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (DataError, ValueError, OSError, MemoryError) as exc:
-        print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
+        text = " ".join(str(exc).split())  # one line, whatever the library said
+        print(f"tripart {args.command}: error: {text}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"tripart {args.command}: interrupted", file=sys.stderr)

@@ -8,6 +8,7 @@ import io as io_
 import json
 import os
 import sys
+from collections.abc import Callable
 
 from .. import io
 from .._formats import COMPRESSIBLE
@@ -160,12 +161,11 @@ def run(args: argparse.Namespace) -> int:
     if not args.soup and not scheme.conforming:
         raise UsageError(f"scheme {scheme.name!r} needs --soup: {scheme.refusal}")
     check_output(args)
-    phases = Phases("refine", total=args.levels + 2, lines=big_file(args), quiet=args.quiet)
+    phases = Phases("refine", total=args.levels + 2, quiet=args.quiet)
     try:
-        mesh, name = read_phase(args, phases)
+        mesh, name = read_phase(args, phases, lambda m: predicted_triangles(m, scheme, args.levels))
         predicted = predicted_triangles(mesh, scheme, args.levels)
         check_size(predicted, args.max_triangles, mesh.dim)
-        phases.lines = not args.quiet and big(mesh.n_triangles, predicted)
         before = None if args.no_summary else summary(mesh)
         out = mesh
         for level in range(1, args.levels + 1):
@@ -200,14 +200,6 @@ def big(n_in: int, n_out: int) -> bool:
     return max(n_in, n_out) >= PHASE_LINES_FROM or sys.stderr.isatty()
 
 
-def big_file(args: argparse.Namespace) -> bool:
-    """Before reading: is the input file big enough (1 MB) for a "read" phase line?"""
-    try:
-        return sys.stderr.isatty() or os.path.getsize(args.input) >= 1_000_000
-    except (TypeError, OSError):
-        return sys.stderr.isatty()
-
-
 def check_output(args: argparse.Namespace) -> None:
     """``-o`` and ``--format`` and ``--compression`` agree (``UsageError`` otherwise)."""
     try:
@@ -222,9 +214,13 @@ def check_output(args: argparse.Namespace) -> None:
         raise UsageError(str(exc)) from None
 
 
-def read_phase(args: argparse.Namespace, phases: Phases) -> tuple[TriMesh, str]:
+def read_phase(
+    args: argparse.Namespace, phases: Phases, output_size: Callable[[TriMesh], int]
+) -> tuple[TriMesh, str]:
+    """Read the input; phase lines from here on if the job is big (:func:`big`)."""
     with phases.phase("read") as info:
         mesh, name = load_input(args)
+        phases.lines = not args.quiet and big(mesh.n_triangles, output_size(mesh))
         size = os.path.getsize(args.input) if args.input else 0
         info.append(
             f"{name}{f' ({human_bytes(size)})' if size else ''}: "
@@ -250,10 +246,9 @@ def run_local(args: argparse.Namespace) -> int:
     if args.soup or args.levels != 1:
         raise UsageError("--local refines by marking: --soup and --levels do not apply")
     check_output(args)
-    phases = Phases("refine", total=2, lines=big_file(args), quiet=args.quiet)
+    phases = Phases("refine", total=2, quiet=args.quiet)
     try:
-        mesh, name = read_phase(args, phases)
-        phases.lines = not args.quiet and big(mesh.n_triangles, mesh.n_triangles)
+        mesh, name = read_phase(args, phases, lambda m: m.n_triangles)
         marker = make_marker(mesh, args)
         before = None if args.no_summary else summary(mesh)
         with contextlib.redirect_stdout(io_.StringIO()) if args.quiet or args.json else _nothing():
