@@ -144,8 +144,8 @@ def test_unique_rows_is_numpys_unique_rows():
     rng = np.random.default_rng(1)
     for _ in range(30):
         a = rng.integers(-5, 6, (int(rng.integers(1, 60)), 2))
-        want = np.unique(a, axis=0, return_inverse=True, return_counts=True)
-        got = _formats.unique_rows(a, return_inverse=True, return_counts=True)
+        kw = dict(return_index=True, return_inverse=True, return_counts=True)
+        want, got = np.unique(a, axis=0, **kw), _formats.unique_rows(a, **kw)
         for x, y in zip(want, got):
             np.testing.assert_array_equal(np.ravel(x), np.ravel(y))
 

@@ -164,21 +164,44 @@ def dtype_safe(m: meshio.Mesh) -> None:
         ]
 
 
-def unique_rows(a: np.ndarray, return_inverse: bool = False, return_counts: bool = False):
+def unique_rows(
+    a: np.ndarray, return_index: bool = False, return_inverse: bool = False,
+    return_counts: bool = False,
+):  # fmt: skip
     """``np.unique(a, axis=0, ...)`` for an integer array of two columns, by one
     integer key per row: the same rows in the same (lexicographic) order, at the
     speed of a 1-D unique (``np.unique(axis=0)`` sorts a structured view, about 40
     times slower on millions of rows)."""
     a = np.asarray(a)
     if a.ndim != 2 or a.shape[1] != 2 or a.dtype.kind not in "iu" or not len(a):
-        return np.unique(a, axis=0, return_inverse=return_inverse, return_counts=return_counts)
-    lo = a.min(axis=0).astype(np.int64)
-    span = int(a[:, 1].max()) - int(lo[1]) + 1
-    key = (a[:, 0].astype(np.int64) - lo[0]) * span + (a[:, 1].astype(np.int64) - lo[1])
-    keys, first, inverse, counts = np.unique(
-        key, return_index=True, return_inverse=True, return_counts=True
-    )
+        return np.unique(
+            a, axis=0, return_index=return_index, return_inverse=return_inverse,
+            return_counts=return_counts,
+        )  # fmt: skip
+    c0, c1 = (np.ascontiguousarray(a[:, k], dtype=np.int64) for k in (0, 1))
+    lo0, lo1 = int(c0.min()), int(c1.min())
+    key = c0 - lo0
+    key *= int(c1.max()) - lo1 + 1
+    key += c1
+    key -= lo1
+    n_keys = int(key.max()) + 1
+    if n_keys <= max(4 * len(a), 1024):  # few distinct tags (the usual case): no sort
+        counts = np.bincount(key, minlength=n_keys)
+        present = np.flatnonzero(counts)
+        rank = np.cumsum(counts > 0) - 1
+        inverse, counts = rank[key], counts[present]
+        if len(present) <= 16:  # a loop over the distinct rows, not over the rows
+            first = np.array([np.argmax(inverse == j) for j in range(len(present))], np.int64)
+        else:
+            first = np.full(len(present), len(a), dtype=np.int64)
+            np.minimum.at(first, inverse, np.arange(len(a)))
+    else:
+        _, first, inverse, counts = np.unique(
+            key, return_index=True, return_inverse=True, return_counts=True
+        )
     out = [a[first]]
+    if return_index:
+        out.append(first)
     if return_inverse:
         out.append(inverse.reshape(-1))
     if return_counts:
@@ -195,7 +218,7 @@ class DimTags(np.ndarray):
     def __array_function__(self, func, types, args, kwargs):
         plain = [np.asarray(x) if isinstance(x, DimTags) else x for x in args]
         if func is np.unique and kwargs.get("axis") == 0 and set(kwargs) <= {
-            "axis", "return_inverse", "return_counts"
+            "axis", "return_index", "return_inverse", "return_counts"
         }:
             kw = {k: v for k, v in kwargs.items() if k != "axis"}
             return unique_rows(plain[0], **kw)

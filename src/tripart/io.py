@@ -261,9 +261,14 @@ def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
     phys = np.asarray(data.get("gmsh:physical", np.zeros(n)), dtype=np.int64).reshape(n, -1)[:, 0]
     geom = data.get("gmsh:geometrical")
     geom = np.full(n, next_tag) if geom is None else np.asarray(geom, np.int64).reshape(n, -1)[:, 0]
-    pairs, first, inv = np.unique(np.c_[phys, geom], axis=0, return_index=True, return_inverse=True)
-    members = np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
-    groups, used, taken = [], set(), set(geom.tolist()) | {next_tag}
+    pairs, first, inv = _formats.unique_rows(
+        np.c_[phys, geom], return_index=True, return_inverse=True
+    )  # np.unique(axis=0), fast
+    members = (
+        [np.arange(n)] if len(pairs) == 1
+        else np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
+    )  # fmt: skip
+    groups, used, taken = [], set(), set(np.unique(geom).tolist()) | {next_tag}
     for g in np.argsort(first):  # loop over tag groups, not cells
         p, t = (int(x) for x in pairs[g])
         if t in used:
@@ -287,7 +292,8 @@ def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray) -> meshio.M
             cells.append((ctype, conn[rows]))
             tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
             tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
-            dim_tags[conn[rows].ravel()] = (dim, t)
+            nodes = conn[rows].ravel()
+            dim_tags[nodes, 0], dim_tags[nodes, 1] = dim, t  # by column: 3x faster
             for key in keys:
                 src = cdata.get(key)
                 other = mesh.cell_data.get(key, mesh.line_data.get(key))
