@@ -212,14 +212,17 @@ def unique_rows(
 class DimTags(np.ndarray):
     """Gmsh ``(dim, tag)`` of every node, for meshio's Gmsh 4.1 writer: the same
     array, except that ``np.unique(..., axis=0)`` on it (which the writer calls to
-    group nodes by entity) runs as :func:`unique_rows`. Any other numpy function
+    group nodes by entity) runs as :func:`unique_rows`, once: the result is kept
+    (the array must not change after the first call). Any other numpy function
     sees a plain array."""
 
     def __array_function__(self, func, types, args, kwargs):
         plain = [np.asarray(x) if isinstance(x, DimTags) else x for x in args]
-        if func is np.unique and kwargs.get("axis") == 0 and set(kwargs) <= {
-            "axis", "return_index", "return_inverse", "return_counts"
-        }:
-            kw = {k: v for k, v in kwargs.items() if k != "axis"}
-            return unique_rows(plain[0], **kw)
+        flags = ("return_index", "return_inverse", "return_counts")
+        if func is np.unique and kwargs.get("axis") == 0 and set(kwargs) <= {"axis", *flags}:
+            if "_unique" not in self.__dict__:
+                self.__dict__["_unique"] = unique_rows(plain[0], True, True, True)
+            full = self.__dict__["_unique"]
+            out = [full[0]] + [full[i + 1] for i, f in enumerate(flags) if kwargs.get(f)]
+            return out[0] if len(out) == 1 else tuple(out)
         return func(*plain, **kwargs)

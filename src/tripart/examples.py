@@ -12,7 +12,6 @@ from collections.abc import Callable
 from importlib import resources
 
 import numpy as np
-from scipy.spatial import Delaunay
 
 from .geometry import signed_areas
 from .mesh import TriMesh, unique_edges
@@ -78,6 +77,8 @@ def disk(n_boundary: int = 32) -> TriMesh:
     theta = 2 * np.pi * (k + 0.5 * (ring % 2)) / counts[ring]
     points = np.column_stack([radii[ring] * np.cos(theta), radii[ring] * np.sin(theta)])
     points = np.vstack([points, [[0.0, 0.0]]])
+    from scipy.spatial import Delaunay  # here: it costs the command line 0.3 s to import
+
     triangles = _ccw(points, Delaunay(points).simplices)
     lines = _loop(np.arange(nb))
     return TriMesh(points, triangles, lines=lines, line_data={"boundary": np.ones(nb, int)})

@@ -335,7 +335,7 @@ def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
 
 def _entities_covered(m: meshio.Mesh) -> bool:
     """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
-    node_entities = {tuple(r) for r in _formats.unique_rows(m.point_data["gmsh:dim_tags"])}
+    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
     dims = {"triangle": 2, "line": 1}
     return all(
         (dims[c.type], int(g[0])) in node_entities
@@ -402,6 +402,10 @@ def write_files(
     fmt = output_format(path, file_format)
     writer = _maps()[1][fmt]
     m = to_meshio(mesh, fmt)
+    if "gmsh:dim_tags" in m.point_data:  # fast node grouping here and in meshio's writer
+        m.point_data["gmsh:dim_tags"] = np.asarray(m.point_data["gmsh:dim_tags"]).view(
+            _formats.DimTags
+        )
     if fmt == "gmsh" and not _entities_covered(m):
         warnings.warn(
             "too few nodes to give every Gmsh 4.1 entity one; writing Gmsh 2.2 instead",
@@ -414,10 +418,6 @@ def write_files(
     plan = _formats.plan(fmt, m, compression, kwargs)
     if fmt in ("gmsh", "gmsh22") and not plan.kwargs["binary"]:
         _ascii_safe(m)
-    if "gmsh:dim_tags" in m.point_data:  # fast node grouping in meshio's writer
-        m.point_data["gmsh:dim_tags"] = np.asarray(m.point_data["gmsh:dim_tags"]).view(
-            _formats.DimTags
-        )
     parent = path.resolve().parent
     if not parent.is_dir():
         raise FileNotFoundError(f"output directory {str(parent)!r} does not exist")

@@ -36,7 +36,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``tripart`` parser; ``only``: register that subcommand alone (what ``main``
+    does when the command line names one, so that no other subcommand's imports
+    are paid for)."""
     from .. import __version__
 
     parser = _Parser(
@@ -49,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tripart {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f".{name}", __name__).register(sub)
     parser.set_defaults(_subparsers=sub.choices)
     return parser
@@ -59,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     from ._progress import Terminated, signals_as_exceptions
 
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     try:
         args, extra = parser.parse_known_args(argv)
         if extra:  # name the subcommand whose --help lists its options
