@@ -268,7 +268,7 @@ def _gmsh_groups(n: int, data: Mapping[str, np.ndarray], next_tag: int) -> list:
         [np.arange(n)] if len(pairs) == 1
         else np.split(np.argsort(inv.ravel(), kind="stable"), np.cumsum(np.bincount(inv.ravel())))
     )  # fmt: skip
-    groups, used, taken = [], set(), set(np.unique(geom).tolist()) | {next_tag}
+    groups, used, taken = [], set(), set(pairs[:, 1].tolist()) | {next_tag}
     for g in np.argsort(first):  # loop over tag groups, not cells
         p, t = (int(x) for x in pairs[g])
         if t in used:
@@ -289,16 +289,18 @@ def _gmsh_mesh(mesh: TriMesh, points: np.ndarray, lines: np.ndarray) -> meshio.M
     dim_tags[:, 0] = 2
     for ctype, conn, cdata, dim in kinds:
         for rows, p, t in _gmsh_groups(len(conn), cdata, next_tag=1):
-            cells.append((ctype, conn[rows]))
+            every = len(rows) == len(conn)  # one group, rows in order: no copies
+            block = conn if every else conn[rows]
+            cells.append((ctype, block))
             tags["gmsh:physical"].append(np.full(len(rows), p, dtype=np.int64))
             tags["gmsh:geometrical"].append(np.full(len(rows), t, dtype=np.int64))
-            nodes = conn[rows].ravel()
+            nodes = block.ravel()
             dim_tags[nodes, 0], dim_tags[nodes, 1] = dim, t  # by column: 3x faster
             for key in keys:
                 src = cdata.get(key)
                 other = mesh.cell_data.get(key, mesh.line_data.get(key))
                 data.setdefault(key, []).append(
-                    src[rows] if src is not None else _fill(other, len(rows))
+                    (src if every else src[rows]) if src is not None else _fill(other, len(rows))
                 )
     used = np.zeros(len(points), bool)
     for _, conn in cells:
