@@ -14,12 +14,60 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 #: prefix of every temporary file; short, so long output names still fit
 TMP_PREFIX = ".tripart-"
+#: signals whose default action ends the process and that Python can catch
+#: (SIGPIPE and SIGXFSZ Python ignores); the command line turns them into exceptions
+TERMINATING = tuple(
+    getattr(signal, name)
+    for name in (
+        "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM", "SIGVTALRM",
+        "SIGPROF", "SIGXCPU", "SIGPWR", "SIGIO", "SIGSTKFLT",
+    )
+    if hasattr(signal, name)
+)  # fmt: skip
+
+
+class _Held:
+    """State of :func:`_signals_held` (signal handlers run in the main thread)."""
+
+    depth = 0
+    pending: BaseException | None = None
+
+
+def holding() -> bool:
+    """Whether a temporary file is being created or the renames are running: a signal
+    handler should then :func:`defer` its exception instead of raising it."""
+    return _Held.depth > 0 and threading.current_thread() is threading.main_thread()
+
+
+def defer(exc: BaseException) -> None:
+    """Raise ``exc`` when the current :func:`_signals_held` block ends."""
+    if _Held.pending is None:
+        _Held.pending = exc
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """A block that signal handlers installed by the command line do not interrupt:
+    their exception is raised when it ends, so a temporary file is always created
+    and recorded, and the renames all done or all undone, before it propagates.
+    (Masking the signals would not do: other threads, numpy's BLAS threads among
+    them, would take them and Python would still run the handler here.)"""
+    _Held.depth += 1
+    try:
+        yield
+    finally:
+        _Held.depth -= 1
+        if _Held.depth == 0 and _Held.pending is not None:
+            exc, _Held.pending = _Held.pending, None
+            raise exc
 
 
 def _folder(path: Path) -> Path:
@@ -48,13 +96,16 @@ def atomic_paths(paths: Sequence[str | os.PathLike]) -> Iterator[list[Path]]:
     temps: list[Path] = []
     try:
         for t in targets:
-            temps.append(_temp_beside(t))
+            with _signals_held():
+                temps.append(_temp_beside(t))
         yield list(temps)
-        _commit(temps, targets)
+        with _signals_held():
+            _commit(temps, targets)
     except BaseException:
-        for tmp in temps:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+        with _signals_held():
+            for tmp in temps:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
         raise
 
 

@@ -10,8 +10,9 @@ phases shows which one is running. ``quiet`` silences both.
 :class:`Terminated` in the main thread, like SIGINT raises
 ``KeyboardInterrupt``: the ``finally`` blocks of the file writers run and
 remove their temporary files, and the command exits with ``128 + signal``.
-A second signal during that cleanup is ignored. Signals set to be ignored
-(``nohup``) stay ignored.
+A second signal during that cleanup is ignored, and a signal that comes while
+a temporary file is created or the files are renamed takes effect right after.
+Signals set to be ignored (``nohup``) stay ignored.
 """
 
 from __future__ import annotations
@@ -23,17 +24,8 @@ import threading
 import time
 from collections.abc import Iterator
 
-#: signals whose default action ends the process and that Python can catch
-#: (SIGINT is Python's KeyboardInterrupt; SIGPIPE and SIGXFSZ Python ignores)
-TERMINATING = tuple(
-    getattr(signal, name)
-    for name in (
-        "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM", "SIGVTALRM",
-        "SIGPROF", "SIGXCPU", "SIGPWR", "SIGIO", "SIGSTKFLT",
-    )
-    if hasattr(signal, name)
-)  # fmt: skip
-
+from .. import _files
+from .._files import TERMINATING
 
 class Terminated(BaseException):
     """The process got a termination signal (a ``BaseException``, like
@@ -56,10 +48,14 @@ def signals_as_exceptions() -> Iterator[None]:
         if fired:  # already unwinding: let the cleanup finish
             return
         fired.append(signum)
-        raise Terminated(signum)
+        exc = KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+        if _files.holding():  # creating a temporary file or renaming: raise right after
+            _files.defer(exc)
+            return
+        raise exc
 
     previous = {}
-    for s in TERMINATING:
+    for s in (signal.SIGINT, *TERMINATING):
         with contextlib.suppress(OSError, ValueError):
             old = signal.getsignal(s)
             if old is signal.SIG_IGN:
