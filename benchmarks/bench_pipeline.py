@@ -77,7 +77,8 @@ def main() -> None:
         inputs = make_input(int(args.size), folder)
         n_in = len(meshio.read(inputs["vtu"]).cells[0].data)
         print(f"input: random Delaunay, {n_in} triangles; {args.repeat} runs each, alternating")
-        print(f"{'format':<7}{'tool':<12}{'wall seconds per run':<28}{'CPU s':<24}{'out tri/s':>10}")
+        head = f"{'format':<7}{'tool':<12}{'wall seconds per run':<28}{'CPU s':<24}"
+        print(head + f"{'out tri/s':>10}")
         for ext in args.formats.split(","):
             src, out = str(inputs[ext]), str(folder / f"out.{ext}")
             ours = [py, "-m", "tripart", "refine", src, "-o", out, *args.extra.split()]

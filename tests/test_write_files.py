@@ -108,7 +108,8 @@ def test_gmsh_reads_binary_msh(tmp_path, fmt):
     script = (
         "import gmsh, sys; gmsh.initialize(); gmsh.option.setNumber('General.Terminal', 0); "
         "gmsh.open(sys.argv[1]); t, _, _ = gmsh.model.mesh.getNodes(); "
-        "tri = gmsh.model.mesh.getElementsByType(2)[0]; lin = gmsh.model.mesh.getElementsByType(1)[0]; "
+        "tri = gmsh.model.mesh.getElementsByType(2)[0]; "
+        "lin = gmsh.model.mesh.getElementsByType(1)[0]; "
         "print(len(t), len(tri), len(lin), sorted(gmsh.model.getPhysicalGroups())); gmsh.finalize()"
     )
     out = subprocess.run(

@@ -74,7 +74,8 @@ def write(
             )
 
         points = np.asarray(m.points)
-        items.append(f'<Geometry GeometryType="{"XYZ"[: points.shape[1]]}">{item(points)}</Geometry>')
+        kind = "XYZ"[: points.shape[1]]
+        items.append(f'<Geometry GeometryType="{kind}">{item(points)}</Geometry>')
         if len(m.cells) == 1:
             c = m.cells[0]
             items.append(
