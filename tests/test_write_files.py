@@ -257,3 +257,30 @@ def test_xdmf_on_a_full_disk_raises_and_keeps_the_old_files(full_disk):
         with pytest.raises(OSError):
             io.write(full_disk / name, big)
     assert {p.name: p.read_bytes() for p in full_disk.iterdir()} == before
+
+
+def test_vtu_data_of_every_dtype_round_trips(tmp_path):
+    m = example("pentagon")
+    rng = np.random.default_rng(3)
+    data = {
+        "f32": rng.random(m.n_triangles).astype(np.float32),
+        "i32": rng.integers(-9, 9, m.n_triangles).astype(np.int32),
+        "u8": rng.integers(0, 255, m.n_triangles).astype(np.uint8),
+        "i64x2": rng.integers(-(2**40), 2**40, (m.n_triangles, 2)),
+    }
+    m = TriMesh(m.points, m.triangles, cell_data=data, lines=m.lines, line_data=dict(m.line_data))
+    for c in ("none", "zlib", "lzma"):
+        back = io.read(io.write(tmp_path / f"{c}.vtu", m, compression=c))
+        for key, val in data.items():
+            assert back.cell_data[key].dtype == val.dtype
+            np.testing.assert_array_equal(back.cell_data[key], val)
+
+
+def test_a_truncated_vtu_is_a_one_line_error(tmp_path):
+    import tripart
+
+    path = io.write(tmp_path / "a.vtu", tripart.refine(example("disk"), "7t-le").mesh)
+    raw = path.read_bytes()
+    path.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ValueError, match="cannot read"):
+        io.read(path)

@@ -160,7 +160,17 @@ _CELL_TYPES = {v: k for k, v in VTK_TYPES.items()}
 def read(path: str) -> meshio.Mesh | None:
     """A ``meshio.Mesh`` from a VTU file with raw appended data of triangles and lines,
     read with one pass over the file (meshio re-encodes such data as base64 first,
-    minutes on big files); ``None`` for any other VTU file (meshio reads those)."""
+    minutes on big files); ``None`` for any other VTU file, or one this reader
+    finds anything odd in (meshio reads those, and reports what is wrong)."""
+    try:
+        return _read(path)
+    except (OSError, MemoryError):
+        raise
+    except Exception:  # noqa: BLE001 -- a damaged file: let meshio say what is wrong
+        return None
+
+
+def _read(path: str) -> meshio.Mesh | None:
     from xml.etree import ElementTree as ET
 
     with open(path, "rb") as f:
