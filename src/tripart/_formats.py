@@ -32,7 +32,7 @@ STORES = {
 }
 #: formats whose meshio writer has ``binary=``; tripart writes them binary by default
 BINARY = ("gmsh", "gmsh22", "stl", "vtk", "ply")
-#: formats that take ``compression=`` and their default: none (zlib level 1 is ten times slower)
+#: formats that take ``compression=``, and their default: none (zlib:1 is 10x slower)
 COMPRESSIBLE = {"vtu": "none", "xdmf": "none"}
 
 

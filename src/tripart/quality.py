@@ -84,22 +84,37 @@ def _chunk_stats(cols: list[np.ndarray]) -> tuple[float, ...]:
     u = [c[1] - c[0] for c in cols]
     v = [c[2] - c[0] for c in cols]
     t = [c[2] - c[1] for c in cols]
-    s_u, s_v, s_t = (sum(x * x for x in a) for a in (u, v, t))
+
+    def norm2(a: list[np.ndarray]) -> np.ndarray:
+        out = a[0] * a[0]
+        for x in a[1:]:
+            out += x * x
+        return out
+
+    s_u, s_v, s_t = norm2(u), norm2(v), norm2(t)
     if len(cols) == 2:
-        w = np.abs(u[0] * v[1] - u[1] * v[0])
+        w = u[0] * v[1]
+        w -= u[1] * v[0]
+        np.abs(w, out=w)
     else:
-        w = np.sqrt(
-            (u[1] * v[2] - u[2] * v[1]) ** 2
-            + (u[2] * v[0] - u[0] * v[2]) ** 2
-            + (u[0] * v[1] - u[1] * v[0]) ** 2
-        )
-    total = s_u + s_v + s_t
-    e = (2.0 * np.sqrt(3.0)) * w / total
-    s_lo = np.minimum(np.minimum(s_u, s_v), s_t)
-    s_hi = np.maximum(np.maximum(s_u, s_v), s_t)
+        w = norm2([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+        np.sqrt(w, out=w)
+    total = s_u + s_v
+    total += s_t
+    e = w / total
+    e *= 2.0 * np.sqrt(3.0)
+    s_lo = np.minimum(s_u, s_v)
+    np.minimum(s_lo, s_t, out=s_lo)
+    s_hi = np.maximum(s_u, s_v, out=s_u)
+    np.maximum(s_hi, s_t, out=s_hi)
+    # the cotangent opposite a side: (S - 2 s) / (2 |w|), in place of the side's array
     with np.errstate(divide="ignore", invalid="ignore"):
-        i = int(np.argmax((total - 2 * s_lo) / w))
-        j = int(np.argmin((total - 2 * s_hi) / w))
+        cot_lo = np.subtract(total, 2 * s_lo, out=s_v)
+        cot_lo /= w
+        i = int(np.argmax(cot_lo))
+        cot_hi = np.subtract(total, 2 * s_hi, out=s_t)
+        cot_hi /= w
+        j = int(np.argmin(cot_hi))
     ang_lo = float(np.degrees(np.arctan2(w[i], 0.5 * (total[i] - 2 * s_lo[i]))))
     ang_hi = float(np.degrees(np.arctan2(w[j], 0.5 * (total[j] - 2 * s_hi[j]))))
     in_a = 0.5 * float((w * (e > 0.6)).sum())  # the same summation as w.sum()

@@ -129,7 +129,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--compression", metavar="C", default=None,
         help="for .vtu and .xdmf: none (default, fastest: raw binary), zlib[:LEVEL] or, "
         "for .vtu, lzma[:LEVEL] (level 1 unless given; zlib:1 makes files about half "
-        "the size and is about ten times slower to write)",
+        "the size and is more than ten times slower to write)",
     )  # fmt: skip
     out = p.add_argument_group("output on the terminal")
     out.add_argument(
