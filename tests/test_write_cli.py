@@ -129,8 +129,8 @@ def _wait_for_temp(proc: subprocess.Popen, folder: Path) -> None:
 
 @pytest.mark.parametrize(
     ("out", "sig", "compression"),
-    [("o.vtu", signal.SIGTERM, "lzma:6"), ("o.vtu", signal.SIGHUP, "lzma:6"),
-     ("o.vtu", signal.SIGINT, "lzma:6"), ("o.xdmf", signal.SIGINT, "zlib:9"),
+    [("o.vtu", signal.SIGTERM, "lzma:6"), ("o.vtu", signal.SIGINT, "lzma:6"),
+     ("o.xdmf", signal.SIGINT, "zlib:9"),
      ("o.xdmf", signal.SIGTERM, "zlib:9")],
 )  # fmt: skip
 def test_a_signal_during_the_write_leaves_nothing_and_exits_non_zero(tmp_path, out, sig,
@@ -157,7 +157,8 @@ def test_an_ignored_signal_stays_ignored():
     try:
         with signals_as_exceptions():
             assert signal.getsignal(signal.SIGUSR1) is signal.SIG_IGN
-            assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+            for s in (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGUSR2):
+                assert signal.getsignal(s) not in (signal.SIG_DFL, signal.SIG_IGN)
         assert signal.getsignal(signal.SIGTERM) is not None
     finally:
         signal.signal(signal.SIGUSR1, old)
