@@ -142,7 +142,12 @@ def _backup(target: Path) -> Path:
         os.unlink(backup)
         os.link(target, backup)
     except OSError:  # no hard links here: a copy
-        shutil.copy2(target, backup)
+        try:
+            shutil.copy2(target, backup)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(backup)
+            raise
     return backup
 
 
