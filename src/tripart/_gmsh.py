@@ -23,6 +23,7 @@ from collections.abc import Mapping
 import meshio
 import numpy as np
 
+from . import _formats
 from .mesh import TriMesh
 
 #: data keys for the groups of a cell beyond its first: ``gmsh:physical:TAG``
@@ -271,7 +272,7 @@ def _cover_entities(dim_tags: np.ndarray, cells: list, geom: list) -> None:
     its neighbours claimed the corners). Loops over blocks and, for an entity left
     without nodes, over its nodes; :func:`tripart.io.write` falls back to Gmsh 2.2 if it fails."""
     dims = {"triangle": 2, "line": 1}
-    keys, counts = np.unique(dim_tags, axis=0, return_counts=True)
+    keys, counts = _formats.unique_rows(dim_tags, return_counts=True)
     count = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts)}
     for (ctype, conn), g in zip(cells, geom):
         entity = (dims[ctype], int(g[0]))
@@ -290,7 +291,9 @@ def entities_covered(m: meshio.Mesh) -> bool:
     """Gmsh 4.1 lists an entity only if a node belongs to it: does every block's have one?"""
     if "gmsh:dim_tags" not in m.point_data:
         return len(m.cells) == 1
-    node_entities = {tuple(r) for r in np.unique(m.point_data["gmsh:dim_tags"], axis=0)}
+    node_entities = {
+        tuple(r) for r in _formats.unique_rows(np.asarray(m.point_data["gmsh:dim_tags"]))
+    }
     dims = {"triangle": 2, "line": 1}
     return all(
         (dims[c.type], int(g[0])) in node_entities

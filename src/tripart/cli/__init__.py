@@ -2,7 +2,9 @@
 
 Every subcommand module defines ``register(subparsers)``, which adds its parser
 and sets ``func`` to a function ``run(args) -> int``. Errors are one line on
-stderr: exit 2 for usage errors, 1 for bad data; never a traceback.
+stderr: exit 2 for usage errors, 1 for bad data; never a traceback. SIGINT
+(Ctrl-C) and every catchable termination signal (SIGTERM, SIGHUP, ...) stop the
+command cleanly: no output file is left behind, exit ``128 + signal``.
 """
 
 from __future__ import annotations
@@ -34,7 +36,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``tripart`` parser; ``only``: register that subcommand alone (what ``main``
+    does when the command line names one, so that no other subcommand's imports
+    are paid for)."""
     from .. import __version__
 
     parser = _Parser(
@@ -47,28 +52,38 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tripart {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f".{name}", __name__).register(sub)
+    parser.set_defaults(_subparsers=sub.choices)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
-    parser = build_parser()
+    from ._progress import Terminated, signals_as_exceptions
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # name the subcommand whose --help lists its options
+            args._subparsers[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse already printed its one-line message
         return int(exc.code or 0)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always")
+        with warnings.catch_warnings(), signals_as_exceptions():
+            warnings.simplefilter("ignore" if getattr(args, "quiet", False) else "always")
             warnings.showwarning = _show_warning
             return int(args.func(args) or 0)
+    except Terminated as exc:
+        print(f"tripart {args.command}: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except UsageError as exc:
         print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (DataError, ValueError, OSError, MemoryError) as exc:
-        print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
+        text = " ".join(str(exc).split())  # one line, whatever the library said
+        print(f"tripart {args.command}: error: {text}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"tripart {args.command}: interrupted", file=sys.stderr)
