@@ -39,6 +39,16 @@ class _Held:
 
     depth = 0
     pending: BaseException | None = None
+    #: the exception of the last signal, kept even if the code it interrupted
+    #: swallowed it (Python drops exceptions raised in weakref callbacks and
+    #: finalizers, where h5py and meshio may be when the signal comes)
+    received: BaseException | None = None
+
+
+def received(exc: BaseException | None) -> None:
+    """Record (or, with ``None``, forget) the exception of a signal that arrived:
+    :func:`atomic_paths` then renames nothing, even if the exception was swallowed."""
+    _Held.received = exc
 
 
 def holding() -> bool:
@@ -100,6 +110,8 @@ def atomic_paths(paths: Sequence[str | os.PathLike]) -> Iterator[list[Path]]:
                 temps.append(_temp_beside(t))
         yield list(temps)
         with _signals_held():
+            if _Held.received is not None:  # a signal came and its exception was lost
+                raise _Held.received
             _commit(temps, targets)
     except BaseException:
         with _signals_held():

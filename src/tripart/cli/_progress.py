@@ -49,11 +49,17 @@ def signals_as_exceptions() -> Iterator[None]:
             return
         fired.append(signum)
         exc = KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+        _files.received(exc)
         if _files.holding():  # creating a temporary file or renaming: raise right after
             _files.defer(exc)
             return
         raise exc
 
+    def unraisable(info) -> None:  # our own signal's exception, lost in a callback
+        if not isinstance(info.exc_value, (KeyboardInterrupt, Terminated)):
+            hook(info)
+
+    hook, sys.unraisablehook = sys.unraisablehook, unraisable
     previous = {}
     for s in (signal.SIGINT, *TERMINATING):
         with contextlib.suppress(OSError, ValueError):
@@ -65,9 +71,13 @@ def signals_as_exceptions() -> Iterator[None]:
     try:
         yield
     finally:
+        _files.received(None)
+        sys.unraisablehook = hook
         for s, old in previous.items():
             with contextlib.suppress(OSError, ValueError, TypeError):
                 signal.signal(s, old if old is not None else signal.SIG_DFL)
+    if fired:  # the block ended normally although a signal came: its exception was lost
+        raise KeyboardInterrupt() if fired[0] == signal.SIGINT else Terminated(fired[0])
 
 
 def human_bytes(n: float) -> str:
