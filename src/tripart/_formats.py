@@ -123,6 +123,10 @@ def contents(p: Plan, m: meshio.Mesh, files: tuple[Path, ...], written: Path) ->
     n_tri = sum(len(c.data) for c in m.cells if c.type == "triangle")
     n_line = sum(len(c.data) for c in m.cells if c.type == "line")
     pdata, cdata = [k for k in m.point_data if k != "gmsh:dim_tags"], list(m.cell_data)
+    if p.fmt == "gmsh" and "gmsh:physical" in cdata and not any(
+        np.any(b) for b in m.cell_data["gmsh:physical"]
+    ):
+        cdata.remove("gmsh:physical")  # tag 0 everywhere: Gmsh 4.1 stores no group at all
     note = ""
     if p.fmt in STORES:
         lines, keep_p, keep_c = STORES[p.fmt]
