@@ -187,3 +187,42 @@ def test_the_global_refinement_module_is_not_shadowed_by_the_function() -> None:
     assert mod.refine is tripart.refine and callable(tripart.refine)
     with pytest.raises(ModuleNotFoundError):
         importlib.import_module("tripart.refine")
+
+
+@pytest.mark.parametrize("scheme", ["7t-le", "hybrid-trisect", "7t-d"])
+def test_pieces_and_chunks_do_not_change_the_result(scheme: str, monkeypatch) -> None:
+    """Blocks are cut into pieces (and the flipped rows merged in chunks) to stay in
+    cache; tiny pieces and chunks, that split every block many times, change nothing."""
+    import tripart.global_refinement as gr
+    import tripart.interpolation as ip
+    import tripart.kernel as kn
+    import tripart.labelling as lb
+
+    m = MESHES["random"]()
+    ref = refine(m, scheme, levels=2)
+    ref_edges = (ref.mesh.edges.copy(), ref.mesh.triangle_edges.copy())
+    for module, size in ((gr, 7), (kn, 5), (lb, 3), (ip, 4)):
+        monkeypatch.setattr(module, "PIECE" if module is not kn else "CHUNK", size)
+    for workers in (1, 3):
+        got = refine(m, scheme, levels=2, workers=workers)
+        np.testing.assert_array_equal(got.mesh.triangles, ref.mesh.triangles)
+        np.testing.assert_array_equal(got.mesh.points, ref.mesh.points)
+        np.testing.assert_array_equal(got.parent, ref.parent)
+        np.testing.assert_array_equal(got.mesh.edges, ref_edges[0])
+        np.testing.assert_array_equal(got.mesh.triangle_edges, ref_edges[1])
+        assert_topology_matches_a_fresh_numbering(got.mesh)
+
+
+@pytest.mark.parametrize("family", ["bisect", "trisect"])
+def test_chunks_do_not_change_local_refinement(family: str, monkeypatch) -> None:
+    import tripart.kernel as kn
+    from tripart import refine_local
+
+    m = refine(MESHES["random"](), "4t-le").mesh
+    marked = np.arange(0, m.n_triangles, 5)
+    ref = refine_local(m, marked, family=family)
+    monkeypatch.setattr(kn, "CHUNK", 3)
+    got = refine_local(m, marked, family=family)
+    np.testing.assert_array_equal(got.mesh.triangles, ref.mesh.triangles)
+    np.testing.assert_array_equal(got.mesh.points, ref.mesh.points)
+    np.testing.assert_array_equal(got.parent, ref.parent)
