@@ -150,19 +150,25 @@ def _piece(
             edges[(at[:, None] + np.arange(t.n_inner)).ravel()] = pairs.reshape(-1, 2)
 
 
-def _topology(
-    mesh_edges: np.ndarray, lab: Labelling, plan: _Plan, n_points: int, parts: list[slice],
-    pool: ThreadPoolExecutor | None, out: dict[str, np.ndarray] | None = None,
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The refined mesh's ``edges`` and ``triangle_edges``, by formula and one gather."""
+def _topology_arrays(mesh_edges: np.ndarray, plan: _Plan, n_points: int) -> dict:
+    """The refined mesh's ``edges`` (segments filled in, by formula) and ``triangle_edges``,
+    for :func:`_block` to complete."""
     n_seg = plan.first_inner
     edges = np.empty((n_seg + plan.total["inner"], 2), dtype=np.int64)
     edges[:n_seg] = segment_edges(mesh_edges, n_points, plan.n_div)
     tri_edges = np.empty((plan.total["kids"], 3), dtype=np.int64)
-    topo = {"edges": edges, "triangle_edges": tri_edges}
+    return {"edges": edges, "triangle_edges": tri_edges}
+
+
+def _topology(
+    mesh_edges: np.ndarray, lab: Labelling, plan: _Plan, n_points: int, parts: list[slice],
+    pool: ThreadPoolExecutor | None,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The refined mesh's ``edges`` and ``triangle_edges``, by formula and one gather."""
+    topo = _topology_arrays(mesh_edges, plan, n_points)
     work = (lambda r: _block(r, lab, plan, n_points, topo))
     list(pool.map(work, parts) if pool is not None else map(work, parts))
-    return edges, tri_edges
+    return topo["edges"], topo["triangle_edges"]
 
 
 def _kept(lab: Labelling, plan: _Plan) -> Labelling:
@@ -211,14 +217,15 @@ def refine_once(
                 interp.add_at(first + j, abc, t.weights[node][None, :])
     out = {"triangles": np.empty((plan.total["kids"], 3), dtype=np.int64),
            "parent": np.empty(plan.total["kids"], dtype=np.int64)}  # fmt: skip
+    eager = topology and not soup  # children and their edges in the same pass
+    if eager:
+        out.update(_topology_arrays(mesh.edges, plan, n))
     with ThreadPoolExecutor(n_workers) if n_workers > 1 else nullcontext() as pool:
         points = pool.submit(interp, mesh.points) if pool is not None else None
         work = (lambda r: _block(r, lab, plan, n, out))
         list(pool.map(work, parts) if pool is not None else map(work, parts))
-        topo = None
-        if topology and not soup:
-            topo = _topology(mesh.edges, lab, plan, n, parts, pool)
         points = interp(mesh.points) if points is None else points.result()
+    topo = (out.pop("edges"), out.pop("triangle_edges")) if eager else None
     # The level is final here: out["triangles"] holds the children of every triangle (parent
     # out["parent"]), with the parent's orientation, over ``points``; checks on the children
     # (such as the sign of their areas) go here, before anything is built from them.
