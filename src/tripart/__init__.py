@@ -1,11 +1,13 @@
 """tripart: longest-edge and self-similar partitions of triangles and triangle meshes."""
 
 from .adaptive import LocalRefineResult, LocalRefineStats, refine_local, refine_local_rounds
+from .hierarchy import AdaptiveMesh
 from .mesh import TriMesh
 from .partitions import CONFORMING, SCHEMES, Scheme, get_scheme, partition
 from .refine import RefineResult, refine
 
 __all__ = [
+    "AdaptiveMesh",
     "CONFORMING",
     "SCHEMES",
     "LocalRefineResult",

@@ -1,0 +1,207 @@
+"""The red-green closure of a regular tree, and the leaf mesh it gives (SPEC section 5.1).
+
+A :class:`State` switches forest nodes on and off: ``refined`` nodes are cut by
+the regular pattern (``7t-le`` / ``4t-le``), ``active`` nodes are the roots and
+the children of refined nodes, ``esplit`` flags the edges that carry points.
+:func:`close` makes a state conforming, in waves of array operations over the
+*frontier* (the nodes next to edges split in the wave before):
+
+* a regular leaf with any edge split must have its longest edge ``AB`` split;
+* a regular leaf whose three edges are split, or one of whose edges has a split
+  child edge (a neighbour two levels finer), is refined regularly instead.
+
+The other leaves with split edges are cut by a partial pattern (the *closure*
+or green triangles), which is never refined: refining near it refines its
+parent node regularly. The least such state above the given one is unique, so
+the result does not depend on the order of the waves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._forest import Forest
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+
+
+@dataclass(eq=False)
+class State:
+    """On/off flags over a forest; :meth:`grow` pads them when the forest grows."""
+
+    refined: np.ndarray
+    active: np.ndarray
+    esplit: np.ndarray
+
+    @classmethod
+    def initial(cls, forest: Forest, m: int) -> State:
+        n, e = forest.n_nodes, len(forest.ev)
+        active = np.zeros(n, dtype=bool)
+        active[:m] = True
+        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool))
+
+    def copy(self) -> State:
+        return State(self.refined.copy(), self.active.copy(), self.esplit.copy())
+
+    def grow(self, forest: Forest) -> None:
+        n, e = forest.n_nodes, len(forest.ev)
+        if len(self.refined) < n:
+            pad = np.zeros(n - len(self.refined), dtype=bool)
+            self.refined = np.concatenate([self.refined, pad])
+            self.active = np.concatenate([self.active, pad])
+        if len(self.esplit) < e:
+            self.esplit = np.concatenate([self.esplit, np.zeros(e - len(self.esplit), bool)])
+
+
+def close(
+    forest: Forest,
+    st: State,
+    to_refine: np.ndarray = _EMPTY,
+    split: np.ndarray = _EMPTY,
+    check: np.ndarray = _EMPTY,
+) -> tuple[int, int]:
+    """Refine ``to_refine`` (active leaves), split ``split``, and close ``st`` in place.
+
+    ``check``: leaves to look at in the first wave (besides the neighbours of
+    the split edges). Returns ``(waves, regular refinements made)``.
+    """
+    f, n = forest, forest.n_div
+    c = f.regular.n_children
+    waves = n_refined = 0
+    while to_refine.size or split.size or check.size:
+        waves += 1
+        kids = _EMPTY
+        if to_refine.size:
+            to_refine = np.unique(to_refine)
+            f.make_children(to_refine[f.kid0[to_refine] < 0])
+            st.grow(f)
+            st.refined[to_refine] = True
+            n_refined += len(to_refine)
+            kids = (f.kid0[to_refine][:, None] + np.arange(c)).ravel()
+            st.active[kids] = True
+            split = np.concatenate([split, f.cedge[to_refine].ravel()])
+        if split.size:
+            split = np.unique(split[~st.esplit[split]])
+            f.ensure_split(split)
+            st.grow(f)
+            st.esplit[split] = True
+        par = f.eparent[split]
+        cand = np.concatenate([check, kids, f.eown[split].ravel(), f.eown[par[par >= 0]].ravel()])
+        cand = np.unique(cand[cand >= 0])
+        cand = cand[st.active[cand] & ~st.refined[cand]]
+        ce = f.cedge[cand]
+        s = st.esplit[ce]
+        code = s[:, 0] + 2 * s[:, 1].astype(np.int8) + 4 * s[:, 2].astype(np.int8)
+        k0 = f.ekid0[ce]
+        has = k0 >= 0
+        forced = np.zeros(len(cand), dtype=bool)
+        for j in range(n):  # the child edges of each edge: is one of them split?
+            forced |= (has & st.esplit[np.where(has, k0 + j, 0)]).any(axis=1)
+        full = (code == 7) | forced
+        to_refine = cand[full]
+        split = ce[~full & (code != 0) & (code % 2 == 0), 0]
+        check = _EMPTY
+    return waves, n_refined
+
+
+def reset_split(forest: Forest, st: State) -> np.ndarray:
+    """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
+    st.esplit[:] = False
+    return forest.cedge[np.flatnonzero(st.refined)].ravel()
+
+
+@dataclass(frozen=True, eq=False)
+class Leaves:
+    """The leaf mesh of a closed state.
+
+    ``node (m,)``: the forest node of each leaf (for closure triangles, the
+    node they cut); ``green (m,)``: ``-1`` for regular leaves, else the child
+    number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
+    the forest points in use (increasing; the input points always), ``local``
+    their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
+    state's flags, for transfers later.
+    """
+
+    node: np.ndarray
+    green: np.ndarray
+    tri: np.ndarray
+    gid: np.ndarray
+    local: np.ndarray
+    active: np.ndarray
+    esplit: np.ndarray
+
+
+def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Repeat ``order`` by ``counts``; also each copy's number and each group's start."""
+    start = np.cumsum(counts) - counts
+    rep = np.repeat(order, counts)
+    offs = np.arange(len(rep)) - np.repeat(start, counts)
+    return rep, offs, start
+
+
+def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
+    """Leaves in depth-first order: the descendants of each node contiguous, roots in order."""
+    f = forest
+    c = f.regular.n_children
+    order = np.arange(m0)
+    while True:  # one pass per level
+        r = st.refined[order]
+        if not r.any():
+            break
+        rep, offs, _ = _expand(order, np.where(r, c, 1))
+        order = np.where(np.repeat(r, np.where(r, c, 1)), f.kid0[rep] + offs, rep)
+    s = st.esplit[f.cedge[order]]
+    code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
+    if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
+        raise AssertionError("the closure left a leaf without a valid pattern")
+    n_kids = np.ones(8, dtype=np.int64)
+    for k, pat in f.patterns.items():
+        n_kids[k] = pat.n_children
+    counts = n_kids[code]
+    node, offs, start = _expand(order, counts)
+    green = np.where(np.repeat(code != 0, counts), offs, -1)
+    tri = np.empty((len(node), 3), dtype=np.int64)
+    plain = code == 0
+    tri[start[plain]] = f.tri[order[plain]]
+    for k, pat in f.patterns.items():  # the partial patterns, not triangles
+        rows = np.flatnonzero(code == k)
+        if k == 7 or rows.size == 0:
+            continue
+        kids = f.children_vertices(pat, order[rows])
+        tri[(start[rows, None] + np.arange(pat.n_children)).ravel()] = kids.reshape(-1, 3)
+    used = np.zeros(len(f.points), dtype=bool)
+    used[:n0] = True
+    used[tri.ravel()] = True
+    gid = np.flatnonzero(used)
+    local = np.full(len(f.points), -1, dtype=np.int64)
+    local[gid] = np.arange(len(gid))
+    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+
+
+def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np.ndarray):
+    """Cut line segments on forest ``edge`` (``-1``: not an edge) at every split edge.
+
+    ``start``: the first point of each segment in the line's direction. Returns
+    ``(edges, start, source)``: the leaf edges in the lines' order, the first
+    point of each, and the index of the input segment it came from.
+    """
+    f, n = forest, forest.n_div
+    src = np.arange(len(edge))
+    while True:
+        s = np.zeros(len(edge), dtype=bool)
+        on = edge >= 0
+        s[on] = esplit[edge[on]]
+        if not s.any():
+            return edge, start, src
+        counts = np.where(s, n, 1)
+        rep, offs, _ = _expand(np.arange(len(edge)), counts)
+        sr = s[rep]
+        e = np.where(sr, edge[rep], 0)
+        fwd = start[rep] == f.ev[e, 0]
+        j = np.where(fwd, offs, n - 1 - offs)  # child number, counted from the lower id
+        first = np.where(fwd, j, j + 1)  # the child's first point along the line: chain[first]
+        pt = np.where(first == 0, f.ev[e, 0], np.where(first == n, f.ev[e, 1], f.epts[e] + first - 1))
+        edge = np.where(sr, f.ekid0[e] + j, edge[rep])
+        start, src = np.where(sr, pt, start[rep]), src[rep]

@@ -1,0 +1,367 @@
+"""Adaptive meshes: a refinement forest with the red-green rule (SPEC section 5.1).
+
+:class:`AdaptiveMesh` keeps every triangle that regular refinement (``7t-le``
+for ``family="trisect"``, ``4t-le`` for ``"bisect"``) ever made, so it can
+refine, coarsen, and map P1 fields between meshes. Triangles cut by a partial
+pattern to keep the mesh conforming (the *closure* triangles) are never cut
+again: when one is marked, or must be split, the triangle it came from is
+refined regularly instead. So every leaf is a regular descendant of an input
+triangle, cut at most once by a partial pattern, and the smallest angle can
+never fall below :meth:`AdaptiveMesh.min_angle_bound`, a number computed from
+the input triangles' shape classes (see :mod:`tripart._bound`).
+
+``refine_local`` (:mod:`tripart.adaptive`) stays the one-shot form without a
+hierarchy; over several rounds it lets trisection degenerate, this does not.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ._closure import Leaves, State, close, expand_lines, leaves, reset_split
+from ._forest import Forest, family_patterns
+from .mesh import TriMesh
+
+#: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
+Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class StepStats:
+    """What one :meth:`AdaptiveMesh.refine` or :meth:`AdaptiveMesh.coarsen` did.
+
+    ``n_marked``: marked triangles; ``n_regular``: nodes refined regularly
+    (``refine``) or whose children were removed (``coarsen``); ``n_closure``:
+    refinements that only conformity needed (``refine``), or nodes that
+    qualified but stayed refined for conformity (``coarsen``); ``n_green``: closure triangles in the new mesh; ``waves``:
+    sweeps of the closure.
+    """
+
+    kind: str
+    n_marked: int
+    n_regular: int
+    n_closure: int
+    n_green: int
+    n_triangles_in: int
+    n_triangles_out: int
+    n_points_in: int
+    n_points_out: int
+    waves: int
+
+    def format(self) -> str:
+        """One line for humans."""
+        if self.kind == "refine":
+            what = f"refined {self.n_regular} regularly ({self.n_closure} for conformity"
+        else:
+            what = f"coarsened {self.n_regular} ({self.n_closure} kept for conformity"
+        return (
+            f"marked {self.n_marked}, {what}, {self.waves} waves), "
+            f"{self.n_green} closure triangles, points {self.n_points_in} -> "
+            f"{self.n_points_out}, triangles {self.n_triangles_in} -> {self.n_triangles_out}"
+        )
+
+    def __str__(self) -> str:
+        return self.format()
+
+
+def _centroids(mesh: TriMesh) -> np.ndarray:
+    return mesh.xyz.mean(axis=1)
+
+
+def marked_mask(mesh: TriMesh, marked: Marked, what: str = "marked") -> np.ndarray:
+    """A non-empty boolean mask ``(m,)`` from a mask, indices or a function of the centroids.
+
+    ``ValueError`` (one line) for: the wrong length or dtype, indices out of
+    range, NaN from a marking function, nothing marked.
+    """
+    m = mesh.n_triangles
+    source = "the marking function's result" if callable(marked) else what
+    arr = np.asarray(marked(_centroids(mesh)) if callable(marked) else marked)
+    if arr.dtype == bool or callable(marked):
+        if arr.dtype.kind == "f" and np.isnan(arr).any():
+            i = int(np.flatnonzero(np.isnan(arr.ravel()))[0])
+            raise ValueError(
+                f"{source} has NaN ({int(np.isnan(arr).sum())} entries, first at {i}); "
+                "it must be a boolean mask"
+            )
+        if arr.dtype != bool:
+            raise ValueError(f"{source} must be a boolean mask, got dtype {arr.dtype}")
+        if arr.shape != (m,):
+            raise ValueError(
+                f"{source} must have shape ({m},), one entry per triangle, got {arr.shape}"
+            )
+        mask = arr.copy()
+    else:
+        if arr.ndim != 1:
+            raise ValueError(f"{what} triangle indices must be a 1-D array, got shape {arr.shape}")
+        if arr.size and not np.issubdtype(arr.dtype, np.integer):
+            bad = "NaN " if arr.dtype.kind == "f" and np.isnan(arr).any() else ""
+            raise ValueError(
+                f"{what} must be a boolean mask, integer triangle indices or a function of "
+                f"the centroids; got {bad}values of dtype {arr.dtype}"
+            )
+        out = (arr < 0) | (arr >= m)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise ValueError(
+                f"{what} triangle index {int(arr[i])} (position {i}) is out of range: the "
+                f"mesh has {m} triangles ({int(out.sum())} such indices)"
+            )
+        mask = np.zeros(m, dtype=bool)
+        mask[arr.astype(np.int64)] = True
+    if not mask.any():
+        raise ValueError(f"no triangle is marked ({what} is empty)")
+    return mask
+
+
+class AdaptiveMesh:
+    """A refinement hierarchy over ``mesh``: refine, coarsen, transfer P1 fields.
+
+    ``family``: ``"trisect"`` (thirds: regular ``7t-le``, closure ``3t-trisect``,
+    ``5t-trisect-se``, ``5t-trisect-me``) or ``"bisect"`` (halves: ``4t-le``;
+    ``le``, ``3t-se``, ``3t-le``). The input mesh must be conforming.
+
+    After every :meth:`refine` and :meth:`coarsen`: :attr:`mesh` is the leaf
+    mesh (point data interpolated on refine and restricted on coarsen, cell
+    data inherited from the input triangle, lines cut and merged back);
+    :attr:`transfer` maps P1 values on the previous mesh to it; the arrays
+    :attr:`level`, :attr:`parent`, :attr:`root`, :attr:`regular` describe its
+    triangles. Errors leave the hierarchy as it was.
+
+    >>> import tripart
+    >>> sq = tripart.TriMesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2], [0, 2, 3]])
+    >>> h = tripart.AdaptiveMesh(sq, family="bisect")
+    >>> h.refine([0]).n_triangles_out, h.regular.tolist()
+    (6, [True, True, True, True, False, False])
+    >>> h.coarsen(np.ones(6, bool)).n_triangles_out, h.mesh.triangles.tolist() == sq.triangles.tolist()
+    (2, True)
+    """
+
+    def __init__(self, mesh: TriMesh, family: str = "trisect"):
+        family_patterns(family)  # checks the name
+        if not isinstance(mesh, TriMesh):
+            raise ValueError(f"AdaptiveMesh needs a TriMesh, got {type(mesh).__name__}")
+        counts = np.bincount(mesh.triangle_edges.ravel(), minlength=len(mesh.edges))
+        if len(counts) and counts.max() > 2:
+            e = int(np.argmax(counts))
+            raise ValueError(
+                f"edge {mesh.edges[e].tolist()} has {int(counts[e])} triangles: "
+                "an adaptive mesh needs a manifold input (at most two triangles per edge)"
+            )
+        self.family = family
+        self.input = mesh
+        data = {}
+        for key, val in mesh.point_data.items():
+            if np.issubdtype(val.dtype, np.inexact):
+                data[key] = np.asarray(val)
+            else:
+                warnings.warn(
+                    f"point data {key!r} is not floating point ({val.dtype}), so it cannot be "
+                    "interpolated to new points; it is dropped",
+                    stacklevel=2,
+                )
+        self._forest = Forest(mesh.points, mesh.triangles, mesh.edges, mesh.triangle_edges,
+                              data, family)  # fmt: skip
+        self._m0, self._n0 = mesh.n_triangles, mesh.n_points
+        self._state = State.initial(self._forest, self._m0)
+        self._lines = self._line_edges(mesh)
+        self._leaves = leaves(self._forest, self._state, self._m0, self._n0)
+        self._prev = self._leaves
+        self._mesh: TriMesh | None = mesh
+        self._transfer: sp.csr_matrix | None = None
+        self.history: list[StepStats] = []
+
+    # -- the current mesh --------------------------------------------------------------
+    @property
+    def mesh(self) -> TriMesh:
+        """The current leaf mesh."""
+        if self._mesh is None:
+            self._mesh = self._leaf_mesh(self._leaves, self._state.esplit)
+        return self._mesh
+
+    @property
+    def n_triangles(self) -> int:
+        return len(self._leaves.node)
+
+    @property
+    def level(self) -> np.ndarray:
+        """Refinements between each leaf and its input triangle (closure triangles count one)."""
+        return self._forest.level[self._leaves.node] + (self._leaves.green >= 0)
+
+    @property
+    def parent(self) -> np.ndarray:
+        """Forest node each leaf was cut from (``-1`` for an input triangle left whole).
+
+        Input triangle ``i`` is node ``i``; closure triangles name the node they cut.
+        """
+        lv = self._leaves
+        return np.where(lv.green >= 0, lv.node, self._forest.parent[lv.node])
+
+    @property
+    def node(self) -> np.ndarray:
+        """Forest node of each leaf (for closure triangles: the node they cut)."""
+        return self._leaves.node.copy()
+
+    @property
+    def root(self) -> np.ndarray:
+        """Input triangle that each leaf lies in."""
+        return self._forest.root[self._leaves.node]
+
+    @property
+    def regular(self) -> np.ndarray:
+        """True for regular leaves, false for closure (green) triangles."""
+        return self._leaves.green < 0
+
+    @property
+    def max_level(self) -> int:
+        """The largest :attr:`level` of a regular leaf."""
+        lv = self._leaves
+        return int(self._forest.level[lv.node].max(initial=0))
+
+    @property
+    def transfer(self) -> sp.csr_matrix:
+        """P1 values on the previous mesh -> on the current mesh ``(n_now, n_before)``."""
+        if self._transfer is None:
+            from ._transfer import p1_transfer
+
+            self._transfer = p1_transfer(self._forest, self._prev, self._leaves)
+        return self._transfer
+
+    # -- refine and coarsen --------------------------------------------------------------
+    def refine(self, marked: Marked) -> StepStats:
+        """Refine the marked triangles of :attr:`mesh` (and what conformity needs).
+
+        ``marked``: a boolean mask, triangle indices, or a function of the
+        centroids ``(m, d)`` returning a mask. A marked regular leaf is refined
+        regularly; a marked closure triangle has the node it cut refined
+        regularly instead (the red-green rule).
+        """
+        mask = marked_mask(self.mesh, marked)
+        st = self._state.copy()
+        hosts = np.unique(self._leaves.node[mask])
+        waves, n_reg = close(self._forest, st, to_refine=hosts)
+        return self._commit("refine", st, int(mask.sum()), n_reg, n_reg - len(hosts), waves)
+
+    def coarsen(self, marked: Marked) -> StepStats:
+        """Undo the refinement of every node whose leaves are all marked.
+
+        A node qualifies when its children are leaves (or closure-cut leaves)
+        and every triangle of the mesh inside it is marked. The closure is then
+        redone from scratch; a node it needs refined for conformity stays refined.
+        Coarsening everything again and again gives back the input mesh exactly.
+        """
+        mask = marked_mask(self.mesh, marked)
+        f, st = self._forest, self._state.copy()
+        lv = self._leaves
+        par = f.parent[lv.node]
+        inside = par >= 0
+        n_nodes = f.n_nodes
+        total = np.bincount(par[inside], minlength=n_nodes)
+        hit = np.bincount(par[inside], weights=mask[inside], minlength=n_nodes)
+        cand = np.flatnonzero((total > 0) & (hit == total))
+        c = f.regular.n_children
+        kids = f.kid0[cand][:, None] + np.arange(c)
+        cand = cand[~st.refined[kids].any(axis=1)]
+        st.refined[cand] = False
+        st.active[(f.kid0[cand][:, None] + np.arange(c)).ravel()] = False
+        waves, n_again = close(f, st, split=reset_split(f, st))
+        n_undone = int(np.count_nonzero(self._state.refined & ~st.refined))
+        return self._commit("coarsen", st, int(mask.sum()), n_undone, n_again, waves)
+
+    def _commit(self, kind, st, n_marked, n_reg, n_closure, waves) -> StepStats:
+        before = self._leaves
+        n_pts_before = len(before.gid)
+        self._state, self._prev = st, before
+        self._leaves = leaves(self._forest, st, self._m0, self._n0)
+        self._mesh = self._transfer = None
+        stats = StepStats(
+            kind, n_marked, n_reg, n_closure, int(np.count_nonzero(self._leaves.green >= 0)),
+            len(before.node), len(self._leaves.node), n_pts_before, len(self._leaves.gid), waves,
+        )  # fmt: skip
+        self.history.append(stats)
+        return stats
+
+    # -- levels, for multigrid -----------------------------------------------------------
+    def _level_leaves(self, k: int) -> Leaves:
+        if int(k) != k or k < 0:
+            raise ValueError(f"a level must be a whole number >= 0, got {k!r}")
+        if k > self.max_level:
+            return self._leaves
+        f, st = self._forest, self._state.copy()
+        deep = f.level >= k
+        st.refined[deep] = False
+        st.active[deep & (f.level > k)] = False
+        close(f, st, split=reset_split(f, st))
+        return leaves(f, st, self._m0, self._n0)
+
+    def level_mesh(self, k: int) -> TriMesh:
+        """The conforming mesh of the regular refinements below level ``k``, closed again
+        (level 0: the input mesh; ``k > max_level``: the current mesh)."""
+        lv = self._level_leaves(k)
+        return self._leaf_mesh(lv, lv.esplit)
+
+    def prolongation(self, coarse: int, fine: int | None = None) -> sp.csr_matrix:
+        """P1 prolongation ``(n_fine, n_coarse)`` from :meth:`level_mesh` ``coarse`` to
+        level ``fine`` (default ``coarse + 1``); exact for linear fields."""
+        from ._transfer import p1_transfer
+
+        fine = coarse + 1 if fine is None else fine
+        if int(fine) != fine or fine < coarse:
+            raise ValueError(f"the fine level must be >= the coarse level {coarse}, got {fine!r}")
+        return p1_transfer(self._forest, self._level_leaves(coarse), self._level_leaves(fine))
+
+    def min_angle_bound(self) -> float:
+        """Degrees: no mesh of this hierarchy ever has a smaller angle (see :mod:`tripart._bound`)."""
+        from ._bound import min_angle_bound
+
+        return min_angle_bound(self.input, self.family)
+
+    # -- building meshes -----------------------------------------------------------------
+    def _line_edges(self, mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
+        lines = mesh.lines
+        if len(lines) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        n = np.int64(max(mesh.n_points, 1))
+        key = mesh.edges[:, 0] * n + mesh.edges[:, 1]
+        lk = lines.min(axis=1) * n + lines.max(axis=1)
+        eid = np.searchsorted(key, lk).clip(max=max(len(key) - 1, 0))
+        found = key[eid] == lk if len(key) else np.zeros(len(lines), bool)
+        if not found.all():
+            warnings.warn(
+                f"{int((~found).sum())} line cells are not edges of the triangles "
+                f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
+                stacklevel=3,
+            )
+        return np.where(found, eid, -1), lines[:, 0].copy()
+
+    def _leaf_mesh(self, lv: Leaves, esplit: np.ndarray) -> TriMesh:
+        f = self._forest
+        m = self.input
+        root = f.root[lv.node]
+        edge, start = self._lines
+        lines, line_data = m.lines, dict(m.line_data)
+        if len(edge):
+            e, a, src = expand_lines(f, esplit, edge, start)
+            on = e >= 0
+            ev = f.ev[np.where(on, e, 0)]
+            b = np.where(ev[:, 0] == a, ev[:, 1], ev[:, 0])
+            seg = np.where(on[:, None], np.stack([a, b], axis=1), m.lines[src])
+            lines = lv.local[seg]
+            line_data = {k: np.take(v, src, axis=0) for k, v in m.line_data.items()}
+        return TriMesh(
+            f.points[lv.gid], lv.local[lv.tri],
+            {k: v[lv.gid] for k, v in f.point_data.items()},
+            {k: np.take(v, root, axis=0) for k, v in m.cell_data.items()},
+            lines, line_data, m.field_data, validate=False,
+        )  # fmt: skip
+
+    def __repr__(self) -> str:
+        return (
+            f"AdaptiveMesh({self.family}, {self.n_triangles} triangles, max level "
+            f"{self.max_level}, {len(self.history)} steps)"
+        )
