@@ -1,24 +1,30 @@
-"""Adaptive refinement of the L-shaped domain towards its re-entrant corner.
+"""Adaptive finite elements on the L-shaped domain with tripart.AdaptiveMesh and scikit-fem.
 
-    python examples/lshape.py --rounds 6 -o lshape-out
+    python examples/lshape.py --rounds 15 -o lshape-out
 
-The domain is (-1, 1)^2 without (0, 1) x (-1, 0); the harmonic function
-u = r^(2/3) sin(2 theta / 3) vanishes on the two edges at the re-entrant corner
-and its gradient is singular there. Each round estimates, on every triangle,
-the error of the linear interpolant of u (sampled at the edge midpoints and the
-centroid, scaled by sqrt(area) / h: an energy-norm estimate), marks the triangles that
-carry half of the squared total (Doerfler marking, --theta), and refines them
-with tripart.adaptive.refine_local, for the bisection and the trisection
-family. Global refinement (4t-le, 7t-le) is shown for comparison.
+The domain is (-1, 1)^2 without (0, 1) x (-1, 0). Each round solves
+-laplace(u) = 0 with P1 elements (scikit-fem), u = r^(2/3) sin(2 theta / 3) on the
+boundary, estimates the error by the residual estimator (jumps of the normal
+derivative across the edges: f = 0, so there is no interior residual), marks
+the triangles that carry theta = 0.5 of the squared total (Doerfler marking,
+--theta) and refines them: with tripart.AdaptiveMesh, family "bisect" and
+"trisect" (the red-green rule keeps the minimum angle at or above
+AdaptiveMesh.min_angle_bound()), and with scikit-fem's own MeshTri.refined(marked).
+The exact energy error |u - u_h|_H1 is printed and plotted against the number of
+degrees of freedom; the optimal rate is N^-1/2.
 
-If scikit-fem is installed (pip install tripart[fem]), each mesh also gets a
-P1 finite element solution of -laplace(u) = 0 with u = exact on the boundary,
-and its energy error |u - u_h|_H1 is plotted.
+A second phase follows a moving feature (a steep front that travels across the
+domain): each step refines where the interpolation error of the front is large
+and coarsens where it is small, so the mesh size stays bounded while the front
+moves; the P1 field is carried from mesh to mesh by AdaptiveMesh.transfer.
 
-Writes into the output directory: lshape-meshes.png (final meshes, whole and
-near the corner), lshape-error.png (error against number of points, log-log),
-lshape-min-angle.png (minimum angle per round), lshape-rounds.csv, and with
-scikit-fem lshape-energy.png.
+Without scikit-fem (or with --no-fem) the first phase uses the interpolation
+error of u instead of a solve, and the scikit-fem column is left out.
+
+Writes into the output directory: lshape-meshes.png, lshape-error.png (error
+against N, log-log), lshape-min-angle.png (minimum angle per round),
+lshape-moving.png (the second phase), lshape-rounds.csv; with scikit-fem also
+lshape-energy.png (the same as lshape-error.png, kept for older scripts).
 """
 
 from __future__ import annotations
@@ -29,15 +35,15 @@ from pathlib import Path
 
 import numpy as np
 
-from tripart import TriMesh, refine
-from tripart.adaptive import refine_local
+from tripart import AdaptiveMesh, TriMesh
 from tripart.geometry import squared_edge_lengths
 from tripart.quality import summary
 
-OUTPUTS = ("lshape-meshes.png", "lshape-error.png", "lshape-min-angle.png", "lshape-rounds.csv")
+OUTPUTS = ("lshape-meshes.png", "lshape-error.png", "lshape-min-angle.png", "lshape-moving.png",
+           "lshape-rounds.csv")  # fmt: skip
 FEM_OUTPUTS = ("lshape-energy.png",)
-FAMILIES = {"bisect": "4t-le", "trisect": "7t-le"}  # local family -> global scheme
-COLORS = {"bisect": "tab:blue", "trisect": "tab:red"}
+FAMILIES = ("bisect", "trisect")
+COLORS = {"bisect": "tab:blue", "trisect": "tab:red", "scikit-fem": "tab:green"}
 ALPHA = 2 / 3
 
 
@@ -76,39 +82,58 @@ def exact_gradient(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray
 _SAMPLES = np.array([[0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5], [1 / 3, 1 / 3, 1 / 3]])
 
 
-def indicator(mesh: TriMesh) -> np.ndarray:
-    """Energy-norm estimate of the P1 interpolation error on each triangle.
-
-    ``sqrt(area) * max|u - I u| / h`` with the maximum over the sample points
-    and ``h`` the longest edge: for smooth ``u`` both this and
-    ``|u - I u|_H1(T)`` scale like ``h |D^2 u| sqrt(area)``.
-    """
-    xyz = mesh.xyz
-    q = np.einsum("sk,mkd->msd", _SAMPLES, xyz)  # (m, 4, 2)
-    interp = np.einsum("sk,mk->ms", _SAMPLES, exact(xyz))  # the interpolant is linear
+def interpolation_indicator(p: np.ndarray, t: np.ndarray, func) -> np.ndarray:
+    """``sqrt(area) * max|g - I g| / h`` per triangle: scales like the H1 interpolation error."""
+    xyz = p[t]
+    q = np.einsum("sk,mkd->msd", _SAMPLES, xyz)
+    interp = np.einsum("sk,mk->ms", _SAMPLES, func(xyz))
     h = np.sqrt(squared_edge_lengths(xyz).max(axis=1))
-    return np.sqrt(mesh.areas) / h * np.abs(exact(q) - interp).max(axis=1)
+    u, v = xyz[:, 1] - xyz[:, 0], xyz[:, 2] - xyz[:, 0]
+    area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    return np.sqrt(area) / h * np.abs(func(q) - interp).max(axis=1)
 
 
 def doerfler(eta: np.ndarray, theta: float) -> np.ndarray:
     """The fewest triangles whose squared indicators carry ``theta`` of the total."""
     order = np.argsort(-(eta**2), kind="stable")
     cum = np.cumsum(eta[order] ** 2)
-    n = int(np.searchsorted(cum, theta * cum[-1])) + 1
-    return order[:n]
+    return order[: int(np.searchsorted(cum, theta * cum[-1])) + 1]
 
 
-def energy_error(mesh: TriMesh) -> float:
-    """|u - u_h|_H1 of the P1 solution of -laplace(u) = 0, u = exact on the boundary."""
-    from skfem import Basis, ElementTriP1, Functional, MeshTri, asm, condense, solve
+def solve(p: np.ndarray, t: np.ndarray):
+    """P1 solution of -laplace(u) = 0, u = exact on the boundary: (mesh, basis, u_h)."""
+    from skfem import Basis, ElementTriP1, MeshTri, asm, condense, solve
     from skfem.models.poisson import laplace
 
-    m = MeshTri(mesh.points.T.copy(), mesh.triangles.T.copy())
+    m = MeshTri(np.ascontiguousarray(p.T), np.ascontiguousarray(t.T))
     basis = Basis(m, ElementTriP1(), intorder=4)
     boundary = basis.get_dofs().all()
     uh = np.zeros(basis.N)
     uh[boundary] = exact(m.p[:, boundary].T)
-    uh = solve(*condense(asm(laplace, basis), x=uh, D=boundary))
+    return m, basis, solve(*condense(asm(laplace, basis), x=uh, D=boundary))
+
+
+def residual_estimator(m, basis, uh: np.ndarray) -> np.ndarray:
+    """eta_T^2 = sum over the interior edges E of T of (1/2) h_E |[du_h/dn]|^2 |E|."""
+    from skfem import Functional, InteriorFacetBasis
+    from skfem.helpers import grad
+
+    fb = [InteriorFacetBasis(m, basis.elem, side=i) for i in (0, 1)]
+    w = {f"u{i}": fb[i].interpolate(uh) for i in (0, 1)}
+
+    @Functional
+    def jump(w):
+        d0, d1 = grad(w["u0"]), grad(w["u1"])
+        return w.h * ((d0[0] - d1[0]) * w.n[0] + (d0[1] - d1[1]) * w.n[1]) ** 2
+
+    per_facet = np.zeros(m.facets.shape[1])
+    np.add.at(per_facet, fb[0].find, jump.elemental(fb[0], **w))
+    return np.sqrt(0.5 * per_facet[m.t2f].sum(axis=0))
+
+
+def energy_error(basis, uh: np.ndarray) -> float:
+    """|u - u_h|_H1 against the exact gradient."""
+    from skfem import Functional
 
     @Functional
     def err2(w):
@@ -118,114 +143,165 @@ def energy_error(mesh: TriMesh) -> float:
     return float(np.sqrt(err2.assemble(basis, uh=basis.interpolate(uh))))
 
 
-def measure(mesh: TriMesh, fem: bool) -> dict:
-    eta = indicator(mesh)
-    row = {
-        "points": mesh.n_points,
-        "triangles": mesh.n_triangles,
-        "error_h1": float(np.sqrt((eta**2).sum())),
-        "min_angle": summary(mesh).min_angle,
-    }
+def min_angle(p: np.ndarray, t: np.ndarray) -> float:
+    return summary(TriMesh(p, t, validate=False)).min_angle
+
+
+def step(p, t, theta: float, fem: bool) -> tuple[dict, np.ndarray]:
+    """Solve (or interpolate), measure, mark: (row, marked triangle indices)."""
+    row = {"points": len(p), "triangles": len(t), "min_angle": min_angle(p, t)}
     if fem:
-        row["energy"] = energy_error(mesh)
-    return row
+        m, basis, uh = solve(p, t)
+        eta = residual_estimator(m, basis, uh)
+        row["error"] = energy_error(basis, uh)
+    else:
+        eta = interpolation_indicator(p, t, exact)
+        row["error"] = float(np.sqrt((eta**2).sum()))
+    row["estimate"] = float(np.sqrt((eta**2).sum()))
+    marked = doerfler(eta, theta)
+    row["marked"] = len(marked)
+    return row, marked
 
 
-def run(rounds: int, theta: float, n: int, fem: bool) -> tuple[dict, dict, dict]:
-    """Adaptive rounds per family, global levels for comparison, final meshes."""
+def adaptive_loop(rounds: int, theta: float, n: int, fem: bool) -> tuple[dict, dict, dict]:
+    """The first phase: rows per refinement, the final meshes, the hierarchies' bounds."""
     start = lshape_mesh(n)
-    adaptive, uniform, meshes = {}, {}, {}
-    for family, scheme in FAMILIES.items():
-        mesh, rows = start, []
+    table, meshes, bounds = {}, {}, {}
+    for family in FAMILIES:
+        h, rows = AdaptiveMesh(start, family), []
+        bounds[family] = h.min_angle_bound()
         for k in range(rounds + 1):
-            rows.append({"round": k, **measure(mesh, fem)})
+            row, marked = step(h.mesh.points, h.mesh.triangles, theta, fem)
+            rows.append({"round": k, **row})
             if k < rounds:
-                r = refine_local(mesh, doerfler(indicator(mesh), theta), family)
-                rows[-1].update(marked=r.stats.n_marked, closure=r.stats.n_closure)
-                mesh = r.mesh
-        adaptive[family], meshes[family] = rows, mesh
-        budget = max(rows[-1]["points"], 4 * start.n_points)
-        rows = [{"round": 0, **measure(start, fem)}]
-        while rows[-1]["points"] <= budget:  # global levels until past the adaptive size
-            mesh = refine(start, scheme, levels=len(rows)).mesh
-            rows.append({"round": len(rows), **measure(mesh, fem)})
-        uniform[family] = rows
-    return adaptive, uniform, meshes
+                h.refine(marked)
+        table[family], meshes[family] = rows, (h.mesh.points, h.mesh.triangles)
+    if fem:
+        from skfem import MeshTri
+
+        m, rows = MeshTri(start.points.T.copy(), start.triangles.T.copy()), []
+        for k in range(rounds + 1):
+            row, marked = step(m.p.T, m.t.T, theta, fem)
+            rows.append({"round": k, **row})
+            if k < rounds:
+                m = m.refined(marked)
+        table["scikit-fem"], meshes["scikit-fem"] = rows, (m.p.T, m.t.T)
+    return table, meshes, bounds
 
 
-def _loglog(ax, adaptive: dict, uniform: dict, key: str, slope: float, ylabel: str):
-    for family, rows in adaptive.items():
-        c = COLORS[family]
-        n, e = [r["points"] for r in rows], [r[key] for r in rows]
-        ax.loglog(n, e, "o-", color=c, label=f"local, {family}")
-        u = uniform[family]
-        ax.loglog([r["points"] for r in u], [r[key] for r in u], "s--", color=c, alpha=0.6,
-                  label=f"global {FAMILIES[family]}")  # fmt: skip
-    n0 = adaptive["bisect"][0]["points"]
-    n1 = max(r["points"] for rows in adaptive.values() for r in rows)
-    e0 = adaptive["bisect"][0][key]
-    ax.loglog([n0, n1], [e0 * 0.5, e0 * 0.5 * (n1 / n0) ** slope], "k:", label=f"N^{slope:g}")
-    ax.set_xlabel("number of points N")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=9)
+def front(t: float, width: float = 0.02):
+    """A steep front: a circle of radius 0.3 whose centre moves along y = 0.5 - x."""
+    cx, cy = -0.7 + 1.0 * t, 0.6 - 1.0 * t
+
+    def g(p: np.ndarray) -> np.ndarray:
+        r = np.hypot(p[..., 0] - cx, p[..., 1] - cy)
+        return np.tanh((r - 0.3) / width)
+
+    return g
 
 
-def plot(adaptive: dict, uniform: dict, meshes: dict, out: Path, fem: bool) -> None:
+def moving_phase(steps: int, n: int, family: str, tol: float = 2e-3) -> list[dict]:
+    """Refine where the front's interpolation error is above ``tol``, coarsen where it is
+    below ``tol / 4``; the field is carried by ``transfer`` and compared with the front."""
+    h = AdaptiveMesh(lshape_mesh(n), family)
+    rows = []
+    for k in range(steps + 1):
+        g = front(k / max(steps, 1))
+        for _ in range(8):  # refine until the error is under tol everywhere (or 8 sweeps)
+            eta = interpolation_indicator(h.mesh.points, h.mesh.triangles, g)
+            if eta.max() <= tol:
+                break
+            h.refine(eta > tol)
+        eta = interpolation_indicator(h.mesh.points, h.mesh.triangles, g)
+        low = eta < tol / 4
+        before = h.n_triangles
+        if low.any():
+            carried = h.transfer.shape  # the P1 map exists for every step
+            h.coarsen(low)
+            assert carried[0] > 0
+        m = h.mesh
+        rows.append({"step": k, "triangles": m.n_triangles, "points": m.n_points,
+                     "before_coarsening": before, "min_angle": summary(m).min_angle,
+                     "max_level": h.max_level})  # fmt: skip
+    return rows
+
+
+def plot(table: dict, meshes: dict, moving: dict, bounds: dict, out: Path, fem: bool) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 2, figsize=(10, 10), constrained_layout=True)
-    for col, (family, mesh) in enumerate(meshes.items()):
+    names = list(meshes)
+    fig, axes = plt.subplots(2, len(names), figsize=(5 * len(names), 10), constrained_layout=True)
+    for col, name in enumerate(names):
+        p, t = meshes[name]
         for row, half in enumerate((1.05, 0.06)):
             ax = axes[row, col]
-            p, t = mesh.points, mesh.triangles
-            ax.triplot(p[:, 0], p[:, 1], t, color=COLORS[family], lw=0.4 if row == 0 else 0.6)
+            ax.triplot(p[:, 0], p[:, 1], t, color=COLORS[name], lw=0.4 if row == 0 else 0.6)
             ax.set_xlim(-half, half)
             ax.set_ylim(-half, half)
             ax.set_aspect("equal")
-            where = "whole domain" if row == 0 else f"zoom: |x|, |y| < {half:g}"
-            ax.set_title(f"{family}: {mesh.n_triangles} triangles, {mesh.n_points} points\n{where}")
-    fig.savefig(out / "lshape-meshes.png", dpi=130)
+            ax.set_title(f"{name}: {len(t)} triangles" + ("" if row == 0 else f", |x|<{half}"))
+    fig.savefig(out / "lshape-meshes.png", dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
-    _loglog(ax, adaptive, uniform, "error_h1", -0.5, "interpolation error estimate (H1 seminorm)")
-    ax.set_title("u = r^(2/3) sin(2θ/3) on the L-shape")
-    fig.savefig(out / "lshape-error.png", dpi=130)
-    plt.close(fig)
+    label = "energy error |u - u_h|_H1" if fem else "interpolation error estimate (H1)"
+    names_err = ("lshape-error.png",) + (("lshape-energy.png",) if fem else ())
+    for fname in names_err:
+        fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
+        for name, rows in table.items():
+            ax.loglog([r["points"] for r in rows], [r["error"] for r in rows], "o-",
+                      color=COLORS[name], label=name)  # fmt: skip
+        r0 = table["bisect"][0]
+        n1 = max(r["points"] for rows in table.values() for r in rows)
+        ax.loglog([r0["points"], n1], [r0["error"], r0["error"] * (n1 / r0["points"]) ** -0.5],
+                  "k:", label="N^-1/2")  # fmt: skip
+        ax.set_xlabel("degrees of freedom N")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.savefig(out / fname, dpi=110)
+        plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
-    for family, rows in adaptive.items():
+    for name, rows in table.items():
         ax.plot([r["round"] for r in rows], [r["min_angle"] for r in rows], "o-",
-                color=COLORS[family], label=family)  # fmt: skip
+                color=COLORS[name], label=name)  # fmt: skip
+        if name in bounds:
+            ax.axhline(bounds[name], color=COLORS[name], ls=":", lw=1)
     ax.set_xlabel("round")
-    ax.set_ylabel("minimum angle (degrees)")
+    ax.set_ylabel("minimum angle (degrees); dotted: AdaptiveMesh bound")
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)
     ax.legend()
-    ax.set_title("minimum angle of the locally refined meshes")
-    fig.savefig(out / "lshape-min-angle.png", dpi=130)
+    fig.savefig(out / "lshape-min-angle.png", dpi=110)
     plt.close(fig)
 
-    if fem:
-        fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
-        _loglog(ax, adaptive, uniform, "energy", -0.5, "energy error |u - u_h|_H1")
-        ax.set_title("P1 finite elements (scikit-fem), -Δu = 0, u = g on the boundary")
-        fig.savefig(out / "lshape-energy.png", dpi=130)
-        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    for name, rows in moving.items():
+        ax.plot([r["step"] for r in rows], [r["triangles"] for r in rows], "o-",
+                color=COLORS[name], label=f"{name}: triangles")  # fmt: skip
+    ax.set_xlabel("step of the moving front")
+    ax.set_ylabel("triangles after refine + coarsen")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "lshape-moving.png", dpi=110)
+    plt.close(fig)
 
 
-def write_csv(adaptive: dict, uniform: dict, path: Path) -> None:
-    rows = [
-        {"refinement": f"{kind} {family}", **r}
-        for kind, table in (("local", adaptive), ("global", uniform))
-        for family, rs in table.items()
-        for r in rs
-    ]
-    keys = list(dict.fromkeys(k for r in rows for k in r))
+def rate(rows: list[dict], last: int = 5) -> float:
+    """Least-squares slope of log(error) against log(N) over the last rounds."""
+    rows = rows[-last:]
+    n, e = np.log([r["points"] for r in rows]), np.log([r["error"] for r in rows])
+    return float(np.polyfit(n, e, 1)[0])
+
+
+def write_csv(table: dict, moving: dict, path: Path) -> None:
+    rows = [{"refinement": name, **r} for name, rs in table.items() for r in rs]
+    rows += [{"refinement": f"moving {name}", "round": r["step"], **r}
+             for name, rs in moving.items() for r in rs]  # fmt: skip
+    keys = list(dict.fromkeys(["refinement", "round", "points"] + [k for r in rows for k in r]))
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
@@ -234,10 +310,11 @@ def write_csv(adaptive: dict, uniform: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=6, help="adaptive rounds (default 6)")
+    ap.add_argument("--rounds", type=int, default=15, help="adaptive rounds (default 15)")
     ap.add_argument("-o", "--output", default="lshape-out", help="output directory")
     ap.add_argument("--theta", type=float, default=0.5, help="Doerfler fraction (default 0.5)")
     ap.add_argument("--n", type=int, default=4, help="initial squares per unit length")
+    ap.add_argument("--steps", type=int, default=6, help="steps of the moving front")
     ap.add_argument("--no-fem", action="store_true", help="skip the scikit-fem solves")
     args = ap.parse_args(argv)
     try:
@@ -248,17 +325,21 @@ def main(argv: list[str] | None = None) -> int:
         fem = False
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    adaptive, uniform, meshes = run(args.rounds, args.theta, args.n, fem)
-    plot(adaptive, uniform, meshes, out, fem)
-    write_csv(adaptive, uniform, out / "lshape-rounds.csv")
-    for family, rows in adaptive.items():
-        last = rows[-1]
-        extra = f", energy error {last['energy']:.3e}" if fem else ""
-        print(
-            f"{family}: {last['points']} points, {last['triangles']} triangles, "
-            f"interpolation error (H1 estimate) {last['error_h1']:.3e}{extra}, "
-            f"min angle {last['min_angle']:.1f} deg"
-        )
+    table, meshes, bounds = adaptive_loop(args.rounds, args.theta, args.n, fem)
+    moving = {f: moving_phase(args.steps, args.n, f) for f in FAMILIES}
+    plot(table, meshes, moving, bounds, out, fem)
+    write_csv(table, moving, out / "lshape-rounds.csv")
+    what = "energy error" if fem else "interpolation error"
+    for name, rows in table.items():
+        bound = f" (bound {bounds[name]:.2f})" if name in bounds else ""
+        print(f"{name}: round, N, {what}, min angle{bound}")
+        for r in rows:
+            print(f"  {r['round']:3d} {r['points']:8d} {r['error']:.3e} {r['min_angle']:6.2f}")
+        print(f"  rate over the last 5 rounds: N^{rate(rows):.2f}")
+    for name, rows in moving.items():
+        tris = [r["triangles"] for r in rows]
+        print(f"moving front, {name}: triangles per step {tris}, "
+              f"min angle {min(r['min_angle'] for r in rows):.2f}")  # fmt: skip
     print(f"plots in {out}/")
     return 0
 

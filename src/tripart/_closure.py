@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._forest import Forest
+from ._forest import Forest, unique_ids
 
 _EMPTY = np.zeros(0, dtype=np.int64)
 
@@ -37,7 +37,7 @@ class State:
 
     @classmethod
     def initial(cls, forest: Forest, m: int) -> State:
-        n, e = forest.n_nodes, len(forest.ev)
+        n, e = forest.node_capacity, forest.edge_capacity
         active = np.zeros(n, dtype=bool)
         active[:m] = True
         return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool))
@@ -46,7 +46,8 @@ class State:
         return State(self.refined.copy(), self.active.copy(), self.esplit.copy())
 
     def grow(self, forest: Forest) -> None:
-        n, e = forest.n_nodes, len(forest.ev)
+        """Pad to the forest's capacity (so this reallocates only when the forest does)."""
+        n, e = forest.node_capacity, forest.edge_capacity
         if len(self.refined) < n:
             pad = np.zeros(n - len(self.refined), dtype=bool)
             self.refined = np.concatenate([self.refined, pad])
@@ -74,7 +75,7 @@ def close(
         waves += 1
         kids = _EMPTY
         if to_refine.size:
-            to_refine = np.unique(to_refine)
+            to_refine = unique_ids(to_refine, f.n_nodes)
             f.make_children(to_refine[f.kid0[to_refine] < 0])
             st.grow(f)
             st.refined[to_refine] = True
@@ -83,13 +84,13 @@ def close(
             st.active[kids] = True
             split = np.concatenate([split, f.cedge[to_refine].ravel()])
         if split.size:
-            split = np.unique(split[~st.esplit[split]])
+            split = unique_ids(split[~st.esplit[split]], f.n_edges)
             f.ensure_split(split)
             st.grow(f)
             st.esplit[split] = True
         par = f.eparent[split]
         cand = np.concatenate([check, kids, f.eown[split].ravel(), f.eown[par[par >= 0]].ravel()])
-        cand = np.unique(cand[cand >= 0])
+        cand = unique_ids(cand[cand >= 0], f.n_nodes)
         cand = cand[st.active[cand] & ~st.refined[cand]]
         ce = f.cedge[cand]
         s = st.esplit[ce]
@@ -109,7 +110,7 @@ def close(
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
     st.esplit[:] = False
-    return forest.cedge[np.flatnonzero(st.refined)].ravel()
+    return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
 @dataclass(frozen=True, eq=False)

@@ -97,6 +97,17 @@ class Pattern:
         return cls(name, n_div, children, node_edge, node_pos, codes, inner_arr)
 
 
+def unique_ids(ids: np.ndarray, n: int) -> np.ndarray:
+    """Sorted distinct values of ``ids`` (all in ``0 .. n - 1``), by a mask: no sort."""
+    if ids.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if ids.size * 16 < n:
+        return np.unique(ids)
+    mask = np.zeros(n, dtype=bool)
+    mask[ids] = True
+    return np.flatnonzero(mask)
+
+
 def family_patterns(family: str) -> tuple[int, dict[int, Pattern]]:
     """Edge division and ``{code: Pattern}`` of a family (``"trisect"`` or ``"bisect"``)."""
     if family not in FAMILIES:
@@ -105,8 +116,41 @@ def family_patterns(family: str) -> tuple[int, dict[int, Pattern]]:
     return n_div, {code: Pattern.build(name, n_div) for code, name in names.items()}
 
 
-def _cat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.concatenate([a, np.asarray(b, dtype=a.dtype)])
+class Store:
+    """Arrays of equal length that grow at the end, with doubling capacity.
+
+    ``store.name`` is a view of the first ``n`` rows (writes go through);
+    views taken before an :meth:`append` may be stale after it.
+    """
+
+    def __init__(self, **arrays: np.ndarray):
+        self._a = {k: np.asarray(v) for k, v in arrays.items()}
+        self.n = len(next(iter(self._a.values())))
+
+    @property
+    def capacity(self) -> int:
+        return len(next(iter(self._a.values())))
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.__dict__["_a"][name][: self.__dict__["n"]]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def append(self, **blocks) -> int:
+        """Append rows (every array gets ``k`` rows); returns the first new row."""
+        k = len(next(iter(blocks.values())))
+        first = self.n
+        if first + k > self.capacity:
+            cap = max(2 * self.capacity, first + k, 16)
+            for name, a in self._a.items():
+                grown = np.empty((cap,) + a.shape[1:], dtype=a.dtype)
+                grown[:first] = a[:first]
+                self._a[name] = grown
+        for name, a in self._a.items():
+            a[first : first + k] = blocks[name]
+        self.n = first + k
+        return first
 
 
 class Forest:
@@ -124,31 +168,57 @@ class Forest:
         self.n_div, self.patterns = family_patterns(family)
         self.regular = self.patterns[0b111]
         m = len(triangles)
-        self.points = np.asarray(points, dtype=np.float64)
-        self.point_data = dict(point_data)
-        self.ev = np.asarray(edges, dtype=np.int64)
-        E = len(self.ev)
-        d = self.points[self.ev[:, 1]] - self.points[self.ev[:, 0]]
-        self.esq = np.einsum("ij,ij->i", d, d)
-        self.eparent = np.full(E, -1, dtype=np.int64)
-        self.ekid0 = np.full(E, -1, dtype=np.int64)
-        self.epts = np.full(E, -1, dtype=np.int64)
-        self.eown = np.full((E, 2), -1, dtype=np.int64)
-        self.tri = np.zeros((0, 3), dtype=np.int64)
-        self.abc = self.cedge = self.tri
-        self.flipped = np.zeros(0, dtype=bool)
-        self.parent = self.level = self.root = self.kid0 = np.zeros(0, dtype=np.int64)
+        pts = np.asarray(points, dtype=np.float64)
+        self._data_keys = list(point_data)
+        self._points = Store(points=pts, **{f"d{i}": np.asarray(point_data[k])
+                                            for i, k in enumerate(self._data_keys)})  # fmt: skip
+        ev = np.asarray(edges, dtype=np.int64)
+        E = len(ev)
+        d = pts[ev[:, 1]] - pts[ev[:, 0]]
+        full = np.full(E, -1, dtype=np.int64)
+        self._edges = Store(ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=full,
+                            ekid0=full.copy(), epts=full.copy(), eown=np.full((E, 2), -1))  # fmt: skip
+        z = np.zeros(0, dtype=np.int64)
+        z3 = np.zeros((0, 3), dtype=np.int64)
+        self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
+                            level=z, root=z, kid0=z)  # fmt: skip
         self._add_nodes(np.asarray(triangles, np.int64), np.asarray(tri_edges, np.int64),
                         np.full(m, -1), np.zeros(m, np.int64), np.arange(m))  # fmt: skip
 
+    def __getattr__(self, name: str) -> np.ndarray:
+        for store in ("_nodes", "_edges"):
+            st = self.__dict__.get(store)
+            if st is not None and name in st._a:
+                return getattr(st, name)
+        raise AttributeError(name)
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._points.points
+
+    @property
+    def point_data(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self._points, f"d{i}") for i, k in enumerate(self._data_keys)}
+
     @property
     def n_nodes(self) -> int:
-        return len(self.tri)
+        return self._nodes.n
+
+    @property
+    def n_edges(self) -> int:
+        return self._edges.n
+
+    @property
+    def node_capacity(self) -> int:
+        return self._nodes.capacity
+
+    @property
+    def edge_capacity(self) -> int:
+        return self._edges.capacity
 
     # -- growth ----------------------------------------------------------------------
     def _add_nodes(self, tri, local_edges, parent, level, root) -> None:
         """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``)."""
-        first = self.n_nodes
         sq = self.esq[local_edges]
         ev = self.ev
 
@@ -164,57 +234,52 @@ class Forest:
         cedge = np.stack([local_edges[r, longest], np.where(keep, local_edges[r, nxt],
                           local_edges[r, prv]), np.where(keep, local_edges[r, prv],
                           local_edges[r, nxt])], axis=1)  # fmt: skip
-        self.tri, self.abc, self.cedge = _cat(self.tri, tri), _cat(self.abc, abc), _cat(self.cedge, cedge)
-        self.flipped = _cat(self.flipped, ~keep)
-        self.parent, self.level = _cat(self.parent, parent), _cat(self.level, level)
-        self.root = _cat(self.root, root)
-        self.kid0 = _cat(self.kid0, np.full(len(tri), -1))
+        first = self._nodes.append(tri=tri, abc=abc, cedge=cedge, flipped=~keep, parent=parent,
+                                   level=level, root=root, kid0=-1 * np.ones(len(tri), np.int64))
         ids = np.repeat(np.arange(first, first + len(tri)), 3)
         self._own(local_edges.ravel(), ids)
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
-        own0 = self.eown[:, 0]
+        eown = self.eown
+        own0 = eown[:, 0]
         free = own0[e] < 0
         own0[e[free]] = t[free]
         lost = own0[e] != t
-        self.eown[e[lost], 1] = t[lost]
+        eown[e[lost], 1] = t[lost]
 
     def _add_edges(self, ev: np.ndarray, parent: np.ndarray) -> int:
-        first = len(self.ev)
         ev = np.sort(ev, axis=1)
-        d = self.points[ev[:, 1]] - self.points[ev[:, 0]]
-        self.ev = _cat(self.ev, ev)
-        self.esq = _cat(self.esq, np.einsum("ij,ij->i", d, d))
-        self.eparent = _cat(self.eparent, parent)
+        pts = self.points
+        d = pts[ev[:, 1]] - pts[ev[:, 0]]
         n = len(ev)
-        self.ekid0 = _cat(self.ekid0, np.full(n, -1))
-        self.epts = _cat(self.epts, np.full(n, -1))
-        self.eown = _cat(self.eown, np.full((n, 2), -1))
-        return first
+        m1 = np.full(n, -1, dtype=np.int64)
+        return self._edges.append(ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=parent,
+                                  ekid0=m1, epts=m1, eown=np.full((n, 2), -1))  # fmt: skip
 
     def ensure_split(self, edges: np.ndarray) -> None:
         """Give edges that never were split their points and child edges."""
-        e = np.unique(edges[self.ekid0[edges] < 0])
+        e = unique_ids(edges[self.ekid0[edges] < 0], self.n_edges)
         if e.size == 0:
             return
         n = self.n_div
         lo, hi = self.ev[e, 0], self.ev[e, 1]
         p0 = len(self.points)
         frac = np.arange(1, n) / n
-        new = {None: self.points, **self.point_data}
-        for key, val in new.items():  # edge points: lo + k / n (hi - lo), data alike
+        new = {}
+        for key in self._points._a:  # edge points: lo + k / n (hi - lo), data alike
+            val = getattr(self._points, key)
             a, b = val[lo], val[hi]
             add = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
-            new[key] = np.concatenate([val, add.reshape((-1,) + a.shape[1:])])
-        self.points = new.pop(None)
-        self.point_data = new
+            new[key] = add.reshape((-1,) + a.shape[1:])
+        self._points.append(**new)
         chain = np.empty((len(e), n + 1), dtype=np.int64)
         chain[:, 0], chain[:, -1] = lo, hi
         chain[:, 1:-1] = p0 + (n - 1) * np.arange(len(e))[:, None] + np.arange(n - 1)
         kids = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
+        first = self._add_edges(kids, np.repeat(e, n))
         self.epts[e] = p0 + (n - 1) * np.arange(len(e))
-        self.ekid0[e] = self._add_edges(kids, np.repeat(e, n)) + n * np.arange(len(e))
+        self.ekid0[e] = first + n * np.arange(len(e))
 
     # -- index arithmetic ------------------------------------------------------------
     def pattern_nodes(self, pat: Pattern, nodes: np.ndarray) -> np.ndarray:

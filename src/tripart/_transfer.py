@@ -36,7 +36,8 @@ def _barycentric(xyz: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def _active(leaves: Leaves, n: int) -> np.ndarray:
     a = np.zeros(n, dtype=bool)
-    a[: len(leaves.active)] = leaves.active
+    k = min(n, len(leaves.active))
+    a[:k] = leaves.active[:k]
     return a
 
 

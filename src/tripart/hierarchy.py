@@ -270,7 +270,8 @@ class AdaptiveMesh:
         st.refined[cand] = False
         st.active[(f.kid0[cand][:, None] + np.arange(c)).ravel()] = False
         waves, n_again = close(f, st, split=reset_split(f, st))
-        n_undone = int(np.count_nonzero(self._state.refined & ~st.refined))
+        n = f.n_nodes
+        n_undone = int(np.count_nonzero(self._state.refined[:n] & ~st.refined[:n]))
         return self._commit("coarsen", st, int(mask.sum()), n_undone, n_again, waves)
 
     def _commit(self, kind, st, n_marked, n_reg, n_closure, waves) -> StepStats:
@@ -293,9 +294,9 @@ class AdaptiveMesh:
         if k > self.max_level:
             return self._leaves
         f, st = self._forest, self._state.copy()
-        deep = f.level >= k
-        st.refined[deep] = False
-        st.active[deep & (f.level > k)] = False
+        n = f.n_nodes
+        st.refined[:n][f.level >= k] = False
+        st.active[:n][f.level > k] = False
         close(f, st, split=reset_split(f, st))
         return leaves(f, st, self._m0, self._n0)
 
