@@ -6,7 +6,14 @@ Both libraries refine the same mesh with the same marked triangles, in the same
 run, starting from a fresh mesh object each time (so edge numbering is part of
 the cost for both). Prints the best time of ``--repeat`` runs, the output
 triangles per second and tripart's throughput relative to scikit-fem's
-``MeshTri.refined(marked)`` (red-green-blue longest-edge refinement).
+``MeshTri.refined(marked)`` (red-green-blue longest-edge refinement), for:
+
+* ``refine_local`` (one shot, no hierarchy);
+* ``AdaptiveMesh.refine`` on a hierarchy built beforehand (``refine``), and
+  with the building counted (``build + refine``); the leaf mesh is assembled
+  in both (``.mesh``);
+* ``AdaptiveMesh.coarsen`` of every triangle of that refined mesh, which gives
+  back the input: its time against the refine's (target: within 2x).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ import time
 import numpy as np
 from scipy.spatial import Delaunay
 
-from tripart import TriMesh
+from tripart import AdaptiveMesh, TriMesh
 from tripart.adaptive import refine_local
 
 
@@ -52,14 +59,41 @@ def main(argv: list[str] | None = None) -> int:
     marked = np.sort(rng.choice(m, int(args.fraction * m), replace=False))
     print(f"mesh: {len(points)} points, {m} triangles; marked {len(marked)}")
 
-    rows = []
+    rows, coarsen_rows = [], []
     for family in ("bisect", "trisect"):
 
         def run_tripart(family: str = family) -> int:
             mesh = TriMesh(points, triangles, validate=False)
             return refine_local(mesh, marked, family).mesh.n_triangles
 
-        rows.append((f"tripart {family}", *best_of(args.repeat, run_tripart)))
+        rows.append((f"refine_local {family}", *best_of(args.repeat, run_tripart)))
+
+        def run_build(family: str = family) -> int:
+            h = AdaptiveMesh(TriMesh(points, triangles, validate=False), family)
+            h.refine(marked)
+            return h.mesh.n_triangles
+
+        rows.append((f"build + refine {family}", *best_of(args.repeat, run_build)))
+        built = [AdaptiveMesh(TriMesh(points, triangles, validate=False), family)
+                 for _ in range(args.repeat)]  # fmt: skip
+
+        def run_refine(family: str = family) -> int:
+            h = built.pop()
+            h.refine(marked)
+            refined.append(h)
+            return h.mesh.n_triangles
+
+        refined: list = []
+        rows.append((f"AdaptiveMesh.refine {family}", *best_of(args.repeat, run_refine)))
+        sec_refine = rows[-1][1]
+
+        def run_coarsen() -> int:
+            h = refined.pop()
+            h.coarsen(np.ones(h.n_triangles, bool))
+            return h.mesh.n_triangles
+
+        sec, n_out = best_of(args.repeat, run_coarsen)
+        coarsen_rows.append((f"AdaptiveMesh.coarsen {family}", sec, n_out, sec / sec_refine))
     try:
         from skfem import MeshTri
     except ImportError:
@@ -74,11 +108,14 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(("scikit-fem refined", *best_of(args.repeat, run_skfem)))
 
     ref = rows[-1][2] / rows[-1][1] if MeshTri is not None else None
-    print(f"{'':20s} {'seconds':>9s} {'triangles out':>14s} {'Mtri/s':>8s} {'vs skfem':>9s}")
+    print(f"{'':30s} {'seconds':>9s} {'triangles out':>14s} {'Mtri/s':>8s} {'vs skfem':>9s}")
     for name, sec, n_out in rows:
         rate = n_out / sec
         ratio = f"{rate / ref:8.1f}x" if ref else "       -"
-        print(f"{name:20s} {sec:9.3f} {n_out:14d} {rate / 1e6:8.2f} {ratio}")
+        print(f"{name:30s} {sec:9.3f} {n_out:14d} {rate / 1e6:8.2f} {ratio}")
+    print(f"{'':30s} {'seconds':>9s} {'triangles out':>14s} {'time / refine':>14s}")
+    for name, sec, n_out, ratio in coarsen_rows:
+        print(f"{name:30s} {sec:9.3f} {n_out:14d} {ratio:13.2f}x")
     return 0
 
 

@@ -142,17 +142,34 @@ def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return rep, offs, start
 
 
+def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
+    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``.
+
+    Returns the expanded ids, each group's start, and each row's number in its
+    group (``-1`` for rows that were not expanded).
+    """
+    start = np.cumsum(counts) - counts
+    out = np.repeat(order, counts)
+    number = np.full(len(out), -1, dtype=np.int64)
+    for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
+        rows = np.flatnonzero((kinds > 0) & (counts == c))
+        at = start[rows, None] + np.arange(c)
+        out[at] = first[rows, None] + np.arange(c)
+        number[at] = np.arange(c)
+    return out, start, number
+
+
 def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     """Leaves in depth-first order: the descendants of each node contiguous, roots in order."""
     f = forest
     c = f.regular.n_children
     order = np.arange(m0)
+    kid0 = f.kid0
     while True:  # one pass per level
         r = st.refined[order]
         if not r.any():
             break
-        rep, offs, _ = _expand(order, np.where(r, c, 1))
-        order = np.where(np.repeat(r, np.where(r, c, 1)), f.kid0[rep] + offs, rep)
+        order, _, _ = _fill(order, np.where(r, c, 1), r, kid0[order])
     s = st.esplit[f.cedge[order]]
     code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
     if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
@@ -161,17 +178,19 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     for k, pat in f.patterns.items():
         n_kids[k] = pat.n_children
     counts = n_kids[code]
-    node, offs, start = _expand(order, counts)
-    green = np.where(np.repeat(code != 0, counts), offs, -1)
+    start = np.cumsum(counts) - counts
+    node = np.repeat(order, counts)
+    green = np.full(len(node), -1, dtype=np.int64)
     tri = np.empty((len(node), 3), dtype=np.int64)
-    plain = code == 0
+    plain = np.flatnonzero(code == 0)
     tri[start[plain]] = f.tri[order[plain]]
     for k, pat in f.patterns.items():  # the partial patterns, not triangles
         rows = np.flatnonzero(code == k)
         if k == 7 or rows.size == 0:
             continue
-        kids = f.children_vertices(pat, order[rows])
-        tri[(start[rows, None] + np.arange(pat.n_children)).ravel()] = kids.reshape(-1, 3)
+        at = (start[rows, None] + np.arange(pat.n_children)).ravel()
+        tri[at] = f.children_vertices(pat, order[rows]).reshape(-1, 3)
+        green[at] = np.tile(np.arange(pat.n_children), len(rows))
     used = np.zeros(len(f.points), dtype=bool)
     used[:n0] = True
     used[tri.ravel()] = True

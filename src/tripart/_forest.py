@@ -101,8 +101,9 @@ def unique_ids(ids: np.ndarray, n: int) -> np.ndarray:
     """Sorted distinct values of ``ids`` (all in ``0 .. n - 1``), by a mask: no sort."""
     if ids.size == 0:
         return np.zeros(0, dtype=np.int64)
-    if ids.size * 16 < n:
-        return np.unique(ids)
+    if ids.size * 16 < n:  # few: sort them (np.unique's hash table is slower)
+        s = np.sort(ids)
+        return s[np.concatenate([[True], s[1:] != s[:-1]])]
     mask = np.zeros(n, dtype=bool)
     mask[ids] = True
     return np.flatnonzero(mask)

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..adaptive import centroids, refine_local
+from ..adaptive import centroids
 from ..mesh import TriMesh
 from . import DataError, UsageError
 
@@ -110,19 +110,25 @@ def local_rounds(
 ) -> TriMesh:
     """Run ``rounds`` rounds of marking and local refinement, printing each round.
 
-    Before a round, ``check_memory(n)`` refuses it if its output could exceed
-    ``n`` triangles (every triangle cut by the family's largest pattern); after
-    it, a mesh larger than ``max_triangles`` stops the run with a ``DataError``.
+    The rounds refine one :class:`tripart.AdaptiveMesh` (the red-green rule: the
+    minimum angle does not degrade over rounds); a round that marks nothing is
+    skipped. Before a round, ``check_memory(n)`` refuses it if its output could
+    exceed ``n`` triangles (every triangle cut by the family's largest pattern);
+    after it, a mesh larger than ``max_triangles`` stops the run with a ``DataError``.
     """
-    parent = np.arange(mesh.n_triangles)
+    from ..hierarchy import AdaptiveMesh
+
+    h = AdaptiveMesh(mesh, family)
     for r in range(1, rounds + 1):
-        check_memory(mesh.n_triangles * (7 if family == "trisect" else 4))
-        step = refine_local(mesh, marker(mesh, parent), family)
-        mesh, parent = step.mesh, parent[step.parent]
-        print(f"round {r}: {step.stats.format()}")
-        if max_triangles is not None and mesh.n_triangles > max_triangles:
+        check_memory(h.n_triangles * (7 if family == "trisect" else 4))
+        mask = marker(h.mesh, h.root)
+        if not np.any(mask):
+            print(f"round {r}: nothing marked")
+            continue
+        print(f"round {r}: {h.refine(mask).format()}")
+        if max_triangles is not None and h.n_triangles > max_triangles:
             raise DataError(
-                f"round {r} made {mesh.n_triangles:,} triangles, over the limit of "
+                f"round {r} made {h.n_triangles:,} triangles, over the limit of "
                 f"--max-triangles {max_triangles:,}; nothing written"
             )
-    return mesh
+    return h.mesh
