@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -189,7 +190,7 @@ def adaptive_loop(rounds: int, theta: float, n: int, fem: bool) -> tuple[dict, d
     return table, meshes, bounds
 
 
-def front(t: float, width: float = 0.02):
+def front(t: float, width: float = 0.05):
     """A steep front: a circle of radius 0.3 whose centre moves along y = 0.5 - x."""
     cx, cy = -0.7 + 1.0 * t, 0.6 - 1.0 * t
 
@@ -200,7 +201,7 @@ def front(t: float, width: float = 0.02):
     return g
 
 
-def moving_phase(steps: int, n: int, family: str, tol: float = 2e-3) -> list[dict]:
+def moving_phase(steps: int, n: int, family: str, tol: float = 1e-2) -> list[dict]:
     """Refine where the front's interpolation error is above ``tol``, coarsen where it is
     below ``tol / 4``; the field is carried by ``transfer`` and compared with the front."""
     h = AdaptiveMesh(lshape_mesh(n), family)
@@ -233,7 +234,7 @@ def plot(table: dict, meshes: dict, moving: dict, bounds: dict, out: Path, fem: 
     import matplotlib.pyplot as plt
 
     names = list(meshes)
-    fig, axes = plt.subplots(2, len(names), figsize=(5 * len(names), 10), constrained_layout=True)
+    fig, axes = plt.subplots(2, len(names), figsize=(5 * len(names), 10))
     for col, name in enumerate(names):
         p, t = meshes[name]
         for row, half in enumerate((1.05, 0.06)):
@@ -247,9 +248,8 @@ def plot(table: dict, meshes: dict, moving: dict, bounds: dict, out: Path, fem: 
     plt.close(fig)
 
     label = "energy error |u - u_h|_H1" if fem else "interpolation error estimate (H1)"
-    names_err = ("lshape-error.png",) + (("lshape-energy.png",) if fem else ())
-    for fname in names_err:
-        fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
+    for fname in ("lshape-error.png",):
+        fig, ax = plt.subplots(figsize=(6.5, 5))
         for name, rows in table.items():
             ax.loglog([r["points"] for r in rows], [r["error"] for r in rows], "o-",
                       color=COLORS[name], label=name)  # fmt: skip
@@ -263,8 +263,10 @@ def plot(table: dict, meshes: dict, moving: dict, bounds: dict, out: Path, fem: 
         ax.legend()
         fig.savefig(out / fname, dpi=110)
         plt.close(fig)
+    if fem:  # the name older scripts read
+        shutil.copyfile(out / "lshape-error.png", out / "lshape-energy.png")
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for name, rows in table.items():
         ax.plot([r["round"] for r in rows], [r["min_angle"] for r in rows], "o-",
                 color=COLORS[name], label=name)  # fmt: skip
@@ -278,7 +280,7 @@ def plot(table: dict, meshes: dict, moving: dict, bounds: dict, out: Path, fem: 
     fig.savefig(out / "lshape-min-angle.png", dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for name, rows in moving.items():
         ax.plot([r["step"] for r in rows], [r["triangles"] for r in rows], "o-",
                 color=COLORS[name], label=f"{name}: triangles")  # fmt: skip
@@ -314,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-o", "--output", default="lshape-out", help="output directory")
     ap.add_argument("--theta", type=float, default=0.5, help="Doerfler fraction (default 0.5)")
     ap.add_argument("--n", type=int, default=4, help="initial squares per unit length")
-    ap.add_argument("--steps", type=int, default=6, help="steps of the moving front")
+    ap.add_argument("--steps", type=int, default=4, help="steps of the moving front")
     ap.add_argument("--no-fem", action="store_true", help="skip the scikit-fem solves")
     args = ap.parse_args(argv)
     try:

@@ -136,3 +136,61 @@ def test_sphere_is_a_closed_outward_surface(subdivisions):
 def test_bad_sizes_are_value_errors(call):
     with pytest.raises(ValueError, match="must be"):
         call()
+
+
+# ----------------------------------------------------------------------------
+# examples/lshape.py: the adaptive finite element loop, short version
+# ----------------------------------------------------------------------------
+
+
+def _lshape_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "lshape.py"
+    spec = importlib.util.spec_from_file_location("lshape_example", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_lshape_adaptive_loop_keeps_the_bound_and_the_optimal_rate():
+    import skfem  # noqa: F401  (a test dependency: the loop solves with scikit-fem)
+
+    mod = _lshape_module()
+    table, meshes, bounds = mod.adaptive_loop(rounds=7, theta=0.5, n=2, fem=True)
+    assert set(table) == {"bisect", "trisect", "scikit-fem"}
+    assert bounds["bisect"] == pytest.approx(45.0) and 18 < bounds["trisect"] < 19
+    for name, rows in table.items():
+        errors = [r["error"] for r in rows]
+        assert all(b < a for a, b in zip(errors, errors[1:], strict=False))  # always better
+        assert -0.7 < mod.rate(rows, last=4) < -0.4, name  # error ~ N^-1/2
+        if name in bounds:
+            assert min(r["min_angle"] for r in rows) >= bounds[name] - 1e-6
+    # the estimator drives refinement to the re-entrant corner
+    p, t = meshes["trisect"]
+    xyz = p[t]
+    u, v = xyz[:, 1] - xyz[:, 0], xyz[:, 2] - xyz[:, 0]
+    area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    c = xyz.mean(axis=1)[np.argmin(area)]
+    assert np.hypot(*c) < 0.01 and area.max() / area.min() > 1e3
+
+
+def test_lshape_moving_front_coarsens_behind_it():
+    mod = _lshape_module()
+    for family in ("bisect", "trisect"):
+        rows = mod.moving_phase(steps=2, n=2, family=family, tol=2e-2)
+        assert all(r["triangles"] < r["before_coarsening"] for r in rows[1:])
+        sizes = [r["triangles"] for r in rows]
+        assert max(sizes) < 3 * min(sizes)  # the mesh follows the front, it does not pile up
+
+
+def test_lshape_example_main_writes_everything(tmp_path, capsys):
+    mod = _lshape_module()
+    assert mod.main(["--rounds", "2", "--n", "2", "--steps", "1", "-o", str(tmp_path)]) == 0
+    for name in mod.OUTPUTS + mod.FEM_OUTPUTS:
+        assert (tmp_path / name).stat().st_size > 0
+    text = capsys.readouterr().out
+    assert "scikit-fem: round" in text and "moving front, trisect" in text
+    rows = (tmp_path / "lshape-rounds.csv").read_text().splitlines()
+    assert rows[0].startswith("refinement,round,points") and len(rows) == 1 + 3 * 3 + 2 * 2
