@@ -1,6 +1,6 @@
 """Adaptive finite elements on the L-shaped domain with tripart.AdaptiveMesh and scikit-fem.
 
-    python examples/lshape.py --rounds 15 -o lshape-out
+    python examples/lshape.py --rounds 12 -o lshape-out
 
 The domain is (-1, 1)^2 without (0, 1) x (-1, 0). Each round solves
 -laplace(u) = 0 with P1 elements (scikit-fem), u = r^(2/3) sin(2 theta / 3) on the
@@ -312,10 +312,10 @@ def write_csv(table: dict, moving: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=15, help="adaptive rounds (default 15)")
+    ap.add_argument("--rounds", type=int, default=12, help="adaptive rounds (default 12)")
     ap.add_argument("-o", "--output", default="lshape-out", help="output directory")
     ap.add_argument("--theta", type=float, default=0.5, help="Doerfler fraction (default 0.5)")
-    ap.add_argument("--n", type=int, default=4, help="initial squares per unit length")
+    ap.add_argument("--n", type=int, default=2, help="initial squares per unit length (default 2)")
     ap.add_argument("--steps", type=int, default=4, help="steps of the moving front")
     ap.add_argument("--no-fem", action="store_true", help="skip the scikit-fem solves")
     args = ap.parse_args(argv)

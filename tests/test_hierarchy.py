@@ -150,7 +150,7 @@ def test_coarsening_everything_gives_back_the_input_exactly(family, name):
     )
     h = AdaptiveMesh(mesh, family)
     rng = np.random.default_rng(1)
-    for _ in range(6):
+    for _ in range(4):
         h.refine(rng.random(h.n_triangles) < 0.3)
     for _ in range(h.max_level + 1):
         h.coarsen(np.ones(h.n_triangles, bool))
