@@ -300,3 +300,27 @@ def test_exported_and_stats_format():
     assert s.n_triangles_out == h.n_triangles and "marked 1" in s.format()
     assert "coarsened" in h.coarsen(np.ones(h.n_triangles, bool)).format()
     assert "AdaptiveMesh(bisect" in repr(h)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_refine_after_coarsen_reuses_the_forest_and_stays_conforming(family):
+    mesh = random_delaunay(9, n_inner=12)
+    h = AdaptiveMesh(mesh, family)
+    bound = h.min_angle_bound()
+    rng = np.random.default_rng(4)
+    for k in range(8):  # a moving blob: refine at it, coarsen elsewhere
+        centre = np.array([0.1 + 0.1 * k, 0.5])
+
+        def at(c, centre=centre):
+            return np.linalg.norm(c - centre, axis=1) < 0.12
+
+        h.refine(at)
+        prev = h.mesh
+        away = ~at(prev.xyz.mean(axis=1)) | (rng.random(prev.n_triangles) < 0.1)
+        h.coarsen(away)
+        m = h.mesh
+        assert_conforming(m, mesh)
+        assert min_angle(m) >= bound - TOL
+        np.testing.assert_allclose(h.transfer @ prev.points, m.points, atol=1e-13)
+    assert h.history[-1].kind == "coarsen" and len(h.history) == 16
+    assert sum(s.n_regular for s in h.history if s.kind == "coarsen") > 20
