@@ -93,13 +93,16 @@ def close(
         cand = unique_ids(cand[cand >= 0], f.n_nodes)
         cand = cand[st.active[cand] & ~st.refined[cand]]
         ce = f.cedge[cand]
-        s = st.esplit[ce]
-        code = s[:, 0] + 2 * s[:, 1].astype(np.int8) + 4 * s[:, 2].astype(np.int8)
-        k0 = f.ekid0[ce]
-        has = k0 >= 0
+        code = np.zeros(len(cand), dtype=np.int64)
         forced = np.zeros(len(cand), dtype=bool)
-        for j in range(n):  # the child edges of each edge: is one of them split?
-            forced |= (has & st.esplit[np.where(has, k0 + j, 0)]).any(axis=1)
+        for col in range(3):  # column by column: no (m, 3) reductions
+            e = ce[:, col]
+            code |= st.esplit[e].astype(np.int64) << col
+            k0 = f.ekid0[e]
+            has = k0 >= 0
+            k0 = np.where(has, k0, 0)
+            for j in range(n):  # the child edges of each edge: is one of them split?
+                forced |= has & st.esplit[k0 + j]
         full = (code == 7) | forced
         to_refine = cand[full]
         split = ce[~full & (code != 0) & (code % 2 == 0), 0]

@@ -250,7 +250,8 @@ class Forest:
         eown[e[lost], 1] = t[lost]
 
     def _add_edges(self, ev: np.ndarray, parent: np.ndarray) -> int:
-        ev = np.sort(ev, axis=1)
+        a, b = ev[:, 0], ev[:, 1]
+        ev = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
         pts = self.points
         d = pts[ev[:, 1]] - pts[ev[:, 0]]
         n = len(ev)
@@ -288,11 +289,16 @@ class Forest:
         abc, cedge, n = self.abc[nodes], self.cedge[nodes], self.n_div
         out = np.empty((len(nodes), len(pat.node_edge)), dtype=np.int64)
         out[:, :3] = abc
+        used = sorted({int(k) for k in pat.node_edge[3:]})
+        # per split edge: its first point, and whether it runs from its lower id
+        base, fwd = {}, {}
+        for k in used:
+            e = cedge[:, k]
+            fwd[k] = abc[:, _EDGE_CORNERS[k][0]] == self.ev[e, 0]
+            base[k] = self.epts[e] - 1
         for j in range(3, len(pat.node_edge)):  # a few columns
             k, pos = int(pat.node_edge[j]), int(pat.node_pos[j])
-            e = cedge[:, k]
-            forward = abc[:, _EDGE_CORNERS[k][0]] == self.ev[e, 0]
-            out[:, j] = self.epts[e] + np.where(forward, pos, n - pos) - 1
+            out[:, j] = base[k] + np.where(fwd[k], pos, n - pos)
         return out
 
     def children_vertices(self, pat: Pattern, nodes: np.ndarray) -> np.ndarray:
@@ -316,13 +322,14 @@ class Forest:
         ledges = np.empty((r, c, 3), dtype=np.int64)
         sub = code < 3 * n
         k, s = code // n, code % n
+        cedge, abc, ev, ekid0 = self.cedge[nodes], self.abc[nodes], self.ev, self.ekid0
+        fwd = [abc[:, _EDGE_CORNERS[j][0]] == ev[cedge[:, j], 0] for j in range(3)]
+        kid = [ekid0[cedge[:, j]] for j in range(3)]
         for ci in range(c):  # a few children: columns of index arithmetic
             for i in range(3):
                 if sub[ci, i]:
-                    e = self.cedge[nodes, k[ci, i]]
-                    first = self.abc[nodes, _EDGE_CORNERS[k[ci, i]][0]]
-                    seg = np.where(first == self.ev[e, 0], s[ci, i], n - 1 - s[ci, i])
-                    ledges[:, ci, i] = self.ekid0[e] + seg
+                    j, sj = k[ci, i], s[ci, i]
+                    ledges[:, ci, i] = kid[j] + np.where(fwd[j], sj, n - 1 - sj)
                 else:
                     ledges[:, ci, i] = inner0 + q * np.arange(r) + (code[ci, i] - 3 * n)
         tri = pn[:, pat.children]
