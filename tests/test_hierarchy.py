@@ -324,3 +324,18 @@ def test_refine_after_coarsen_reuses_the_forest_and_stays_conforming(family):
         np.testing.assert_allclose(h.transfer @ prev.points, m.points, atol=1e-13)
     assert h.history[-1].kind == "coarsen" and len(h.history) == 16
     assert sum(s.n_regular for s in h.history if s.kind == "coarsen") > 20
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_leaf_keeps_the_orientation_of_its_input_triangle(family):
+    from meshes import mixed_orientation
+
+    from tripart.geometry import signed_areas
+
+    mesh = mixed_orientation(random_delaunay(6, n_inner=10))
+    h = AdaptiveMesh(mesh, family)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        h.refine(rng.random(h.n_triangles) < 0.3)
+    sign = np.sign(signed_areas(h.mesh.xyz))
+    assert np.array_equal(sign, np.sign(signed_areas(mesh.xyz))[h.root])
