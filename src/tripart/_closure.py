@@ -225,6 +225,7 @@ def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np
         fwd = start[rep] == f.ev[e, 0]
         j = np.where(fwd, offs, n - 1 - offs)  # child number, counted from the lower id
         first = np.where(fwd, j, j + 1)  # the child's first point along the line: chain[first]
-        pt = np.where(first == 0, f.ev[e, 0], np.where(first == n, f.ev[e, 1], f.epts[e] + first - 1))
+        inner = f.epts[e] + first - 1
+        pt = np.where(first == 0, f.ev[e, 0], np.where(first == n, f.ev[e, 1], inner))
         edge = np.where(sr, f.ekid0[e] + j, edge[rep])
         start, src = np.where(sr, pt, start[rep]), src[rep]

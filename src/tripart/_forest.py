@@ -177,8 +177,10 @@ class Forest:
         E = len(ev)
         d = pts[ev[:, 1]] - pts[ev[:, 0]]
         full = np.full(E, -1, dtype=np.int64)
-        self._edges = Store(ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=full,
-                            ekid0=full.copy(), epts=full.copy(), eown=np.full((E, 2), -1))  # fmt: skip
+        self._edges = Store(
+            ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=full, ekid0=full.copy(),
+            epts=full.copy(), eown=np.full((E, 2), -1),
+        )  # fmt: skip
         z = np.zeros(0, dtype=np.int64)
         z3 = np.zeros((0, 3), dtype=np.int64)
         self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
@@ -337,6 +339,8 @@ class Forest:
         tri[f] = tri[f][:, :, [0, 2, 1]]  # (n0, n2, n1): its edges are table edges 2, 1, 0
         ledges[f] = ledges[f][:, :, [2, 1, 0]]
         first_kid = self.n_nodes
-        self._add_nodes(tri.reshape(-1, 3), ledges.reshape(-1, 3), np.repeat(nodes, c),
-                        np.repeat(self.level[nodes] + 1, c), np.repeat(self.root[nodes], c))  # fmt: skip
+        self._add_nodes(
+            tri.reshape(-1, 3), ledges.reshape(-1, 3), np.repeat(nodes, c),
+            np.repeat(self.level[nodes] + 1, c), np.repeat(self.root[nodes], c),
+        )  # fmt: skip
         self.kid0[nodes] = first_kid + c * np.arange(r)

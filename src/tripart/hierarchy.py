@@ -38,7 +38,8 @@ class StepStats:
     ``n_marked``: marked triangles; ``n_regular``: nodes refined regularly
     (``refine``) or whose children were removed (``coarsen``); ``n_closure``:
     refinements that only conformity needed (``refine``), or nodes that
-    qualified but stayed refined for conformity (``coarsen``); ``n_green``: closure triangles in the new mesh; ``waves``:
+    qualified but stayed refined for conformity (``coarsen``); ``n_green``:
+    closure triangles in the new mesh; ``waves``:
     sweeps of the closure.
     """
 
@@ -133,13 +134,15 @@ class AdaptiveMesh:
     :attr:`level`, :attr:`parent`, :attr:`root`, :attr:`regular` describe its
     triangles. Errors leave the hierarchy as it was.
 
-    >>> import tripart
+    >>> import numpy as np, tripart
     >>> sq = tripart.TriMesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2], [0, 2, 3]])
     >>> h = tripart.AdaptiveMesh(sq, family="bisect")
     >>> h.refine([0]).n_triangles_out, h.regular.tolist()
     (6, [True, True, True, True, False, False])
-    >>> h.coarsen(np.ones(6, bool)).n_triangles_out, h.mesh.triangles.tolist() == sq.triangles.tolist()
-    (2, True)
+    >>> h.coarsen(np.ones(6, bool)).n_triangles_out
+    2
+    >>> np.array_equal(h.mesh.triangles, sq.triangles)
+    True
     """
 
     def __init__(self, mesh: TriMesh, family: str = "trisect"):
@@ -317,7 +320,7 @@ class AdaptiveMesh:
         return p1_transfer(self._forest, self._level_leaves(coarse), self._level_leaves(fine))
 
     def min_angle_bound(self) -> float:
-        """Degrees: no mesh of this hierarchy ever has a smaller angle (see :mod:`tripart._bound`)."""
+        """Degrees: no mesh of this hierarchy has a smaller angle (see :mod:`tripart._bound`)."""
         from ._bound import min_angle_bound
 
         return min_angle_bound(self.input, self.family)
