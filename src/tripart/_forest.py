@@ -143,7 +143,7 @@ class Store:
         k = len(next(iter(blocks.values())))
         first = self.n
         if first + k > self.capacity:
-            cap = max(2 * self.capacity, first + k, 16)
+            cap = max(2 * self.capacity, (3 * (first + k)) // 2, 16)
             for name, a in self._a.items():
                 grown = np.empty((cap,) + a.shape[1:], dtype=a.dtype)
                 grown[:first] = a[:first]
