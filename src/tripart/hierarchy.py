@@ -173,7 +173,11 @@ class AdaptiveMesh:
         self._m0, self._n0 = mesh.n_triangles, mesh.n_points
         self._state = State.initial(self._forest, self._m0)
         self._lines = self._line_edges(mesh)
-        self._leaves = leaves(self._forest, self._state, self._m0, self._n0)
+        m0, n0 = self._m0, self._n0  # the input itself: every triangle a regular leaf
+        self._leaves = Leaves(
+            np.arange(m0), np.full(m0, -1), np.asarray(mesh.triangles, np.int64), np.arange(n0),
+            np.arange(n0), self._state.active.copy(), self._state.esplit.copy(),
+        )  # fmt: skip
         self._prev = self._leaves
         self._mesh: TriMesh | None = mesh
         self._transfer: sp.csr_matrix | None = None
