@@ -1,0 +1,231 @@
+"""The red-green closure of a regular tree, and the leaf mesh it gives (SPEC section 5.1).
+
+A :class:`State` switches forest nodes on and off: ``refined`` nodes are cut by
+the regular pattern (``7t-le`` / ``4t-le``), ``active`` nodes are the roots and
+the children of refined nodes, ``esplit`` flags the edges that carry points.
+:func:`close` makes a state conforming, in waves of array operations over the
+*frontier* (the nodes next to edges split in the wave before):
+
+* a regular leaf with any edge split must have its longest edge ``AB`` split;
+* a regular leaf whose three edges are split, or one of whose edges has a split
+  child edge (a neighbour two levels finer), is refined regularly instead.
+
+The other leaves with split edges are cut by a partial pattern (the *closure*
+or green triangles), which is never refined: refining near it refines its
+parent node regularly. The least such state above the given one is unique, so
+the result does not depend on the order of the waves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._forest import Forest, unique_ids
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+
+
+@dataclass(eq=False)
+class State:
+    """On/off flags over a forest; :meth:`grow` pads them when the forest grows."""
+
+    refined: np.ndarray
+    active: np.ndarray
+    esplit: np.ndarray
+
+    @classmethod
+    def initial(cls, forest: Forest, m: int) -> State:
+        n, e = forest.node_capacity, forest.edge_capacity
+        active = np.zeros(n, dtype=bool)
+        active[:m] = True
+        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool))
+
+    def copy(self) -> State:
+        return State(self.refined.copy(), self.active.copy(), self.esplit.copy())
+
+    def grow(self, forest: Forest) -> None:
+        """Pad to the forest's capacity (so this reallocates only when the forest does)."""
+        n, e = forest.node_capacity, forest.edge_capacity
+        if len(self.refined) < n:
+            pad = np.zeros(n - len(self.refined), dtype=bool)
+            self.refined = np.concatenate([self.refined, pad])
+            self.active = np.concatenate([self.active, pad])
+        if len(self.esplit) < e:
+            self.esplit = np.concatenate([self.esplit, np.zeros(e - len(self.esplit), bool)])
+
+
+def close(
+    forest: Forest,
+    st: State,
+    to_refine: np.ndarray = _EMPTY,
+    split: np.ndarray = _EMPTY,
+    check: np.ndarray = _EMPTY,
+) -> tuple[int, int]:
+    """Refine ``to_refine`` (active leaves), split ``split``, and close ``st`` in place.
+
+    ``check``: leaves to look at in the first wave (besides the neighbours of
+    the split edges). Returns ``(waves, regular refinements made)``.
+    """
+    f, n = forest, forest.n_div
+    c = f.regular.n_children
+    waves = n_refined = 0
+    while to_refine.size or split.size or check.size:
+        waves += 1
+        kids = _EMPTY
+        if to_refine.size:
+            to_refine = unique_ids(to_refine, f.n_nodes)
+            f.make_children(to_refine[f.kid0[to_refine] < 0])
+            st.grow(f)
+            st.refined[to_refine] = True
+            n_refined += len(to_refine)
+            kids = (f.kid0[to_refine][:, None] + np.arange(c)).ravel()
+            st.active[kids] = True
+            split = np.concatenate([split, f.cedge[to_refine].ravel()])
+        if split.size:
+            split = unique_ids(split[~st.esplit[split]], f.n_edges)
+            f.ensure_split(split)
+            st.grow(f)
+            st.esplit[split] = True
+        par = f.eparent[split]
+        cand = np.concatenate([check, kids, f.eown[split].ravel(), f.eown[par[par >= 0]].ravel()])
+        cand = unique_ids(cand[cand >= 0], f.n_nodes)
+        cand = cand[st.active[cand] & ~st.refined[cand]]
+        ce = f.cedge[cand]
+        code = np.zeros(len(cand), dtype=np.int64)
+        forced = np.zeros(len(cand), dtype=bool)
+        for col in range(3):  # column by column: no (m, 3) reductions
+            e = ce[:, col]
+            code |= st.esplit[e].astype(np.int64) << col
+            k0 = f.ekid0[e]
+            has = k0 >= 0
+            k0 = np.where(has, k0, 0)
+            for j in range(n):  # the child edges of each edge: is one of them split?
+                forced |= has & st.esplit[k0 + j]
+        full = (code == 7) | forced
+        to_refine = cand[full]
+        split = ce[~full & (code != 0) & (code % 2 == 0), 0]
+        check = _EMPTY
+    return waves, n_refined
+
+
+def reset_split(forest: Forest, st: State) -> np.ndarray:
+    """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
+    st.esplit[:] = False
+    return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
+
+
+@dataclass(frozen=True, eq=False)
+class Leaves:
+    """The leaf mesh of a closed state.
+
+    ``node (m,)``: the forest node of each leaf (for closure triangles, the
+    node they cut); ``green (m,)``: ``-1`` for regular leaves, else the child
+    number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
+    the forest points in use (increasing; the input points always), ``local``
+    their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
+    state's flags, for transfers later.
+    """
+
+    node: np.ndarray
+    green: np.ndarray
+    tri: np.ndarray
+    gid: np.ndarray
+    local: np.ndarray
+    active: np.ndarray
+    esplit: np.ndarray
+
+
+def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Repeat ``order`` by ``counts``; also each copy's number and each group's start."""
+    start = np.cumsum(counts) - counts
+    rep = np.repeat(order, counts)
+    offs = np.arange(len(rep)) - np.repeat(start, counts)
+    return rep, offs, start
+
+
+def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
+    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``.
+
+    Returns the expanded ids, each group's start, and each row's number in its
+    group (``-1`` for rows that were not expanded).
+    """
+    start = np.cumsum(counts) - counts
+    out = np.repeat(order, counts)
+    number = np.full(len(out), -1, dtype=np.int64)
+    for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
+        rows = np.flatnonzero((kinds > 0) & (counts == c))
+        at = start[rows, None] + np.arange(c)
+        out[at] = first[rows, None] + np.arange(c)
+        number[at] = np.arange(c)
+    return out, start, number
+
+
+def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
+    """Leaves in depth-first order: the descendants of each node contiguous, roots in order."""
+    f = forest
+    c = f.regular.n_children
+    order = np.arange(m0)
+    kid0 = f.kid0
+    while True:  # one pass per level
+        r = st.refined[order]
+        if not r.any():
+            break
+        order, _, _ = _fill(order, np.where(r, c, 1), r, kid0[order])
+    s = st.esplit[f.cedge[order]]
+    code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
+    if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
+        raise AssertionError("the closure left a leaf without a valid pattern")
+    n_kids = np.ones(8, dtype=np.int64)
+    for k, pat in f.patterns.items():
+        n_kids[k] = pat.n_children
+    counts = n_kids[code]
+    start = np.cumsum(counts) - counts
+    node = np.repeat(order, counts)
+    green = np.full(len(node), -1, dtype=np.int64)
+    tri = np.empty((len(node), 3), dtype=np.int64)
+    plain = np.flatnonzero(code == 0)
+    tri[start[plain]] = f.tri[order[plain]]
+    for k, pat in f.patterns.items():  # the partial patterns, not triangles
+        rows = np.flatnonzero(code == k)
+        if k == 7 or rows.size == 0:
+            continue
+        at = (start[rows, None] + np.arange(pat.n_children)).ravel()
+        tri[at] = f.children_vertices(pat, order[rows]).reshape(-1, 3)
+        green[at] = np.tile(np.arange(pat.n_children), len(rows))
+    used = np.zeros(len(f.points), dtype=bool)
+    used[:n0] = True
+    used[tri.ravel()] = True
+    gid = np.flatnonzero(used)
+    local = np.full(len(f.points), -1, dtype=np.int64)
+    local[gid] = np.arange(len(gid))
+    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+
+
+def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np.ndarray):
+    """Cut line segments on forest ``edge`` (``-1``: not an edge) at every split edge.
+
+    ``start``: the first point of each segment in the line's direction. Returns
+    ``(edges, start, source)``: the leaf edges in the lines' order, the first
+    point of each, and the index of the input segment it came from.
+    """
+    f, n = forest, forest.n_div
+    src = np.arange(len(edge))
+    while True:
+        s = np.zeros(len(edge), dtype=bool)
+        on = edge >= 0
+        s[on] = esplit[edge[on]]
+        if not s.any():
+            return edge, start, src
+        counts = np.where(s, n, 1)
+        rep, offs, _ = _expand(np.arange(len(edge)), counts)
+        sr = s[rep]
+        e = np.where(sr, edge[rep], 0)
+        fwd = start[rep] == f.ev[e, 0]
+        j = np.where(fwd, offs, n - 1 - offs)  # child number, counted from the lower id
+        first = np.where(fwd, j, j + 1)  # the child's first point along the line: chain[first]
+        inner = f.epts[e] + first - 1
+        pt = np.where(first == 0, f.ev[e, 0], np.where(first == n, f.ev[e, 1], inner))
+        edge = np.where(sr, f.ekid0[e] + j, edge[rep])
+        start, src = np.where(sr, pt, start[rep]), src[rep]
