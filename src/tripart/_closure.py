@@ -177,23 +177,23 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
     if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
         raise AssertionError("the closure left a leaf without a valid pattern")
+    partial = sorted(k for k in f.patterns if k != 7)
+    tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
-    for k, pat in f.patterns.items():
-        n_kids[k] = pat.n_children
+    n_kids[partial] = [t.n_children for t in tables]
     counts = n_kids[code]
     start = np.cumsum(counts) - counts
     node = np.repeat(order, counts)
-    green = np.full(len(node), -1, dtype=np.int64)
+    cut = np.repeat(code != 0, counts)
+    green = np.where(cut, np.arange(len(node)) - np.repeat(start, counts), -1)
     tri = np.empty((len(node), 3), dtype=np.int64)
     plain = np.flatnonzero(code == 0)
     tri[start[plain]] = f.tri[order[plain]]
-    for k, pat in f.patterns.items():  # the partial patterns, not triangles
-        rows = np.flatnonzero(code == k)
-        if k == 7 or rows.size == 0:
-            continue
-        at = (start[rows, None] + np.arange(pat.n_children)).ravel()
-        tri[at] = f.children_vertices(pat, order[rows]).reshape(-1, 3)
-        green[at] = np.tile(np.arange(pat.n_children), len(rows))
+    rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
+    which = np.zeros(8, dtype=np.int64)
+    which[partial] = np.arange(len(partial))
+    f.children_vertices(tables, which[code[rows]], order[rows], tri, start[rows],
+                        int(np.count_nonzero(cut)))  # fmt: skip
     used = np.zeros(len(f.points), dtype=bool)
     used[:n0] = True
     used[tri.ravel()] = True

@@ -7,18 +7,25 @@ reuses its children. An edge is split at most once into ``n_div`` child edges
 with ``n_div - 1`` points, at ``k / n_div`` from its lower vertex id; every
 triangle on either side names those points alike, so the leaves conform.
 
-The tables come from :func:`tripart.partitions.get_scheme` by name, and only
-their ``weights`` and ``children`` are read (see :class:`Pattern`).
+The tables come from :func:`tripart.partitions.get_scheme` by name and carry
+their topology (:mod:`tripart.tables`): which node lies on which canonical edge
+at which lattice step, and what each child edge is. The children and their
+edges are gathered, and their orientation restored, by the one kernel
+(:func:`tripart.kernel.apply_tables`); this module only says what a table
+node is here (a point id) and what a child-edge code is (an edge id).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
 from .geometry import canonical_from_comparisons, pairwise_longer
+from .ids import forward
+from .kernel import EDGE_SWAP, VERTEX_SWAP, apply_tables
 from .partitions import get_scheme
+from .tables import Table
 
 #: (edge division, {split-edge code: scheme name}); bit 0 = AB, 1 = BC, 2 = CA
 FAMILIES: dict[str, tuple[int, dict[int, str]]] = {
@@ -27,74 +34,7 @@ FAMILIES: dict[str, tuple[int, dict[int, str]]] = {
     "bisect": (2, {0b001: "le", 0b011: "3t-se", 0b101: "3t-le", 0b111: "4t-le"}),
 }  # fmt: skip
 
-_EDGE_CORNERS = ((0, 1), (1, 2), (2, 0))  # canonical edge k runs from corner k to corner k+1
 _BIG = np.int64(1) << 31  # tie-break key lo * _BIG + hi (point ids stay below 2^31)
-
-
-@dataclass(frozen=True, eq=False)
-class Pattern:
-    """A table read as index arithmetic.
-
-    ``children (c, 3)`` node numbers; ``node_edge (p,)`` the canonical edge of
-    each edge node (``-1`` for corners) and ``node_pos (p,)`` its position on
-    that edge in units of ``1 / n_div`` from the edge's first corner;
-    ``child_edges (c, 3)``: edge ``i`` (nodes ``i -> i+1``) of each child,
-    coded ``k * n_div + s`` for segment ``s`` of canonical edge ``k`` (from
-    its first corner), ``-1 - k`` for all of an unsplit edge ``k``, or
-    ``3 * n_div + q`` for inner edge ``q``, whose node
-    pairs are ``inner (q, 2)``.
-    """
-
-    name: str
-    n_div: int
-    children: np.ndarray
-    node_edge: np.ndarray
-    node_pos: np.ndarray
-    child_edges: np.ndarray
-    inner: np.ndarray
-
-    @property
-    def n_children(self) -> int:
-        return len(self.children)
-
-    @classmethod
-    def build(cls, name: str, n_div: int) -> Pattern:
-        table = get_scheme(name).tables[0]
-        w = np.asarray(table.weights)
-        node_edge = np.full(len(w), -1, dtype=np.int64)
-        node_pos = np.zeros(len(w), dtype=np.int64)
-        for j in range(3, len(w)):  # a few nodes: plain Python, at import
-            (k,) = [k for k, (a, b) in enumerate(_EDGE_CORNERS) if w[j, a] + w[j, b] > 1 - 1e-12]
-            node_edge[j], node_pos[j] = k, round(w[j, _EDGE_CORNERS[k][1]] * n_div)
-
-        def on_edge(j: int, k: int) -> int | None:  # position of node j on edge k, or None
-            a, b = _EDGE_CORNERS[k]
-            if j == a:
-                return 0
-            if j == b:
-                return n_div
-            return int(node_pos[j]) if node_edge[j] == k else None
-
-        children = np.asarray(table.children, dtype=np.int64)
-        codes = np.empty(children.shape, dtype=np.int64)
-        inner: list[tuple[int, int]] = []
-        for c, tri in enumerate(children.tolist()):
-            for i in range(3):
-                u, v = tri[i], tri[(i + 1) % 3]
-                for k in range(3):
-                    pu, pv = on_edge(u, k), on_edge(v, k)
-                    if pu is not None and pv is not None:
-                        # a whole unsplit edge (partial patterns only): -1 - k
-                        whole = abs(pu - pv) == n_div
-                        codes[c, i] = -1 - k if whole else k * n_div + min(pu, pv)
-                        break
-                else:
-                    key = (min(u, v), max(u, v))
-                    if key not in inner:
-                        inner.append(key)
-                    codes[c, i] = 3 * n_div + inner.index(key)
-        inner_arr = np.array(inner, dtype=np.int64).reshape(-1, 2)
-        return cls(name, n_div, children, node_edge, node_pos, codes, inner_arr)
 
 
 def unique_ids(ids: np.ndarray, n: int) -> np.ndarray:
@@ -109,12 +49,26 @@ def unique_ids(ids: np.ndarray, n: int) -> np.ndarray:
     return np.flatnonzero(mask)
 
 
-def family_patterns(family: str) -> tuple[int, dict[int, Pattern]]:
-    """Edge division and ``{code: Pattern}`` of a family (``"trisect"`` or ``"bisect"``)."""
+def family_patterns(family: str) -> tuple[int, dict[int, Table]]:
+    """Edge division and ``{code: Table}`` of a family (``"trisect"`` or ``"bisect"``)."""
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; use one of: {', '.join(FAMILIES)}")
     n_div, names = FAMILIES[family]
-    return n_div, {code: Pattern.build(name, n_div) for code, name in names.items()}
+    tables = {code: get_scheme(name).tables[0] for code, name in names.items()}
+    for code, t in tables.items():  # what the forest's numbering relies on
+        split = tuple(n_div if code >> k & 1 else 1 for k in range(3))
+        if t.n_div != n_div or t.edge_divisions != split or t.interior_nodes:  # pragma: no cover
+            raise AssertionError(f"table {names[code]!r} does not fit the {family} family")
+    return n_div, tables
+
+
+@cache
+def _edge_node_columns(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table's edge nodes, their canonical edges and lattice steps (from the first corner)."""
+    idx = np.array(sorted(table.edge_nodes), dtype=np.int64)
+    edge = np.array([table.edge_nodes[j][0] for j in idx.tolist()], dtype=np.int64)
+    step = np.array([table.edge_nodes[j][1] for j in idx.tolist()], dtype=np.int64)
+    return idx, edge, step
 
 
 class Store:
@@ -285,62 +239,66 @@ class Forest:
         self.epts[e] = p0 + (n - 1) * np.arange(len(e))
         self.ekid0[e] = first + n * np.arange(len(e))
 
-    # -- index arithmetic ------------------------------------------------------------
-    def pattern_nodes(self, pat: Pattern, nodes: np.ndarray) -> np.ndarray:
-        """Point ids ``(r, p)`` of the pattern's nodes on ``nodes`` (edges already split)."""
-        abc, cedge, n = self.abc[nodes], self.cedge[nodes], self.n_div
-        out = np.empty((len(nodes), len(pat.node_edge)), dtype=np.int64)
+    # -- what the table nodes and child-edge codes are here --------------------------
+    def pattern_nodes(self, table: Table, nodes: np.ndarray) -> np.ndarray:
+        """Point ids ``(r, p)`` of the table's nodes on ``nodes`` (edges already split).
+
+        Edge point ``k`` (from the lower vertex id) of edge ``e`` is ``epts[e] + k - 1``;
+        a node ``step`` lattice steps from its edge's first corner is ``k = step`` when
+        the edge runs from its lower id, ``n_div - step`` when not.
+        """
+        abc = self.abc[nodes]
+        out = np.empty((len(nodes), len(table.names)), dtype=np.int64)
         out[:, :3] = abc
-        used = sorted({int(k) for k in pat.node_edge[3:]})
-        # per split edge: its first point, and whether it runs from its lower id
-        base, fwd = {}, {}
-        for k in used:
-            e = cedge[:, k]
-            fwd[k] = abc[:, _EDGE_CORNERS[k][0]] == self.ev[e, 0]
-            base[k] = self.epts[e] - 1
-        for j in range(3, len(pat.node_edge)):  # a few columns
-            k, pos = int(pat.node_edge[j]), int(pat.node_pos[j])
-            out[:, j] = base[k] + np.where(fwd[k], pos, n - pos)
+        idx, edge, step = _edge_node_columns(table)
+        if len(idx):
+            k = np.where(forward(abc)[:, edge], step, self.n_div - step)
+            out[:, idx] = self.epts[self.cedge[nodes][:, edge]] - 1 + k
         return out
 
-    def children_vertices(self, pat: Pattern, nodes: np.ndarray) -> np.ndarray:
-        """Children ``(r, c, 3)`` as point ids, with the orientation of each node."""
-        kids = self.pattern_nodes(pat, nodes)[:, pat.children]
-        f = self.flipped[nodes]
-        kids[f] = kids[f][:, :, [0, 2, 1]]
-        return kids
+    def edge_values(self, table: Table, nodes: np.ndarray, inner0: int) -> np.ndarray:
+        """Edge ids ``(r, 3 n_div + n_inner)`` in the columns :attr:`Table.child_edges` names.
+
+        Segment ``s`` (from the first corner) of canonical edge ``e`` is child edge
+        ``ekid0[e] + k`` with ``k`` from the lower vertex id; inner edge ``j`` of row
+        ``i`` is ``inner0 + n_inner i + j``.
+        """
+        n, q, r = self.n_div, table.n_inner, len(nodes)
+        out = np.empty((r, 3 * n + q), dtype=np.int64)
+        s = np.arange(n)
+        seg = np.where(forward(self.abc[nodes])[:, :, None], s, n - 1 - s)
+        out[:, : 3 * n] = (self.ekid0[self.cedge[nodes]][:, :, None] + seg).reshape(r, 3 * n)
+        out[:, 3 * n :] = inner0 + q * np.arange(r)[:, None] + np.arange(q)
+        return out
+
+    # -- children, through the one kernel ----------------------------------------------
+    def children_vertices(self, tables: list[Table], choice: np.ndarray | None,
+                          nodes: np.ndarray, out: np.ndarray, start: np.ndarray | None = None,
+                          expected: int | None = None) -> int:  # fmt: skip
+        """Write the children of ``nodes`` as point ids into ``out (N, 3)``, oriented like
+        each node: :func:`tripart.kernel.apply_tables` with table ``tables[choice[i]]``
+        for node ``i`` (``choice=None``: ``tables[0]`` for all), ``start`` and
+        ``expected`` as there. Returns the rows written."""
+        return apply_tables(choice, [t.children for t in tables], self.flipped[nodes],
+                            lambda k, rows: self.pattern_nodes(tables[k], nodes[rows]),
+                            out, VERTEX_SWAP, start, expected)  # fmt: skip
 
     def make_children(self, nodes: np.ndarray) -> None:
         """Create the regular children of ``nodes`` (which have none yet)."""
         if nodes.size == 0:
             return
-        pat, n = self.regular, self.n_div
+        t = self.regular
         self.ensure_split(self.cedge[nodes].ravel())
-        r, c = len(nodes), pat.n_children
-        pn = self.pattern_nodes(pat, nodes)
-        q = len(pat.inner)
-        inner0 = self._add_edges(pn[:, pat.inner].reshape(-1, 2), np.full(r * q, -1))
-        code = pat.child_edges  # (c, 3)
-        ledges = np.empty((r, c, 3), dtype=np.int64)
-        sub = code < 3 * n
-        k, s = code // n, code % n
-        cedge, abc, ev, ekid0 = self.cedge[nodes], self.abc[nodes], self.ev, self.ekid0
-        fwd = [abc[:, _EDGE_CORNERS[j][0]] == ev[cedge[:, j], 0] for j in range(3)]
-        kid = [ekid0[cedge[:, j]] for j in range(3)]
-        for ci in range(c):  # a few children: columns of index arithmetic
-            for i in range(3):
-                if sub[ci, i]:
-                    j, sj = k[ci, i], s[ci, i]
-                    ledges[:, ci, i] = kid[j] + np.where(fwd[j], sj, n - 1 - sj)
-                else:
-                    ledges[:, ci, i] = inner0 + q * np.arange(r) + (code[ci, i] - 3 * n)
-        tri = pn[:, pat.children]
-        f = self.flipped[nodes]
-        tri[f] = tri[f][:, :, [0, 2, 1]]  # (n0, n2, n1): its edges are table edges 2, 1, 0
-        ledges[f] = ledges[f][:, :, [2, 1, 0]]
+        r, c, q = len(nodes), t.n_children, t.n_inner
+        pn = self.pattern_nodes(t, nodes)
+        inner0 = self._add_edges(pn[:, t.inner_edges].reshape(-1, 2), np.full(r * q, -1))
+        flipped = self.flipped[nodes]
+        tri = np.empty((r * c, 3), dtype=np.int64)
+        apply_tables(None, [t.children], flipped, lambda k, rows: pn, tri)
+        ledges = np.empty((r * c, 3), dtype=np.int64)
+        apply_tables(None, [t.child_edges], flipped,
+                     lambda k, rows: self.edge_values(t, nodes, inner0), ledges, EDGE_SWAP)
         first_kid = self.n_nodes
-        self._add_nodes(
-            tri.reshape(-1, 3), ledges.reshape(-1, 3), np.repeat(nodes, c),
-            np.repeat(self.level[nodes] + 1, c), np.repeat(self.root[nodes], c),
-        )  # fmt: skip
+        self._add_nodes(tri, ledges, np.repeat(nodes, c), np.repeat(self.level[nodes] + 1, c),
+                        np.repeat(self.root[nodes], c))  # fmt: skip
         self.kid0[nodes] = first_kid + c * np.arange(r)
