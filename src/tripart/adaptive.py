@@ -31,6 +31,7 @@ from operator import add
 import numpy as np
 
 from . import partitions as P
+from ._robust import check_refined
 from ._threads import check_workers
 from .mesh import TriMesh
 from .partitions import Table
@@ -331,6 +332,7 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
 
     lines, src = split_lines(mesh, split, pos, first, n_div)
     out = assemble(mesh, interp, triangles, parent, lines, src)
+    check_refined(mesh, out, parent, changed=code != 0)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(
         n_marked=n_marked,

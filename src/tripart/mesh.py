@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ._robust import check_magnitude, unsound
 from ._threads import blocks, check_workers, run
 from .geometry import ZERO_AREA_RTOL, areas, squared_edge_lengths
 
@@ -250,6 +251,7 @@ def _check_arrays(pts: np.ndarray, tri: np.ndarray, lines: np.ndarray) -> None:
             f"point {i} has a non-finite coordinate {pts[i].tolist()} "
             f"({int(bad.sum())} such points)"
         )
+    check_magnitude(pts)
     if tri.ndim != 2 or tri.shape[1] != 3:
         raise ValueError(f"triangles must have shape (m, 3), got {tri.shape}")
     if lines.size and (lines.ndim != 2 or lines.shape[1] != 2):
@@ -280,8 +282,7 @@ def _check_triangles(pts: np.ndarray, tri: np.ndarray) -> None:
         raise ValueError(
             f"triangle {i} repeats a vertex {tri[i].tolist()} ({int(rep.sum())} such triangles)"
         )
-    xyz = pts[tri]
-    flat = areas(xyz) <= ZERO_AREA_RTOL * squared_edge_lengths(xyz).max(axis=1)
+    flat = unsound(pts, tri)
     if flat.any():
         i = int(np.flatnonzero(flat)[0])
         raise ValueError(

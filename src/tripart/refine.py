@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._robust import check_refined
 from ._threads import blocks, check_workers, run
 from .geometry import canonical_from_comparisons, pairwise_longer
 from .mesh import TriMesh
@@ -469,6 +470,7 @@ def refine(
     parent = np.arange(mesh.n_triangles)
     for level in range(int(levels)):
         step = refine_once(mesh, s, soup=soup, workers=workers)
+        check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1)
         mesh, parent = step.mesh, step.parent if level == 0 else np.take(parent, step.parent)
     return RefineResult(mesh, parent, s.name, int(levels))
 

@@ -1,0 +1,203 @@
+"""One rule for nearly flat triangles: what tripart accepts it can refine, what it writes
+it can read.
+
+A triangle is **sound** when
+
+1. its area exceeds ``ZERO_AREA_RTOL`` times its longest edge squared, and
+2. the sign of its orientation is *certified*: the floating-point orientation
+   determinant ``(a - c) x (b - c)`` is farther from zero than a rigorous bound on
+   its rounding error (Shewchuk's ``orient2d`` filter, plus a slack for
+   underflow), so the triangle is neither flat nor of the other orientation in
+   exact arithmetic of its float coordinates. In 3-D the orientation is the sign
+   of one component of the exact normal: the largest one of the triangle (or, for
+   a child, of its parent).
+
+:class:`tripart.TriMesh` validation refuses triangles that are not sound
+(:func:`unsound`); global and local refinement refuse to return a child that is
+not sound or whose certified orientation differs from its parent's
+(:func:`check_refined`), naming the first input triangle too flat to refine at
+double precision. Both evaluate the same floating-point expressions on the same
+coordinates, so every mesh refinement returns passes validation and nothing
+inverted or of zero area in exact arithmetic is ever returned. Coordinates are
+limited to ``MAX_COORDINATE`` in magnitude, so that squared lengths and the
+determinant products cannot overflow (:func:`check_magnitude`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._threads import blocks, check_workers, run
+from .geometry import ZERO_AREA_RTOL
+
+#: largest coordinate magnitude accepted: differences stay below 2e150 and sums of
+#: three of their squares or products below 1.3e301, far from overflow
+MAX_COORDINATE = 1e150
+
+_EPS = 2.0**-53  # unit roundoff of float64
+#: Shewchuk's bound on the error of ``(a - c) x (b - c)`` computed in float64,
+#: relative to ``|left| + |right|`` ("Adaptive precision floating-point arithmetic
+#: and fast robust geometric predicates", 1997, ``ccwerrboundA``)
+_CCW_ERRBOUND = (3.0 + 16.0 * _EPS) * _EPS
+#: absolute slack for products that underflow into subnormals (each loses < 2^-1074)
+_UNDERFLOW = 2.0**-1060
+
+#: triangles are measured in blocks of this many rows, to bound the extra memory
+BLOCK = 1 << 16
+
+
+def check_magnitude(points: np.ndarray) -> None:
+    """``ValueError`` when a coordinate exceeds ``MAX_COORDINATE`` in magnitude."""
+    pts = np.asarray(points)
+    if pts.size == 0:
+        return
+    big = np.abs(pts).max(axis=1) > MAX_COORDINATE
+    if big.any():
+        i = int(np.flatnonzero(big)[0])
+        raise ValueError(
+            f"point {i} has a coordinate of magnitude {np.abs(pts[i]).max():.3g}, over the "
+            f"supported {MAX_COORDINATE:.0e}: squared lengths would overflow double "
+            f"precision; scale the mesh ({int(big.sum())} such points)"
+        )
+
+
+def _measure(
+    pts: np.ndarray, tri: np.ndarray, axis: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Certified orientation ``(r,)`` int8 (+1, -1, 0 = not certified), too-flat mask
+    ``(r,)`` and the axis used (3-D: the largest normal component unless given).
+
+    ``pts`` is a tuple of coordinate columns (:func:`_columns`), ``tri (r, 3)``
+    the triangles. The same floating-point expressions serve validation and the
+    refinement check.
+    """
+    d = len(pts)
+    t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    ac, bc, ab = [], [], []
+    sq_ac = sq_bc = sq_ab = 0.0
+    for col in pts:  # coordinate columns: two or three passes
+        a, b, c = np.take(col, t0), np.take(col, t1), np.take(col, t2)
+        ac.append(a - c)
+        bc.append(b - c)
+        a -= b
+        sq_ac = sq_ac + ac[-1] * ac[-1]
+        sq_bc = sq_bc + bc[-1] * bc[-1]
+        sq_ab = sq_ab + a * a
+    sq = np.maximum(np.maximum(sq_ac, sq_bc, out=sq_ac), sq_ab, out=sq_ac)
+    if d == 2:
+        left, right = ac[0] * bc[1], ac[1] * bc[0]
+        det = left - right
+        area2 = np.abs(det)  # twice the area
+        ax = None
+    else:  # normal component k = ac_i bc_j - ac_j bc_i, (i, j) = (k + 1, k + 2) mod 3
+        left = np.stack([ac[(k + 1) % 3] * bc[(k + 2) % 3] for k in range(3)])
+        right = np.stack([ac[(k + 2) % 3] * bc[(k + 1) % 3] for k in range(3)])
+        n = left - right
+        area2 = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        ax = np.abs(n).argmax(axis=0) if axis is None else np.asarray(axis)
+        pick = ax[None, :]
+        det = np.take_along_axis(n, pick, axis=0)[0]
+        left = np.take_along_axis(left, pick, axis=0)[0]
+        right = np.take_along_axis(right, pick, axis=0)[0]
+    bound = np.abs(left)
+    bound += np.abs(right)
+    bound *= _CCW_ERRBOUND
+    bound += _UNDERFLOW
+    sign = (det > bound).view(np.int8) - (-det > bound).view(np.int8)
+    area2 *= 0.5
+    sq *= ZERO_AREA_RTOL
+    return sign, area2 <= sq, ax
+
+
+def _columns(points: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Contiguous float64 coordinate columns, for fast gathers."""
+    pts = np.asarray(points, dtype=np.float64)
+    return tuple(np.ascontiguousarray(pts[:, k]) for k in range(pts.shape[1]))
+
+
+def unsound(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Triangles that validation refuses: too flat, or orientation not certified (see
+    the module docstring); ``(m,)`` bool for ``triangles (m, 3)`` of ``points``."""
+    pts = _columns(points)
+    tri = np.asarray(triangles, dtype=np.int64)
+    out = np.empty(len(tri), dtype=bool)
+
+    def part(rows: slice) -> None:
+        sign, flat, _ = _measure(pts, tri[rows])
+        np.logical_or(flat, sign == 0, out=out[rows])
+
+    _blocks(part, len(tri))
+    return out
+
+
+def _blocks(fn, n: int) -> None:
+    """``fn(rows)`` on blocks of at most ``BLOCK`` rows, on the default threads."""
+    parts = [s for p in blocks(n, check_workers(None, n)) for s in _split(p)]
+    run(fn, parts, check_workers(None, n))
+
+
+def _split(p: slice) -> list[slice]:
+    return [slice(lo, min(lo + BLOCK, p.stop)) for lo in range(p.start, p.stop, BLOCK)]
+
+
+def check_refined(
+    before: object,
+    after: object,
+    parent: np.ndarray,
+    changed: np.ndarray | None = None,
+    root: np.ndarray | None = None,
+    level: int | None = None,
+) -> None:
+    """Refuse a refinement that produced a child that is not sound or is inverted.
+
+    ``before`` and ``after`` are the meshes before and after one level (or one
+    round), ``parent (m_after,)`` maps each child into ``before``. ``changed``
+    (bool, one per triangle of ``before``) limits the check to the children of
+    refined triangles (local refinement copies the others as they are).
+    ``root`` maps ``before``'s triangles into the user's input mesh, for the
+    message; ``level`` (counted from 1) is named in it.
+
+    Raises ``ValueError`` naming the first input triangle with such a child.
+    Works in blocks of ``BLOCK`` children on threads: little extra memory.
+    """
+    pts, tri = _columns(after.points), after.triangles  # type: ignore[attr-defined]
+    ppts, ptri = _columns(before.points), before.triangles  # type: ignore[attr-defined]
+    parent = np.asarray(parent)
+    psign = np.empty(len(ptri), dtype=np.int8)
+    paxis = np.zeros(len(ptri), dtype=np.int64)
+
+    def parents(rows: slice) -> None:
+        sign, _, ax = _measure(ppts, ptri[rows])
+        psign[rows] = sign
+        if ax is not None:
+            paxis[rows] = ax
+
+    _blocks(parents, len(ptri))
+    rows = np.flatnonzero(np.asarray(changed)[parent]) if changed is not None else None
+    n = len(tri) if rows is None else len(rows)
+    first_bad = np.full(n, False)
+
+    def children(part: slice) -> None:
+        sel = part if rows is None else rows[part]
+        par = parent[sel]
+        sign, flat, _ = _measure(pts, tri[sel], paxis[par] if len(pts) == 3 else None)
+        np.logical_or(flat, sign != psign[par], out=first_bad[part])
+
+    _blocks(children, n)
+    if first_bad.any():
+        j = int(np.flatnonzero(first_bad)[0])
+        j = j if rows is None else int(rows[j])
+        t = int(parent[j])
+        _refuse(before, after, t, j, int(root[t]) if root is not None else t, level)
+
+
+def _refuse(before: object, after: object, t: int, kid: int, t_in: int, level: int | None):
+    verts = before.triangles[t].tolist()  # type: ignore[attr-defined]
+    ksign, kflat, _ = _measure(_columns(after.points), after.triangles[kid : kid + 1])  # type: ignore[attr-defined]
+    what = "flat or of uncertain orientation" if kflat[0] or ksign[0] == 0 else "inverted"
+    where = f" at level {level}" if level is not None else ""
+    via = f" (via triangle {t} {verts} of level {level - 1})" if level and level > 1 else ""
+    raise ValueError(
+        f"input triangle {t_in}{via} is too flat to refine at double precision: "
+        f"a child{where} would be {what}"
+    )
