@@ -25,6 +25,8 @@ determinant products cannot overflow (:func:`check_magnitude`).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ._threads import blocks, check_workers, run
@@ -61,19 +63,23 @@ def check_magnitude(points: np.ndarray) -> None:
         )
 
 
-def _measure(
-    pts: np.ndarray, tri: np.ndarray, axis: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Certified orientation ``(r,)`` int8 (+1, -1, 0 = not certified), too-flat mask
-    ``(r,)`` and the axis used (3-D: the largest normal component unless given).
+class _Measure(NamedTuple):
+    sign: np.ndarray  # (r,) int8: certified orientation, +1, -1 or 0 (not certified)
+    flat: np.ndarray  # (r,) bool: area at most ZERO_AREA_RTOL times the longest edge^2
+    normal: np.ndarray | None  # 3-D: (3, r) float normals (a - c) x (b - c)
+    error: np.ndarray | None  # 3-D: (3, r) bounds on their rounding errors
 
-    ``pts`` is a tuple of coordinate columns (:func:`_columns`), ``tri (r, 3)``
-    the triangles. The same floating-point expressions serve validation and the
-    refinement check.
+
+def _measure(pts: tuple[np.ndarray, ...], tri: np.ndarray, axis=None) -> _Measure:
+    """Certified orientation and flatness of triangles ``tri (r, 3)``.
+
+    ``pts`` is a tuple of coordinate columns (:func:`_columns`). In 3-D the sign
+    is that of normal component ``axis (r,)``, by default the largest. The same
+    floating-point expressions serve validation and the refinement check.
     """
     d = len(pts)
     t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
-    ac, bc, ab = [], [], []
+    ac, bc = [], []
     sq_ac = sq_bc = sq_ab = 0.0
     for col in pts:  # coordinate columns: two or three passes
         a, b, c = np.take(col, t0), np.take(col, t1), np.take(col, t2)
@@ -86,33 +92,63 @@ def _measure(
     sq = np.maximum(np.maximum(sq_ac, sq_bc, out=sq_ac), sq_ab, out=sq_ac)
     if d == 2:
         left, right = ac[0] * bc[1], ac[1] * bc[0]
-        det = left - right
-        area2 = np.abs(det)  # twice the area
-        ax = None
     else:  # normal component k = ac_i bc_j - ac_j bc_i, (i, j) = (k + 1, k + 2) mod 3
         left = np.stack([ac[(k + 1) % 3] * bc[(k + 2) % 3] for k in range(3)])
         right = np.stack([ac[(k + 2) % 3] * bc[(k + 1) % 3] for k in range(3)])
-        n = left - right
-        area2 = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-        ax = np.abs(n).argmax(axis=0) if axis is None else np.asarray(axis)
-        pick = ax[None, :]
-        det = np.take_along_axis(n, pick, axis=0)[0]
-        left = np.take_along_axis(left, pick, axis=0)[0]
-        right = np.take_along_axis(right, pick, axis=0)[0]
+    det = left - right
     bound = np.abs(left)
     bound += np.abs(right)
     bound *= _CCW_ERRBOUND
     bound += _UNDERFLOW
-    sign = (det > bound).view(np.int8) - (-det > bound).view(np.int8)
+    if d == 2:
+        area2 = np.abs(det)  # twice the area
+        normal = error = None
+        det_k, bound_k = det, bound
+    else:
+        area2 = np.sqrt(det[0] * det[0] + det[1] * det[1] + det[2] * det[2])
+        ax = np.abs(det).argmax(axis=0) if axis is None else np.asarray(axis)
+        det_k = np.take_along_axis(det, ax[None, :], axis=0)[0]
+        bound_k = np.take_along_axis(bound, ax[None, :], axis=0)[0]
+        normal, error = det, bound
+    sign = (det_k > bound_k).view(np.int8) - (-det_k > bound_k).view(np.int8)
     area2 *= 0.5
     sq *= ZERO_AREA_RTOL
-    return sign, area2 <= sq, ax
+    return _Measure(sign, area2 <= sq, normal, error)
+
+
+def _same_side(kid: _Measure, par_normal: np.ndarray, par_error: np.ndarray) -> np.ndarray:
+    """3-D: the exact normals of child and parent have a positive dot product, certified.
+
+    With ``|n~ - n| <= e`` per component, ``|n_c . n_p - n~_c . n~_p|`` is at most
+    ``sum |n~_c| e_p + e_c |n~_p| + e_c e_p``, and the float dot product is within
+    ``gamma_3 sum |n~_c n~_p|`` of the exact one; the bound itself is rounded up.
+    """
+    nc, ec = kid.normal, kid.error
+    prod = nc * par_normal
+    dot = prod.sum(axis=0)
+    bound = np.abs(prod).sum(axis=0) * (3 * _EPS / (1 - 3 * _EPS))
+    bound += (np.abs(nc) * par_error + ec * np.abs(par_normal) + ec * par_error).sum(axis=0)
+    return dot > bound * (1 + 16 * _EPS) + _UNDERFLOW
 
 
 def _columns(points: np.ndarray) -> tuple[np.ndarray, ...]:
     """Contiguous float64 coordinate columns, for fast gathers."""
     pts = np.asarray(points, dtype=np.float64)
     return tuple(np.ascontiguousarray(pts[:, k]) for k in range(pts.shape[1]))
+
+
+def orientation(xyz: np.ndarray, axis: np.ndarray | None = None) -> np.ndarray:
+    """Certified orientation of triangles ``xyz (m, 3, d)``: ``+1``, ``-1`` or ``0``.
+
+    ``+1``/``-1``: the exact orientation determinant of the float coordinates is
+    positive/negative; ``0``: the error bound does not exclude zero (flat, or too
+    flat to tell at double precision). In 3-D: the sign of normal component
+    ``axis (m,)`` (default: the largest).
+    """
+    xyz = np.asarray(xyz, dtype=np.float64)
+    m = len(xyz)
+    tri = np.arange(3 * m, dtype=np.int64).reshape(m, 3)
+    return _measure(_columns(xyz.reshape(3 * m, -1)), tri, axis).sign
 
 
 def unsound(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -123,8 +159,8 @@ def unsound(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     out = np.empty(len(tri), dtype=bool)
 
     def part(rows: slice) -> None:
-        sign, flat, _ = _measure(pts, tri[rows])
-        np.logical_or(flat, sign == 0, out=out[rows])
+        got = _measure(pts, tri[rows])
+        np.logical_or(got.flat, got.sign == 0, out=out[rows])
 
     _blocks(part, len(tri))
     return out
@@ -147,6 +183,7 @@ def check_refined(
     changed: np.ndarray | None = None,
     root: np.ndarray | None = None,
     level: int | None = None,
+    source: object | None = None,
 ) -> None:
     """Refuse a refinement that produced a child that is not sound or is inverted.
 
@@ -155,37 +192,49 @@ def check_refined(
     (bool, one per triangle of ``before``) limits the check to the children of
     refined triangles (local refinement copies the others as they are).
     ``root`` maps ``before``'s triangles into the user's input mesh, for the
-    message; ``level`` (counted from 1) is named in it.
+    message; ``level`` (counted from 1) is named in it. With ``source``, the
+    user's input mesh, children are compared with the input triangle they lie in
+    (through ``root``) instead of their immediate parent: in 3-D, normals then
+    cannot turn over gradually, level after level.
 
     Raises ``ValueError`` naming the first input triangle with such a child.
     Works in blocks of ``BLOCK`` children on threads: little extra memory.
     """
     pts, tri = _columns(after.points), after.triangles  # type: ignore[attr-defined]
-    ppts, ptri = _columns(before.points), before.triangles  # type: ignore[attr-defined]
+    ref = before if source is None else source
+    ppts, ptri = _columns(ref.points), ref.triangles  # type: ignore[attr-defined]
     parent = np.asarray(parent)
     psign = np.empty(len(ptri), dtype=np.int8)
-    paxis = np.zeros(len(ptri), dtype=np.int64)
+    three = len(pts) == 3
+    pnormal = np.empty((3, len(ptri))) if three else None
+    perror = np.empty((3, len(ptri))) if three else None
 
     def parents(rows: slice) -> None:
-        sign, _, ax = _measure(ppts, ptri[rows])
-        psign[rows] = sign
-        if ax is not None:
-            paxis[rows] = ax
+        got = _measure(ppts, ptri[rows])
+        psign[rows] = got.sign
+        if three:
+            pnormal[:, rows], perror[:, rows] = got.normal, got.error
 
     _blocks(parents, len(ptri))
     rows = np.flatnonzero(np.asarray(changed)[parent]) if changed is not None else None
     n = len(tri) if rows is None else len(rows)
-    first_bad = np.full(n, False)
+    bad = np.full(n, False)
 
     def children(part: slice) -> None:
         sel = part if rows is None else rows[part]
-        par = parent[sel]
-        sign, flat, _ = _measure(pts, tri[sel], paxis[par] if len(pts) == 3 else None)
-        np.logical_or(flat, sign != psign[par], out=first_bad[part])
+        par = parent[sel] if source is None else np.take(root, parent[sel])
+        got = _measure(pts, tri[sel])
+        if three:
+            ok = _same_side(got, np.take(pnormal, par, axis=1), np.take(perror, par, axis=1))
+            ok &= np.take(psign, par) != 0
+        else:
+            ok = got.sign == np.take(psign, par)
+            ok &= got.sign != 0
+        np.logical_or(got.flat, ~ok, out=bad[part])
 
     _blocks(children, n)
-    if first_bad.any():
-        j = int(np.flatnonzero(first_bad)[0])
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
         j = j if rows is None else int(rows[j])
         t = int(parent[j])
         _refuse(before, after, t, j, int(root[t]) if root is not None else t, level)
@@ -193,8 +242,8 @@ def check_refined(
 
 def _refuse(before: object, after: object, t: int, kid: int, t_in: int, level: int | None):
     verts = before.triangles[t].tolist()  # type: ignore[attr-defined]
-    ksign, kflat, _ = _measure(_columns(after.points), after.triangles[kid : kid + 1])  # type: ignore[attr-defined]
-    what = "flat or of uncertain orientation" if kflat[0] or ksign[0] == 0 else "inverted"
+    got = _measure(_columns(after.points), after.triangles[kid : kid + 1])  # type: ignore[attr-defined]
+    what = "flat or of uncertain orientation" if got.flat[0] or got.sign[0] == 0 else "inverted"
     where = f" at level {level}" if level is not None else ""
     via = f" (via triangle {t} {verts} of level {level - 1})" if level and level > 1 else ""
     raise ValueError(

@@ -467,10 +467,10 @@ def refine(
         raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
-    parent = np.arange(mesh.n_triangles)
+    parent, source = np.arange(mesh.n_triangles), mesh
     for level in range(int(levels)):
         step = refine_once(mesh, s, soup=soup, workers=workers)
-        check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1)
+        check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1, source=source)
         mesh, parent = step.mesh, step.parent if level == 0 else np.take(parent, step.parent)
     return RefineResult(mesh, parent, s.name, int(levels))
 
