@@ -25,8 +25,12 @@ REFUSAL = r"input triangle \d+ .*too flat to refine at double precision"
 
 def exact(a: np.ndarray) -> np.ndarray:
     """Float array as exact Python integers ``a * 2**1074`` (object array)."""
-    conv = np.frompyfunc(lambda x: (lambda n, d: n * ((1 << 1074) // d))(*x.as_integer_ratio()), 1, 1)
-    return conv(np.asarray(a, dtype=np.float64))
+
+    def one(x: float) -> int:
+        num, den = x.as_integer_ratio()
+        return num * ((1 << 1074) // den)
+
+    return np.frompyfunc(one, 1, 1)(np.asarray(a, dtype=np.float64))
 
 
 def exact_det(xyz: np.ndarray) -> np.ndarray:
@@ -214,7 +218,9 @@ def test_orientation_3d_is_the_sign_of_a_normal_component():
 
 
 def test_collinear_is_not_certified():
-    xyz = np.array([[[0.0, 0.0], [1.0, 1.0], [3.0, 3.0]], [[1e4, 1e4], [1e4 + 1, 1e4 + 1], [0.1, 0.1]]])
+    xyz = np.array(
+        [[[0.0, 0.0], [1.0, 1.0], [3.0, 3.0]], [[1e4, 1e4], [1e4 + 1, 1e4 + 1], [0.1, 0.1]]]
+    )
     assert (orientation(xyz) == 0).all()
     with pytest.raises(ValueError, match="zero area"):
         TriMesh(xyz[1], [[0, 1, 2]])

@@ -11,6 +11,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from ._checks import check_count
+
 T = TypeVar("T")
 
 #: below this many rows one thread does the work (threads cost more than they save)
@@ -32,10 +34,7 @@ def default_workers(n_rows: int) -> int:
 
 def check_workers(workers: int | None, n_rows: int) -> int:
     """``workers``, or the default for ``n_rows``; ``ValueError`` below 1."""
-    n = default_workers(n_rows) if workers is None else int(workers)
-    if n < 1:
-        raise ValueError(f"workers must be at least 1, got {workers!r}")
-    return n
+    return default_workers(n_rows) if workers is None else check_count(workers, "workers", 1)
 
 
 def blocks(n_rows: int, workers: int) -> list[slice]:

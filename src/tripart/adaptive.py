@@ -31,6 +31,7 @@ from operator import add
 import numpy as np
 
 from . import partitions as P
+from ._checks import check_count
 from ._robust import check_refined
 from ._threads import check_workers
 from .mesh import TriMesh
@@ -356,8 +357,7 @@ def refine_local_rounds(
     ``history`` holds the statistics of each round and ``stats`` their sum.
     """
     _check_family(family)
-    if int(rounds) != rounds or rounds < 0:
-        raise ValueError(f"rounds must be a whole number >= 0, got {rounds!r}")
+    rounds = check_count(rounds, "rounds", 0)
     fixed = None if callable(marked) else marked_mask(mesh, marked)
     parent = np.arange(mesh.n_triangles)
     history: list[LocalRefineStats] = []

@@ -12,7 +12,7 @@ import numpy as np
 
 from ._robust import check_magnitude, unsound
 from ._threads import blocks, check_workers, run
-from .geometry import ZERO_AREA_RTOL, areas, squared_edge_lengths
+from .geometry import areas
 
 
 def _frozen(a: np.ndarray, copy: bool = False) -> np.ndarray:

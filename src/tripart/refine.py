@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import check_count
 from ._robust import check_refined
 from ._threads import blocks, check_workers, run
 from .geometry import canonical_from_comparisons, pairwise_longer
@@ -463,8 +464,7 @@ def refine(
     (7, [0, 0, 0, 0, 0, 0, 0])
     """
     s = get_scheme(scheme)
-    if int(levels) != levels or levels < 0:
-        raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
+    levels = check_count(levels, "levels", 0)
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent, source = np.arange(mesh.n_triangles), mesh

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..shapes import apex, apex_from_angles, triangle
 from . import DataError, UsageError
+from ._numbers import finite_float
 
 #: how far the three angles may miss 180 degrees
 ANGLE_SUM_TOL_DEG = 0.01
@@ -22,16 +23,16 @@ def add_triangle_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("triangle (exactly one)")
     ex = group.add_mutually_exclusive_group(required=True)
     ex.add_argument(
-        "--angles", nargs=3, type=float, metavar=("G", "B", "A"),
+        "--angles", nargs=3, type=finite_float, metavar=("G", "B", "A"),
         help="the three angles in degrees, any order; the triangle is built from the two "
         f"smallest, and the three must sum to 180 within {ANGLE_SUM_TOL_DEG} degrees",
     )  # fmt: skip
     ex.add_argument(
-        "--vertices", nargs=6, type=float, metavar=("X1", "Y1", "X2", "Y2", "X3", "Y3"),
+        "--vertices", nargs=6, type=finite_float, metavar=("X1", "Y1", "X2", "Y2", "X3", "Y3"),
         help="the three vertices",
     )  # fmt: skip
     ex.add_argument(
-        "--apex", nargs=2, type=float, metavar=("A", "B"),
+        "--apex", nargs=2, type=finite_float, metavar=("A", "B"),
         help="the triangle (0,0), (1,0), (A,B), B > 0; in the half-diagram when "
         "0 <= A <= 1/2 and (A-1)^2 + B^2 <= 1",
     )  # fmt: skip

@@ -8,6 +8,7 @@ import json
 from ..shapes import ATOL, MAPS, chain
 from . import DataError
 from ._common import positive_int
+from ._numbers import finite_float
 from ._triangle import add_triangle_arguments, triangle_apex
 
 
@@ -30,7 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="write a figure (format from the suffix): the chains of 4T-LE and 7T-LE drawn in "
         "the diagram, and their smallest and largest angles per iteration",
     )  # fmt: skip
-    p.add_argument("--atol", type=float, default=ATOL, help=f"class tolerance (default {ATOL:g})")
+    p.add_argument(
+        "--atol", type=finite_float, default=ATOL, help=f"class tolerance (default {ATOL:g})"
+    )
     p.add_argument(
         "--max-steps", type=positive_int, default=100_000, metavar="N",
         help="give up after N iterations (default 100000)",

@@ -9,6 +9,7 @@ import warnings
 from ..partitions import SCHEMES
 from ..shapes import ATOL, closure
 from ._common import positive_int
+from ._numbers import finite_float
 from ._triangle import add_triangle_arguments, triangle_apex
 
 
@@ -26,7 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheme", required=True, choices=tuple(SCHEMES), help="the partition")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--cap", type=positive_int, default=10_000, help="stop after this many classes")
-    p.add_argument("--atol", type=float, default=ATOL, help=f"class tolerance (default {ATOL:g})")
+    p.add_argument(
+        "--atol", type=finite_float, default=ATOL, help=f"class tolerance (default {ATOL:g})"
+    )
     p.set_defaults(func=run)
 
 

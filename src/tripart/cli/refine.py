@@ -11,6 +11,7 @@ from ..quality import summary
 from ..refine import predicted_triangles, refine
 from . import UsageError
 from ._common import add_input_arguments, check_size, load_input, positive_int, whole_number
+from ._numbers import finite_float
 
 DESCRIPTION = """\
 Refine every triangle of a mesh by one partition scheme, LEVELS times, and
@@ -70,7 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     marks = local.add_mutually_exclusive_group()
     marks.add_argument(
-        "--mark-box", nargs=4, type=float, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
+        "--mark-box", nargs=4, type=finite_float, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
         help="mark triangles whose centroid lies in this box",
     )  # fmt: skip
     marks.add_argument(

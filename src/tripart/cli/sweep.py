@@ -8,6 +8,7 @@ import json
 from ..shapes import ATOL, MAPS, sweep
 from . import DataError
 from ._common import positive_int
+from ._numbers import finite_float
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,7 +44,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--max-steps", type=positive_int, default=100_000, metavar="N",
         help="give up when a chain runs longer than N iterations (default 100000)",
     )  # fmt: skip
-    p.add_argument("--atol", type=float, default=ATOL, help=f"class tolerance (default {ATOL:g})")
+    p.add_argument(
+        "--atol", type=finite_float, default=ATOL, help=f"class tolerance (default {ATOL:g})"
+    )
     p.set_defaults(func=run)
 
 

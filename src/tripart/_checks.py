@@ -1,0 +1,38 @@
+"""Checks of the API's count arguments (``levels``, ``rounds``, ``workers``): one clear
+``TypeError`` or ``ValueError`` each, never a silent truncation."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+
+def check_count(value: object, name: str, minimum: int = 0) -> int:
+    """``value`` as an ``int`` if it is a whole number ``>= minimum``.
+
+    Integers (Python or numpy) are accepted, and floats with a whole, finite
+    value (``2.0``); ``TypeError`` for anything else (``None``, strings,
+    booleans), ``ValueError`` for ``2.7``, ``inf``, ``nan`` or a value below
+    ``minimum``.
+
+    >>> check_count(3, "levels")
+    3
+    >>> check_count(2.7, "workers", 1)
+    Traceback (most recent call last):
+    ...
+    ValueError: workers must be a whole number >= 1, got 2.7
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(
+            f"{name} must be a whole number >= {minimum}, got {value!r} "
+            f"of type {type(value).__name__}"
+        )
+    whole = isinstance(value, numbers.Integral) or (
+        math.isfinite(value) and float(value).is_integer()
+    )
+    if not whole:
+        raise ValueError(f"{name} must be a whole number >= {minimum}, got {value!r}")
+    n = int(value)
+    if n < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
+    return n
