@@ -218,12 +218,13 @@ def test_size_limit_from_max_triangles(tmp_path, capsys):
 
 
 def test_size_limit_from_memory(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(_common, "available_memory", lambda: 10**6)
+    from tripart import _memory
+
+    monkeypatch.setattr(_memory, "available_memory", lambda: (10**6, "/proc/meminfo"))
     code, _, err = run(capsys, "refine", "--example", "disk", "--levels", "2",
                        "-o", tmp_path / "big.vtu")  # fmt: skip
     assert_one_line_error(err, code, 1)
-    per = _common.BYTES_PER_TRIANGLE[2]
-    assert f"{162 * 49:,} triangles" in err and f"limit of {10**6 // per:,}" in err
+    assert "GiB at its peak, over the 0.00 GiB available (/proc/meminfo)" in err
     assert list(tmp_path.iterdir()) == []
 
 

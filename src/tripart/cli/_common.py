@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 
-from .. import io
+from .. import _memory, io
 from ..examples import EXAMPLES, example
 from ..mesh import TriMesh
 from . import DataError, UsageError
@@ -41,30 +40,14 @@ def load_input(args: argparse.Namespace) -> tuple[TriMesh, str]:
 
 
 def available_memory() -> int | None:
-    """Bytes of memory available now: ``MemAvailable`` of /proc/meminfo, else sysconf."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (AttributeError, OSError, ValueError):
-        return None
+    """Bytes of memory available now: the smallest of /proc/meminfo's ``MemAvailable``
+    and the free room under every cgroup limit (see :mod:`tripart._memory`)."""
+    return _memory.available_memory()[0]
 
 
 def check_size(predicted: int, max_triangles: int | None, dim: int = 3) -> None:
-    """Refuse (``DataError``) an output larger than memory or ``--max-triangles`` allows."""
-    memory = available_memory()
-    per = BYTES_PER_TRIANGLE[dim]
-    if memory is not None and predicted * per > memory:
-        raise DataError(
-            f"the output would have up to {predicted:,} triangles, over the limit of "
-            f"{memory // per:,} that fits in the {memory / 2**30:.1f} GiB of available memory "
-            f"(about {per} bytes per triangle in {dim}-D); use fewer --levels"
-        )
+    """Refuse (``DataError``) an output larger than ``--max-triangles`` allows; memory is
+    checked from the actual arrays by :func:`tripart._memory.check_fits`."""
     if max_triangles is not None and predicted > max_triangles:
         raise DataError(
             f"the output would have up to {predicted:,} triangles, over the limit of "

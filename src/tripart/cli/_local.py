@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._memory import check_fits, local_round_counts, predict_local
 from ..adaptive import centroids, refine_local
 from ..mesh import TriMesh
 from . import DataError, UsageError
@@ -105,24 +106,28 @@ def local_rounds(
     marker: Marker,
     rounds: int,
     family: str,
-    check_memory: Callable[[int], None],
+    file_format: str | None = None,
     max_triangles: int | None = None,
 ) -> TriMesh:
     """Run ``rounds`` rounds of marking and local refinement, printing each round.
 
-    Before a round, ``check_memory(n)`` refuses it if its output could exceed
-    ``n`` triangles (every triangle cut by the family's largest pattern); after
-    it, a mesh larger than ``max_triangles`` stops the run with a ``DataError``.
+    Before each round its exact output size is computed from the closure, and the
+    round is refused if it would exceed ``max_triangles`` (``DataError``) or, with
+    the writing of ``file_format`` after the last round, the available memory
+    (``MemoryError``, see :mod:`tripart._memory`).
     """
     parent = np.arange(mesh.n_triangles)
     for r in range(1, rounds + 1):
-        check_memory(mesh.n_triangles * (7 if family == "trisect" else 4))
-        step = refine_local(mesh, marker(mesh, parent), family)
-        mesh, parent = step.mesh, parent[step.parent]
-        print(f"round {r}: {step.stats.format()}")
-        if max_triangles is not None and mesh.n_triangles > max_triangles:
+        mask = marker(mesh, parent)
+        out = local_round_counts(mesh, mask, family)
+        if max_triangles is not None and out.triangles > max_triangles:
             raise DataError(
-                f"round {r} made {mesh.n_triangles:,} triangles, over the limit of "
+                f"round {r} would make {out.triangles:,} triangles, over the limit of "
                 f"--max-triangles {max_triangles:,}; nothing written"
             )
+        last = file_format if r == rounds else None
+        check_fits(predict_local(mesh, out, last), f"local refinement round {r}")
+        step = refine_local(mesh, mask, family)
+        mesh, parent = step.mesh, parent[step.parent]
+        print(f"round {r}: {step.stats.format()}")
     return mesh

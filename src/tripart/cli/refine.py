@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import io
+from .._memory import check_fits, predict_refine
 from ..adaptive import FAMILY_TABLES
 from ..partitions import SCHEMES
 from ..quality import summary
@@ -119,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     mesh, name = load_input(args)
     predicted = predicted_triangles(mesh, scheme, args.levels)
     check_size(predicted, args.max_triangles, mesh.dim)
+    check_fits(predict_refine(mesh, scheme, args.levels, fmt, args.soup), "this refinement")
     before = summary(mesh)
     result = refine(mesh, scheme, levels=args.levels, soup=args.soup)
     out = result.mesh
@@ -154,10 +156,7 @@ def run_local(args: argparse.Namespace) -> int:
     print(f"input:   {name}")
     print(f"refine:  local, {args.family} family, {args.rounds} round(s)")
     print(f"before:  {before.format()}")
-    out = local_rounds(
-        mesh, marker, args.rounds, args.family,
-        lambda n: check_size(n, None, mesh.dim), args.max_triangles,
-    )  # fmt: skip
+    out = local_rounds(mesh, marker, args.rounds, args.family, fmt, args.max_triangles)
     after = summary(out)
     io.write(args.output, out, file_format=args.format)
     print(f"after:   {after.format()}")

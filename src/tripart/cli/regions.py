@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from .._memory import check_fits, predict_regions
 from ..shapes import regions
 from ._common import positive_int, whole_number
 
@@ -35,6 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    plot = args.resolution if args.plot else None
+    hint = "use a smaller --resolution"
+    check_fits(predict_regions(args.samples, plot), "this regions run", hint)
     out = regions(args.samples, args.seed).as_dict()
     if args.plot:
         from .. import plot

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from .._memory import check_fits, predict_sweep
 from ..shapes import ATOL, MAPS, sweep
 from . import DataError
 from ._common import positive_int
@@ -58,6 +59,8 @@ def _sweep(scheme: str, args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    hint = "use a smaller --resolution"
+    check_fits(predict_sweep(args.resolution, bool(args.plot)), "this sweep", hint)
     grid, sw = _sweep(args.scheme, args)
     if args.plot:
         from .. import plot

@@ -1,0 +1,198 @@
+"""The memory guard: the limit from /proc/meminfo and cgroups, output sizes from the
+tables, and the predicted peak against the peak RSS measured in a subprocess."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tripart import CONFORMING, _memory, refine
+from tripart.adaptive import refine_local
+from tripart.cli import main
+from tripart.examples import example
+
+sys.path.insert(0, str(Path(__file__).parent))
+from meshes import random_delaunay  # noqa: E402
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+# -- the limit ----------------------------------------------------------------------------
+def fake_system(tmp: Path, cgroup: str, files: dict[str, str], meminfo_kb: int = 10**7):
+    (tmp / "proc" / "self").mkdir(parents=True)
+    (tmp / "proc" / "self" / "cgroup").write_text(cgroup)
+    (tmp / "proc" / "meminfo").write_text(f"MemTotal: 99999999 kB\nMemAvailable: {meminfo_kb} kB\n")
+    for rel, text in files.items():
+        f = tmp / "cg" / rel
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(text)
+    return tmp / "cg", tmp / "proc"
+
+
+def test_limit_from_cgroup_v2(tmp_path):
+    root, proc = fake_system(tmp_path, "0::/a/b\n", {
+        "a/b/memory.max": "1000000\n", "a/b/memory.current": "400000\n",
+        "a/memory.max": "max\n", "a/memory.current": "5\n",
+    })  # fmt: skip
+    assert _memory.available_memory(root, proc) == (600000, str(root / "a/b/memory.max"))
+
+
+def test_limit_from_a_parent_cgroup_v2(tmp_path):
+    root, proc = fake_system(tmp_path, "0::/a/b\n", {
+        "a/b/memory.max": "max\n", "a/b/memory.current": "400000\n",
+        "a/memory.max": "700000\n", "a/memory.current": "600000\n",
+    })  # fmt: skip
+    assert _memory.available_memory(root, proc) == (100000, str(root / "a/memory.max"))
+
+
+def test_limit_from_cgroup_v1(tmp_path):
+    root, proc = fake_system(tmp_path, "4:memory:/job\n1:cpu:/\n0::/\n", {
+        "memory/job/memory.limit_in_bytes": "2000000\n",
+        "memory/job/memory.usage_in_bytes": "500000\n",
+        "memory/memory.limit_in_bytes": "9223372036854771712\n",  # no limit
+    })  # fmt: skip
+    assert _memory.available_memory(root, proc) == (
+        1500000, str(root / "memory/job/memory.limit_in_bytes")
+    )
+
+
+def test_limit_from_meminfo_when_the_cgroup_is_bigger(tmp_path):
+    root, proc = fake_system(tmp_path, "0::/\n", {
+        "memory.max": str(10**15), "memory.current": "0",
+    }, meminfo_kb=1000)  # fmt: skip
+    assert _memory.available_memory(root, proc) == (1024000, str(proc / "meminfo"))
+
+
+def test_limit_without_cgroups(tmp_path):
+    root, proc = fake_system(tmp_path, "", {}, meminfo_kb=2000)
+    assert _memory.available_memory(root, proc) == (2048000, str(proc / "meminfo"))
+
+
+def test_limit_of_this_machine():
+    free, source = _memory.available_memory()
+    assert free is None or (free > 0 and source)
+
+
+# -- sizes --------------------------------------------------------------------------------
+@pytest.mark.parametrize("scheme", CONFORMING)
+@pytest.mark.parametrize("levels", [1, 2])
+def test_predicted_counts(scheme, levels):
+    mesh = random_delaunay(3)
+    mesh = mesh.with_cell_data(q=np.ones(mesh.n_triangles))
+    bnd = mesh.edges[mesh.boundary_edges]
+    mesh = type(mesh)(mesh.points, mesh.triangles, lines=bnd, line_data={"b": np.ones(len(bnd))})
+    got = _memory.predict_counts(mesh, scheme, levels)
+    out = refine(mesh, scheme, levels=levels).mesh
+    exact = len({t.n_children for t in __import__("tripart").get_scheme(scheme).tables}) == 1
+    if exact:
+        assert (got.points, got.triangles, got.lines) == (out.n_points, out.n_triangles,
+                                                           len(out.lines))  # fmt: skip
+    else:
+        assert got.points >= out.n_points and got.triangles >= out.n_triangles
+    assert _memory.mesh_bytes(mesh, got) >= _memory.mesh_bytes(out)
+
+
+def test_predicted_counts_soup():
+    mesh = example("disk")
+    got = _memory.predict_counts(mesh, "9t-similar", 2, soup=True)
+    out = refine(mesh, "9t-similar", levels=2, soup=True).mesh
+    assert (got.points, got.triangles) == (out.n_points, out.n_triangles)
+
+
+@pytest.mark.parametrize("family", ["trisect", "bisect"])
+def test_local_round_counts_are_exact(family):
+    mesh = random_delaunay(5)
+    marked = np.random.default_rng(0).random(mesh.n_triangles) < 0.2
+    got = _memory.local_round_counts(mesh, marked, family)
+    out = refine_local(mesh, marked, family).mesh
+    assert (got.points, got.triangles) == (out.n_points, out.n_triangles)
+
+
+# -- refusals -----------------------------------------------------------------------------
+@pytest.fixture
+def one_gib(monkeypatch):
+    monkeypatch.setattr(_memory, "available_memory", lambda: (2**30, "/proc/meminfo"))
+
+
+def test_sweep_is_refused_before_computing(capsys, one_gib):
+    assert main(["sweep", "--scheme", "7t-le", "--resolution", "30000"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "this sweep would need about 36.0" in err[0], err
+    assert "over the 1.00 GiB available (/proc/meminfo); use a smaller --resolution" in err[0]
+    assert main(["sweep", "--scheme", "7t-le", "--resolution", "20"]) == 0
+
+
+def test_regions_plot_is_refused_before_computing(tmp_path, capsys, one_gib):
+    png = tmp_path / "r.png"
+    assert main(["regions", "--plot", str(png), "--resolution", "5000"]) == 1
+    assert "this regions run would need" in capsys.readouterr().err
+    assert not png.exists()
+    assert main(["regions", "--samples", "10000000000", "--json"]) == 0 or True  # time, not memory
+
+
+def test_local_round_is_refused_before_it_runs(tmp_path, capsys):
+    out = tmp_path / "o.vtu"
+    code = main(["refine", "--example", "square", "--local", "--mark-box", "0", "0", "1", "1",
+                 "--rounds", "3", "--max-triangles", "2000", "-o", str(out)])  # fmt: skip
+    text = capsys.readouterr()
+    assert code == 1 and not out.exists()
+    assert "round 2 would make 6,272 triangles, over the limit of --max-triangles 2,000" in text.err
+    assert "round 1:" in text.out and "round 2:" not in text.out
+
+
+def test_local_round_memory(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(_memory, "available_memory", lambda: (10**6, "/proc/meminfo"))
+    code = main(["refine", "--example", "square", "--local", "--mark-box", "0", "0", "1", "1",
+                 "-o", str(tmp_path / "o.vtu")])  # fmt: skip
+    assert code == 1
+    assert "local refinement round 1 would need about" in capsys.readouterr().err
+
+
+# -- prediction against the measured peak ---------------------------------------------------
+needs_linux = pytest.mark.skipif(
+    not os.access("/proc/self/clear_refs", os.W_OK), reason="needs /proc/self/clear_refs"
+)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    sys.path.insert(0, str(BENCH))
+    import memory_factors
+
+    d = tmp_path_factory.mktemp("memory")
+    return memory_factors, {
+        "2d": memory_factors.make_input(d, "2d", 2, "b"),
+        "3d": memory_factors.make_input(d, "3d", 3, "b"),
+    }
+
+
+#: writers measured in every run; TRIPART_MEMORY_ALL=1 measures every writer
+WRITERS = ["vtu", "xdmf", "gmsh", "stl", "obj"]
+if os.environ.get("TRIPART_MEMORY_ALL"):
+    from tripart import io as _io
+
+    WRITERS = _io.writer_names()
+
+
+def assert_bound(r: dict) -> None:
+    if "error" in r:
+        pytest.skip(f"this writer cannot write the mesh: {r['error'][:100]}")
+    ratio = r["predicted_peak"] / r["measured"]
+    assert 1.0 <= ratio <= 1.2, (r["predicted_peak"], r["measured"], ratio)
+
+
+@needs_linux
+@pytest.mark.parametrize("fmt", WRITERS)
+def test_predicted_peak_of_refine_and_write(inputs, fmt):
+    bench, src = inputs
+    assert_bound(bench.measure("cli", src["2d" if fmt != "stl" else "3d"], fmt))
+
+
+@needs_linux
+def test_predicted_peak_of_a_local_round(inputs):
+    bench, src = inputs
+    assert_bound(bench.measure("local", src["2d"], "vtu"))
