@@ -10,6 +10,7 @@ the guard must find room for.
     python benchmarks/memory_factors.py vtu gmsh     # some writers
     python benchmarks/memory_factors.py --check vtu  # prediction vs the whole CLI run
     python benchmarks/memory_factors.py --shapes     # sweep and regions
+    python benchmarks/memory_factors.py --writers    # only the writers (faster)
 
 The printed ``WRITER_FACTORS`` / ``REFINE_BYTES_PER_TRIANGLE`` go into
 ``src/tripart/_memory.py``; re-run after a writer changes (e.g. ASCII to binary).
@@ -121,6 +122,56 @@ def child(argv: list[str]) -> None:
     print(json.dumps(res))
 
 
+def writers_child(argv: list[str]) -> None:
+    """In the subprocess: refine ``src`` once, then the tracemalloc peak of writing it in
+    each format, one after the other (each write's peak measured alone)."""
+    import tracemalloc
+
+    sys.path.insert(0, str(SRC))
+    import tripart
+    from tripart import _memory, io
+
+    src, formats = argv[0], argv[1:]
+    io._maps()
+    mesh = io.read(src)
+    out = tripart.refine(mesh, "7t-le").mesh
+    counts = _memory.predict_counts(mesh, "7t-le", 1)
+    res = {"values": _memory.values_written(mesh, counts), "write": {}}
+    tracemalloc.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        for fmt in formats:
+            ext = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk"}.get(fmt, fmt)
+            base = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+            try:
+                io.write(Path(tmp) / f"out.{ext}", out, file_format=fmt)
+            except Exception as exc:  # noqa: BLE001 - a format that cannot write this mesh
+                print(f"# {fmt}: {type(exc).__name__}", file=sys.stderr)
+            else:
+                res["write"][fmt] = tracemalloc.get_traced_memory()[1] - base
+    print(json.dumps(res))
+
+
+def writers(formats: list[str], tmp: Path) -> None:
+    """Print WRITER_FACTORS: per format, slope and constant over three meshes."""
+    srcs = [make_input(tmp, "2d", 2), make_input(tmp, "3d", 3), make_input(tmp, "2d", 2, "b")]
+    cmd = [sys.executable, __file__, "--writers-child"]
+    procs = [subprocess.Popen([*cmd, s, *formats], stdout=subprocess.PIPE, text=True) for s in srcs]
+    runs = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    print("WRITER_FACTORS = {")
+    for fmt in formats:
+        got = [(r["values"], r["write"][fmt]) for r in runs if fmt in r["write"]]
+        if len(got) < 2:
+            print(f"    # {fmt}: cannot write a mesh with lines and data")
+            continue
+        per = max((b[1] - a[1]) / (b[0] - a[0]) for a in got for b in got if b[0] > a[0])
+        per = max(per, 0.0)
+        const = max(0.0, *(w - per * v for v, w in got))
+        mib = ", ".join(f"{w / 2**20:.0f}" for _, w in got)
+        print(f'    "{fmt}": ({per * 1.03:.1f}, {const + 1e6:.3g}),  # writes {mib} MiB')
+    print("}")
+
+
 def shape_child(argv: list[str]) -> None:
     """In the subprocess: the tracemalloc peak of ``tripart ARGV...`` (shape commands)."""
     import contextlib
@@ -201,6 +252,16 @@ def main(argv: list[str]) -> None:
     if argv[:1] == ["--child"]:
         child(argv[1:])
         return
+    if argv[:1] == ["--writers-child"]:
+        writers_child(argv[1:])
+        return
+    if argv[:1] == ["--writers"]:
+        sys.path.insert(0, str(SRC))
+        from tripart import io
+
+        with tempfile.TemporaryDirectory() as tmp:
+            writers(argv[1:] or io.writer_names(), Path(tmp))
+        return
     if argv[:1] == ["--shape-child"]:
         shape_child(argv[1:])
         return
@@ -231,21 +292,28 @@ def main(argv: list[str]) -> None:
         srcs.append(make_input(Path(tmp), "2d", 2, "b"))
         base = [measure("phases", src, "vtu") for src in srcs[:3]]
         tri = [r["triangles"] for r in base]
-        for name, key, minus in (("REFINE_BYTES", "refine", True), ("SUMMARY_BYTES", "summary", False)):
+        for name, key, minus in (
+            ("REFINE_BYTES", "refine", True),
+            ("SUMMARY_BYTES", "summary", False),
+        ):
             y = [r[key] - (r["out_bytes"] if minus else 0) for r in base]
             per2 = (y[1] - y[0]) / (tri[1] - tri[0])  # 2-D: two sizes
             const = max(0.0, y[0] - per2 * tri[0], y[1] - per2 * tri[1])
             per3 = (y[2] - const) / tri[2]  # 3-D: one size, the same constant
-            print(f"{name} = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
-                  f"3: ({per3 * 1.03:.1f}, {const + 1e6:.3g})}}  # measured "
-                  + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri)))
+            print(
+                f"{name} = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
+                f"3: ({per3 * 1.03:.1f}, {const + 1e6:.3g})}}  # measured "
+                + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri))
+            )
         print("WRITER_FACTORS = {")
         for fmt in formats:
             runs = [measure("phases", src, fmt) for src in srcs]
             bad = [r for r in runs[:3] if "error" in r]
             runs = [r for r in runs if "error" not in r]  # mix b may be refused alone
             if bad:
-                print(f"    # {fmt}: cannot write a mesh with lines and data: {bad[0]['error'][:60]}")
+                print(
+                    f"    # {fmt}: cannot write a mesh with lines and data: {bad[0]['error'][:60]}"
+                )
                 continue
             res = [r["write"] for r in runs]
             val = [r["values"] for r in runs]

@@ -42,48 +42,52 @@ from .partitions import Scheme, get_scheme
 REFINE_BYTES = {2: (50.1, 7.64e6), 3: (70.4, 7.64e6)}
 
 #: writer copies: format -> (bytes per value written, constant bytes), measured by
-#: benchmarks/memory_factors.py; formats not listed use DEFAULT_WRITER_FACTOR
+#: benchmarks/memory_factors.py. Entries marked "live" are live-memory peaks of the
+#: write alone (``--writers``); the others were measured from the peak RSS of the
+#: whole command, which also counts refinement and freed memory kept by the
+#: allocator: upper bounds, re-measure them with ``--writers``. Formats not listed
+#: use DEFAULT_WRITER_FACTOR.
 WRITER_FACTORS: dict[str, tuple[float, float]] = {
-    "abaqus": (37.4, 2e+06),  # peaks 22, 113, 224 MiB
+    "abaqus": (37.4, 2e06),  # peaks 22, 113, 224 MiB
     # ansys: cannot write a mesh with lines and data (meshio): not measured
-    "avsucd": (37.9, 2e+06),  # peaks 23, 116, 227 MiB
-    "cgns": (36.4, 4.13e+06),  # peaks 26, 116, 224 MiB
-    "dolfin-xml": (76.5, 2e+06),  # peaks 42, 251, 454 MiB
+    "avsucd": (37.9, 2e06),  # peaks 23, 116, 227 MiB
+    "cgns": (36.4, 4.13e06),  # peaks 26, 116, 224 MiB
+    "dolfin-xml": (76.5, 2e06),  # peaks 42, 251, 454 MiB
     # exodus: cannot write a mesh with lines and data (meshio): not measured
     # flac3d: cannot write a mesh with lines and data (meshio): not measured
-    "gmsh": (41.6, 4.37e+06),  # peaks 29, 186, 296 MiB
-    "gmsh22": (30.6, 4.28e+06),  # peaks 23, 124, 218 MiB
+    "gmsh": (41.6, 4.37e06),  # peaks 29, 186, 296 MiB
+    "gmsh22": (30.6, 4.28e06),  # peaks 23, 124, 218 MiB
     # h5m: cannot write a mesh with lines and data (meshio): not measured
-    "hmf": (36.4, 5.16e+06),  # peaks 27, 116, 224 MiB
-    "mdpa": (28.3, 5.6e+06),  # peaks 23, 116, 205 MiB
-    "med": (30.6, 7.98e+06),  # peaks 26, 116, 210 MiB
-    "medit": (28.3, 5.55e+06),  # peaks 23, 116, 205 MiB
+    "hmf": (36.4, 5.16e06),  # peaks 27, 116, 224 MiB
+    "mdpa": (28.3, 5.6e06),  # peaks 23, 116, 205 MiB
+    "med": (30.6, 7.98e06),  # peaks 26, 116, 210 MiB
+    "medit": (28.3, 5.55e06),  # peaks 23, 116, 205 MiB
     # nastran: cannot write a mesh with lines and data (meshio): not measured
-    "netgen": (29.0, 4.89e+06),  # peaks 23, 116, 207 MiB
-    "neuroglancer": (36.8, 2e+06),  # peaks 23, 110, 219 MiB
-    "obj": (34.9, 2e+06),  # peaks 22, 110, 214 MiB
-    "off": (26.5, 5.69e+06),  # peaks 22, 132, 212 MiB
-    "permas": (31.6, 3.04e+06),  # peaks 22, 112, 209 MiB
-    "ply": (40.3, 2e+06),  # peaks 22, 110, 227 MiB
-    "stl": (29.0, 4.35e+06),  # peaks 22, 140, 217 MiB
+    "netgen": (29.0, 4.89e06),  # peaks 23, 116, 207 MiB
+    "neuroglancer": (36.8, 2e06),  # peaks 23, 110, 219 MiB
+    "obj": (0.0, 7.72e6),  # live: writes 6, 0, 6 MiB
+    "off": (26.5, 5.69e06),  # peaks 22, 132, 212 MiB
+    "permas": (31.6, 3.04e06),  # peaks 22, 112, 209 MiB
+    "ply": (40.3, 2e06),  # peaks 22, 110, 227 MiB
+    "stl": (26.3, 1e6),  # live: writes 85, 147, 85 MiB
     # su2: cannot write a mesh with lines and data (meshio): not measured
     # svg: cannot write a mesh with lines and data (meshio): not measured
     # tecplot: cannot write a mesh with lines and data (meshio): not measured
     # tetgen: cannot write a mesh with lines and data (meshio): not measured
     # ugrid: cannot write a mesh with lines and data (meshio): not measured
-    "vtk": (39.6, 2e+06),  # peaks 22, 113, 228 MiB
-    "vtk42": (38.2, 2e+06),  # peaks 22, 109, 221 MiB
-    "vtk51": (38.7, 2e+06),  # peaks 22, 110, 223 MiB
-    "vtu": (26.3, 6.06e+06),  # peaks 22, 113, 197 MiB
-    "wkt": (34.9, 2e+06),  # peaks 22, 110, 214 MiB
-    "xdmf": (35.9, 5.1e+06),  # peaks 26, 112, 219 MiB
+    "vtk": (39.6, 2e06),  # peaks 22, 113, 228 MiB
+    "vtk42": (38.2, 2e06),  # peaks 22, 109, 221 MiB
+    "vtk51": (38.7, 2e06),  # peaks 22, 110, 223 MiB
+    "vtu": (10.8, 1.26e7),  # live: writes 50, 75, 51 MiB
+    "wkt": (34.9, 2e06),  # peaks 22, 110, 214 MiB
+    "xdmf": (0.0, 2.96e7),  # live: writes 27, 10 MiB
 }
 DEFAULT_WRITER_FACTOR = (80.0, 10e6)  # above every measured one
 
 #: the quality summary printed after refining, by dimension: (bytes per triangle,
 #: constant bytes), measured (12.8 and 56.0 MiB for 59,682 and 417,774 triangles in
 #: 2-D, 133.0 MiB for 768,320 in 3-D)
-SUMMARY_BYTES = {2: (130.3, 6.87e6), 3: (179.1, 6.87e6)}
+SUMMARY_BYTES = {2: (130.3, 8e6), 3: (179.1, 8e6)}
 
 
 @dataclass(frozen=True)
