@@ -31,6 +31,8 @@ from operator import add
 import numpy as np
 
 from . import partitions as P
+from ._checks import check_count
+from ._robust import check_refined
 from ._threads import check_workers
 from .mesh import TriMesh
 from .ids import assemble, forward, node_ids, split_lines
@@ -341,6 +343,7 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
 
     lines, src, _ = split_lines(mesh, pos, first, n_div)
     out = assemble(mesh, interp, triangles, parent, lines, src, points)
+    check_refined(mesh, out, parent, changed=code != 0)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(
         n_marked=n_marked,
@@ -364,8 +367,7 @@ def refine_local_rounds(
     ``history`` holds the statistics of each round and ``stats`` their sum.
     """
     _check_family(family)
-    if int(rounds) != rounds or rounds < 0:
-        raise ValueError(f"rounds must be a whole number >= 0, got {rounds!r}")
+    rounds = check_count(rounds, "rounds", 0)
     fixed = None if callable(marked) else marked_mask(mesh, marked)
     parent = np.arange(mesh.n_triangles)
     history: list[LocalRefineStats] = []

@@ -15,12 +15,15 @@ depend on the blocks.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import check_count
+from ._robust import check_refined
 from ._threads import blocks, check_workers
 from .ids import assemble, edge_ids, forward, node_ids, segment_edges, split_lines
 from .interpolation import Interpolation
@@ -29,7 +32,10 @@ from .labelling import Labelling, label
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 
-__all__ = ["Labelling", "RefineResult", "label", "predicted_triangles", "refine", "refine_once"]
+__all__ = [
+    "Labelling", "RefineResult", "label", "predicted_triangles", "refine", "refine_levels",
+    "refine_once",
+]  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -280,16 +286,36 @@ def refine(
     >>> r.mesh.n_triangles, r.parent.tolist()
     (7, [0, 0, 0, 0, 0, 0, 0])
     """
+    result = RefineResult(mesh, np.arange(mesh.n_triangles), get_scheme(scheme).name, 0)
+    for result in refine_levels(mesh, scheme, levels, soup, workers):
+        pass
+    return result
+
+
+def refine_levels(
+    mesh: TriMesh,
+    scheme: str | Scheme = "7t-le",
+    levels: int = 1,
+    soup: bool = False,
+    workers: int | None = None,
+) -> Iterator[RefineResult]:
+    """:func:`refine`, level after level: yields the result after each level.
+
+    Each level hands its topology to the next, and every level's children are
+    checked (:func:`tripart._robust.check_refined`): a child that is inverted or
+    too flat for double precision stops the refinement with a ``ValueError``
+    naming the input triangle it lies in.
+    """
     s = get_scheme(scheme)
-    if int(levels) != levels or levels < 0:
-        raise ValueError(f"levels must be a whole number >= 0, got {levels!r}")
+    levels = check_count(levels, "levels", 0)
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
-    parent = np.arange(mesh.n_triangles)
-    for level in range(int(levels)):  # each level hands its topology to the next
+    parent, source = np.arange(mesh.n_triangles), mesh
+    for level in range(levels):
         step = refine_once(mesh, s, soup=soup, workers=workers, topology=level < levels - 1)
+        check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1, source=source)
         mesh, parent = step.mesh, step.parent if level == 0 else _compose(parent, step.parent)
-    return RefineResult(mesh, parent, s.name, int(levels))
+        yield RefineResult(mesh, parent, s.name, level + 1)
 
 
 def _compose(parent: np.ndarray, step: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:

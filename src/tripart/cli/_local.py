@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._memory import check_fits, local_round_counts, predict_local
 from ..adaptive import centroids
 from ..mesh import TriMesh
 from . import DataError, UsageError
@@ -105,26 +106,37 @@ def local_rounds(
     marker: Marker,
     rounds: int,
     family: str,
-    check_memory: Callable[[int], None],
+    file_format: str | None = None,
     max_triangles: int | None = None,
 ) -> TriMesh:
     """Run ``rounds`` rounds of marking and local refinement, printing each round.
 
     The rounds refine one :class:`tripart.AdaptiveMesh` (the red-green rule: the
     minimum angle does not degrade over rounds); a round that marks nothing is
-    skipped. Before a round, ``check_memory(n)`` refuses it if its output could
-    exceed ``n`` triangles (every triangle cut by the family's largest pattern);
-    after it, a mesh larger than ``max_triangles`` stops the run with a ``DataError``.
+    skipped; after a round, a mesh larger than ``max_triangles`` stops the run with
+    a ``DataError``. The round's
+    output is first estimated from the one-shot closure of the marks (the red-green
+    rule can add the regular refinement of closure parents): over ``max_triangles``
+    or the available memory (with the writing of ``file_format`` after the last
+    round) it is refused before any work (``DataError`` / ``MemoryError``, see
+    :mod:`tripart._memory`).
     """
     from ..hierarchy import AdaptiveMesh
 
     h = AdaptiveMesh(mesh, family)
     for r in range(1, rounds + 1):
-        check_memory(h.n_triangles * (7 if family == "trisect" else 4))
         mask = marker(h.mesh, h.root)
         if not np.any(mask):
             print(f"round {r}: nothing marked")
             continue
+        out = local_round_counts(h.mesh, mask, family)
+        if max_triangles is not None and out.triangles > max_triangles:
+            raise DataError(
+                f"round {r} would make {out.triangles:,} triangles, over the limit of "
+                f"--max-triangles {max_triangles:,}; nothing written"
+            )
+        last = file_format if r == rounds else None
+        check_fits(predict_local(h.mesh, out, last), f"local refinement round {r}")
         print(f"round {r}: {h.refine(mask).format()}")
         if max_triangles is not None and h.n_triangles > max_triangles:
             raise DataError(

@@ -13,11 +13,12 @@ from collections.abc import Callable
 from .. import io
 from .._formats import COMPRESSIBLE
 from .._vtu import parse_compression
+from .._memory import check_fits, predict_refine
 from ..adaptive import FAMILY_TABLES
 from ..mesh import TriMesh
 from ..partitions import SCHEMES
 from ..quality import summary
-from ..global_refinement import predicted_triangles, refine_once
+from ..global_refinement import predicted_triangles, refine_levels
 from . import UsageError
 from ._blocks import add_block_arguments, run_blocks, wants_blocks
 from ._common import (
@@ -28,6 +29,7 @@ from ._progress import Phases, human_bytes
 
 #: phase lines on stderr for jobs with at least this many input or output triangles
 PHASE_LINES_FROM = 100_000
+from ._numbers import finite_float
 
 DESCRIPTION = """\
 Refine every triangle of a mesh by one partition scheme, LEVELS times, and
@@ -98,7 +100,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     marks = local.add_mutually_exclusive_group()
     marks.add_argument(
-        "--mark-box", nargs=4, type=float, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
+        "--mark-box", nargs=4, type=finite_float, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
         help="mark triangles whose centroid lies in this box",
     )  # fmt: skip
     marks.add_argument(
@@ -170,12 +172,13 @@ def run(args: argparse.Namespace) -> int:
         mesh, name = read_phase(args, phases, lambda m: predicted_triangles(m, scheme, args.levels))
         predicted = predicted_triangles(mesh, scheme, args.levels)
         check_size(predicted, args.max_triangles, mesh.dim)
+        fmt = io.output_format(args.output, args.format)
+        check_fits(predict_refine(mesh, scheme, args.levels, fmt, args.soup), "this refinement")
         before = None if args.no_summary else summary(mesh)
-        out = mesh
+        out, steps = mesh, refine_levels(mesh, scheme, args.levels, soup=args.soup)
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
-                last = level == args.levels  # earlier levels hand their topology on
-                out = refine_once(out, scheme, soup=args.soup, topology=not last).mesh
+                out = next(steps).mesh  # each level hands its topology to the next
                 info.append(f"{scheme.name}, {out.n_triangles} triangles, {out.n_points} points")
         after = None if args.no_summary else summary(out)
         written = write_phase(args, out, phases)
@@ -264,7 +267,7 @@ def run_local(args: argparse.Namespace) -> int:
                     print(f"before:  {before.format()}")
             out = local_rounds(
                 mesh, marker, args.rounds, args.family,
-                lambda n: check_size(n, None, mesh.dim), args.max_triangles,
+                io.output_format(args.output, args.format), args.max_triangles,
             )  # fmt: skip
         after = None if args.no_summary else summary(out)
         written = write_phase(args, out, phases)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
+from .._memory import check_fits, predict_sweep
 from ..shapes import ATOL, MAPS, sweep
 from . import DataError
 from ._common import positive_int, scheme_name
+from ._numbers import finite_float
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -45,7 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--max-steps", type=positive_int, default=100_000, metavar="N",
         help="give up when a chain runs longer than N iterations (default 100000)",
     )  # fmt: skip
-    p.add_argument("--atol", type=float, default=ATOL, help=f"class tolerance (default {ATOL:g})")
+    p.add_argument(
+        "--atol", type=finite_float, default=ATOL, help=f"class tolerance (default {ATOL:g})"
+    )
     p.set_defaults(func=run)
 
 
@@ -57,6 +61,8 @@ def _sweep(scheme: str, args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    hint = "use a smaller --resolution"
+    check_fits(predict_sweep(args.resolution, bool(args.plot)), "this sweep", hint)
     grid, sw = _sweep(args.scheme, args)
     if args.plot:
         from .. import plot
