@@ -130,7 +130,6 @@ def test_regions_plot_is_refused_before_computing(tmp_path, capsys, one_gib):
     assert main(["regions", "--plot", str(png), "--resolution", "5000"]) == 1
     assert "this regions run would need" in capsys.readouterr().err
     assert not png.exists()
-    assert main(["regions", "--samples", "10000000000", "--json"]) == 0 or True  # time, not memory
 
 
 def test_local_round_is_refused_before_it_runs(tmp_path, capsys):
