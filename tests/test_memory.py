@@ -120,7 +120,7 @@ def one_gib(monkeypatch):
 def test_sweep_is_refused_before_computing(capsys, one_gib):
     assert main(["sweep", "--scheme", "7t-le", "--resolution", "30000"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "this sweep would need about 36.0" in err[0], err
+    assert len(err) == 1 and "this sweep would need about 50.3" in err[0], err
     assert "over the 1.00 GiB available (/proc/meminfo); use a smaller --resolution" in err[0]
     assert main(["sweep", "--scheme", "7t-le", "--resolution", "20"]) == 0
 
@@ -195,3 +195,11 @@ def test_predicted_peak_of_refine_and_write(inputs, fmt):
 def test_predicted_peak_of_a_local_round(inputs):
     bench, src = inputs
     assert_bound(bench.measure("local", src["2d"], "vtu"))
+
+
+@needs_linux
+def test_predicted_peak_of_a_sweep(inputs):
+    bench, _ = inputs
+    got = bench.measure_shape(["sweep", "--scheme", "7t-le", "--resolution", "1200"])
+    ratio = _memory.predict_sweep(1200).peak / got["measured"]
+    assert got["code"] == 0 and 1.0 <= ratio <= 1.3, ratio

@@ -232,8 +232,8 @@ def predict_local(mesh: TriMesh, out: Counts, file_format: str | None = None) ->
 #: ``benchmarks/memory_factors.py --shapes`` through the commands: a sweep of an
 #: N x N grid, the same with --plot (both schemes swept, three images), the regions
 #: Monte Carlo (chunked: independent of --samples) and its --plot map (after it)
-SWEEP_BYTES = (43.0, 18e6)
-SWEEP_PLOT_BYTES = (290.0, 16e6)
+SWEEP_BYTES = (60.0, 18e6)
+SWEEP_PLOT_BYTES = (310.0, 16e6)
 REGIONS_BYTES = (0.0, 50e6)
 REGIONS_PLOT_BYTES = (172.0, 3e6)
 
