@@ -98,7 +98,8 @@ def test_predicted_counts(scheme, levels):
 def test_predicted_counts_soup():
     mesh = example("disk")
     got = _memory.predict_counts(mesh, "9t-similar", 2, soup=True)
-    out = refine(mesh, "9t-similar", levels=2, soup=True).mesh
+    with pytest.warns(UserWarning, match="line cells are dropped"):
+        out = refine(mesh, "9t-similar", levels=2, soup=True).mesh
     assert (got.points, got.triangles) == (out.n_points, out.n_triangles)
 
 
