@@ -98,7 +98,8 @@ def test_predicted_counts(scheme, levels):
 def test_predicted_counts_soup():
     mesh = example("disk")
     got = _memory.predict_counts(mesh, "9t-similar", 2, soup=True)
-    out = refine(mesh, "9t-similar", levels=2, soup=True).mesh
+    with pytest.warns(UserWarning, match="line cells are dropped"):
+        out = refine(mesh, "9t-similar", levels=2, soup=True).mesh
     assert (got.points, got.triangles) == (out.n_points, out.n_triangles)
 
 
@@ -120,7 +121,7 @@ def one_gib(monkeypatch):
 def test_sweep_is_refused_before_computing(capsys, one_gib):
     assert main(["sweep", "--scheme", "7t-le", "--resolution", "30000"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "this sweep would need about 36.0" in err[0], err
+    assert len(err) == 1 and "this sweep would need about 50.3" in err[0], err
     assert "over the 1.00 GiB available (/proc/meminfo); use a smaller --resolution" in err[0]
     assert main(["sweep", "--scheme", "7t-le", "--resolution", "20"]) == 0
 
@@ -130,7 +131,6 @@ def test_regions_plot_is_refused_before_computing(tmp_path, capsys, one_gib):
     assert main(["regions", "--plot", str(png), "--resolution", "5000"]) == 1
     assert "this regions run would need" in capsys.readouterr().err
     assert not png.exists()
-    assert main(["regions", "--samples", "10000000000", "--json"]) == 0 or True  # time, not memory
 
 
 def test_local_round_is_refused_before_it_runs(tmp_path, capsys):
@@ -196,3 +196,11 @@ def test_predicted_peak_of_refine_and_write(inputs, fmt):
 def test_predicted_peak_of_a_local_round(inputs):
     bench, src = inputs
     assert_bound(bench.measure("local", src["2d"], "vtu"))
+
+
+@needs_linux
+def test_predicted_peak_of_a_sweep(inputs):
+    bench, _ = inputs
+    got = bench.measure_shape(["sweep", "--scheme", "7t-le", "--resolution", "1200"])
+    ratio = _memory.predict_sweep(1200).peak / got["measured"]
+    assert got["code"] == 0 and 1.0 <= ratio <= 1.3, ratio
