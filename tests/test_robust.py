@@ -115,7 +115,7 @@ def test_flat_fuzz_3d(scheme):
 def test_fuzz_finds_inverted_children_without_the_check(monkeypatch):
     """The fuzz is adversarial enough: without the check, exact arithmetic finds
     inverted or flat children (what tripart returned before this rule)."""
-    monkeypatch.setattr(sys.modules["tripart.refine"], "check_refined", lambda *a, **k: None)
+    monkeypatch.setattr(sys.modules["tripart.global_refinement"], "check_refined", lambda *a, **k: None)
     with pytest.raises(AssertionError, match="inverted or flat"):
         fuzz(["7t-le"], 2, seed=3, n=60)
 

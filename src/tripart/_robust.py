@@ -176,6 +176,31 @@ def _split(p: slice) -> list[slice]:
     return [slice(lo, min(lo + BLOCK, p.stop)) for lo in range(p.start, p.stop, BLOCK)]
 
 
+def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray) -> np.ndarray:
+    """2-D: triangles whose children cannot fail the check, ``(r,)`` bool.
+
+    Every child of every scheme has at least 1/9 of its parent's exact area and
+    no edge longer than the parent's longest ``l``; its vertices are affine
+    combinations of the parent's, each coordinate off by at most
+    ``delta = 4 eps M`` (``M`` the largest coordinate magnitude). That moves
+    twice its area by at most ``6 delta l + 8 delta^2``. So a parent whose
+    doubled area ``D`` (as computed) exceeds ``300 eps (M l + l^2) + 1200 eps^2
+    M^2`` has children of certified orientation (its own sign), and one whose
+    area is over ``18e-14 l^2`` has children of area over ``1e-14`` times their
+    longest edge squared: both with a margin of about 1.5.
+    """
+    t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    (ax, bx, cx), (ay, by, cy) = ((np.take(col, t) for t in (t0, t1, t2)) for col in pts)
+    acx, acy, bcx, bcy = ax - cx, ay - cy, bx - cx, by - cy
+    det = np.abs(acx * bcy - acy * bcx)
+    sq = np.maximum(np.maximum(acx * acx + acy * acy, bcx * bcx + bcy * bcy),
+                    (ax - bx) ** 2 + (ay - by) ** 2)  # fmt: skip
+    big = np.maximum.reduce([np.abs(v) for v in (ax, bx, cx, ay, by, cy)])
+    length = np.sqrt(sq)
+    need = 300 * _EPS * (big * length + sq) + 1200 * _EPS * _EPS * big * big
+    return (det > need) & (0.5 * det > 18 * ZERO_AREA_RTOL * sq)
+
+
 def check_refined(
     before: object,
     after: object,
@@ -216,6 +241,15 @@ def check_refined(
             pnormal[:, rows], perror[:, rows] = got.normal, got.error
 
     _blocks(parents, len(ptri))
+    if not three:  # children of clearly sound parents need no check (2-D)
+        bpts, btri = _columns(before.points), before.triangles  # type: ignore[attr-defined]
+        unsafe = np.empty(len(btri), dtype=bool)
+
+        def screen(rows: slice) -> None:
+            np.logical_not(_safe_parents(bpts, btri[rows]), out=unsafe[rows])
+
+        _blocks(screen, len(btri))
+        changed = unsafe if changed is None else unsafe & np.asarray(changed)
     rows = np.flatnonzero(np.asarray(changed)[parent]) if changed is not None else None
     n = len(tri) if rows is None else len(rows)
     bad = np.full(n, False)
