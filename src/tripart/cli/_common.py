@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from .. import _memory, io
 from ..examples import EXAMPLES, example

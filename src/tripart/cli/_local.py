@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -11,6 +12,10 @@ from .._memory import check_fits, local_round_counts, predict_local
 from ..adaptive import centroids
 from ..mesh import TriMesh
 from . import DataError, UsageError
+
+#: peak memory of a round on the AdaptiveMesh forest over the one-shot prediction of
+#: tripart._memory.predict_local: measured 2.9 on the square example; 4 for margin
+HIERARCHY_FACTOR = 4.0
 
 
 def read_marked_file(path: str, n_triangles: int) -> np.ndarray:
@@ -136,7 +141,9 @@ def local_rounds(
                 f"--max-triangles {max_triangles:,}; nothing written"
             )
         last = file_format if r == rounds else None
-        check_fits(predict_local(h.mesh, out, last), f"local refinement round {r}")
+        one_shot = predict_local(h.mesh, out, last)  # the forest is not in this model yet:
+        peak = int(one_shot.peak * HIERARCHY_FACTOR)  # measured 2.9 times it, so scaled
+        check_fits(dataclasses.replace(one_shot, peak=peak), f"local refinement round {r}")
         print(f"round {r}: {h.refine(mask).format()}")
         if max_triangles is not None and h.n_triangles > max_triangles:
             raise DataError(
