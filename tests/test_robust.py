@@ -249,3 +249,17 @@ def test_cli_refuses_huge_coordinates(tmp_path, capsys):
     assert main(["refine", str(src), "-o", str(tmp_path / "out.vtu")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "overflow" in err[0]
+
+
+def test_the_2d_screen_passes_ordinary_meshes_and_not_nearly_flat_ones():
+    """Children of well-shaped parents skip the certified test; nearly flat parents
+    (area / longest edge squared of 1e-14) never do (their children are checked)."""
+    from meshes import random_delaunay
+
+    from tripart import _robust
+
+    mesh = random_delaunay(3, n_inner=2000)
+    pts = _robust._columns(mesh.points)
+    assert _robust._safe_parents(pts, mesh.triangles).all()
+    flat = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 2e-14]])
+    assert not _robust._safe_parents(_robust._columns(flat), np.array([[0, 1, 2]])).any()

@@ -190,7 +190,7 @@ def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray) -> np.ndarray:
     longest edge squared: both with a margin of about 1.5.
     """
     t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
-    (ax, bx, cx), (ay, by, cy) = ((np.take(col, t) for t in (t0, t1, t2)) for col in pts)
+    (ax, bx, cx), (ay, by, cy) = [[np.take(col, t) for t in (t0, t1, t2)] for col in pts]
     acx, acy, bcx, bcy = ax - cx, ay - cy, bx - cx, by - cy
     det = np.abs(acx * bcy - acy * bcx)
     sq = np.maximum(np.maximum(acx * acx + acy * acy, bcx * bcx + bcy * bcy),
