@@ -152,47 +152,60 @@ def centroids(mesh: TriMesh) -> np.ndarray:
     return (p[t[:, 0]] + p[t[:, 1]] + p[t[:, 2]]) / 3.0
 
 
-def marked_mask(mesh: TriMesh, marked: Marked) -> np.ndarray:
+def marked_mask(mesh: TriMesh, marked: Marked, allow_empty: bool = True) -> np.ndarray:
     """A boolean mask ``(m,)`` from a mask, an index array or a function of the centroids.
 
-    Raises ``ValueError`` for a mask of the wrong length, indices that are not
-    integers or are out of range, or a function that does not return a mask.
+    Raises ``ValueError`` (one line) for a mask of the wrong length, indices
+    that are not integers (NaN named as such) or are out of range, a function
+    that does not return a boolean mask (NaN named as such), and, unless
+    ``allow_empty``, nothing marked.
     """
     m = mesh.n_triangles
     if callable(marked):
         out = np.asarray(marked(centroids(mesh)))
+        if out.dtype.kind == "f" and np.isnan(out).any():
+            i = int(np.flatnonzero(np.isnan(out.ravel()))[0])
+            raise ValueError(
+                f"the marking function's result has NaN ({int(np.isnan(out).sum())} entries, "
+                f"first at {i}); it must be a boolean mask"
+            )
         if out.dtype != bool or out.shape != (m,):
             raise ValueError(
                 f"the marking function must return a boolean mask of shape ({m},) "
                 f"(one entry per triangle), got dtype {out.dtype} and shape {out.shape}"
             )
-        return out.copy()
-    arr = np.asarray(marked)
-    if arr.dtype == bool:
-        if arr.shape != (m,):
-            raise ValueError(
-                f"a boolean mask of marked triangles must have shape ({m},) "
-                f"(one entry per triangle), got shape {arr.shape}"
-            )
-        return arr.copy()
-    if arr.ndim != 1:
-        raise ValueError(f"marked triangle indices must be a 1-D array, got shape {arr.shape}")
-    mask = np.zeros(m, dtype=bool)
-    if arr.size == 0:
-        return mask
-    if not np.issubdtype(arr.dtype, np.integer):
-        raise ValueError(
-            "marked must be a boolean mask, integer triangle indices or a function of the "
-            f"centroids; got an array of dtype {arr.dtype}"
-        )
-    bad = (arr < 0) | (arr >= m)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"marked triangle index {int(arr[i])} (position {i}) is out of range: "
-            f"the mesh has {m} triangles ({int(bad.sum())} such indices)"
-        )
-    mask[arr] = True
+        mask = out.copy()
+    else:
+        arr = np.asarray(marked)
+        if arr.dtype == bool:
+            if arr.shape != (m,):
+                raise ValueError(
+                    f"a boolean mask of marked triangles must have shape ({m},) "
+                    f"(one entry per triangle), got shape {arr.shape}"
+                )
+            mask = arr.copy()
+        else:
+            if arr.ndim != 1:
+                raise ValueError(
+                    f"marked triangle indices must be a 1-D array, got shape {arr.shape}"
+                )
+            if arr.size and not np.issubdtype(arr.dtype, np.integer):
+                nan = "NaN " if arr.dtype.kind == "f" and np.isnan(arr).any() else ""
+                raise ValueError(
+                    "marked must be a boolean mask, integer triangle indices or a function of "
+                    f"the centroids; got {nan}values of dtype {arr.dtype}"
+                )
+            bad = (arr < 0) | (arr >= m)
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise ValueError(
+                    f"marked triangle index {int(arr[i])} (position {i}) is out of range: "
+                    f"the mesh has {m} triangles ({int(bad.sum())} such indices)"
+                )
+            mask = np.zeros(m, dtype=bool)
+            mask[arr.astype(np.int64)] = True
+    if not allow_empty and not mask.any():
+        raise ValueError("no triangle is marked (the marks select nothing)")
     return mask
 
 

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from ._closure import Leaves, State, close, expand_lines, leaves, reset_split
 from ._forest import Forest, family_patterns
+from .adaptive import marked_mask
 from .mesh import TriMesh
 
 #: a boolean mask (m,), triangle indices, or a function of the centroids (m, d) -> mask (m,)
@@ -68,56 +69,6 @@ class StepStats:
 
     def __str__(self) -> str:
         return self.format()
-
-
-def _centroids(mesh: TriMesh) -> np.ndarray:
-    return mesh.xyz.mean(axis=1)
-
-
-def marked_mask(mesh: TriMesh, marked: Marked, what: str = "marked") -> np.ndarray:
-    """A non-empty boolean mask ``(m,)`` from a mask, indices or a function of the centroids.
-
-    ``ValueError`` (one line) for: the wrong length or dtype, indices out of
-    range, NaN from a marking function, nothing marked.
-    """
-    m = mesh.n_triangles
-    source = "the marking function's result" if callable(marked) else what
-    arr = np.asarray(marked(_centroids(mesh)) if callable(marked) else marked)
-    if arr.dtype == bool or callable(marked):
-        if arr.dtype.kind == "f" and np.isnan(arr).any():
-            i = int(np.flatnonzero(np.isnan(arr.ravel()))[0])
-            raise ValueError(
-                f"{source} has NaN ({int(np.isnan(arr).sum())} entries, first at {i}); "
-                "it must be a boolean mask"
-            )
-        if arr.dtype != bool:
-            raise ValueError(f"{source} must be a boolean mask, got dtype {arr.dtype}")
-        if arr.shape != (m,):
-            raise ValueError(
-                f"{source} must have shape ({m},), one entry per triangle, got {arr.shape}"
-            )
-        mask = arr.copy()
-    else:
-        if arr.ndim != 1:
-            raise ValueError(f"{what} triangle indices must be a 1-D array, got shape {arr.shape}")
-        if arr.size and not np.issubdtype(arr.dtype, np.integer):
-            bad = "NaN " if arr.dtype.kind == "f" and np.isnan(arr).any() else ""
-            raise ValueError(
-                f"{what} must be a boolean mask, integer triangle indices or a function of "
-                f"the centroids; got {bad}values of dtype {arr.dtype}"
-            )
-        out = (arr < 0) | (arr >= m)
-        if out.any():
-            i = int(np.flatnonzero(out)[0])
-            raise ValueError(
-                f"{what} triangle index {int(arr[i])} (position {i}) is out of range: the "
-                f"mesh has {m} triangles ({int(out.sum())} such indices)"
-            )
-        mask = np.zeros(m, dtype=bool)
-        mask[arr.astype(np.int64)] = True
-    if not mask.any():
-        raise ValueError(f"no triangle is marked ({what} is empty)")
-    return mask
 
 
 class AdaptiveMesh:
@@ -248,7 +199,7 @@ class AdaptiveMesh:
         regularly; a marked closure triangle has the node it cut refined
         regularly instead (the red-green rule).
         """
-        mask = marked_mask(self.mesh, marked)
+        mask = marked_mask(self.mesh, marked, allow_empty=False)
         st = self._state.copy()
         hosts = np.unique(self._leaves.node[mask])
         waves, n_reg = close(self._forest, st, to_refine=hosts)
@@ -262,7 +213,7 @@ class AdaptiveMesh:
         redone from scratch; a node it needs refined for conformity stays refined.
         Coarsening everything again and again gives back the input mesh exactly.
         """
-        mask = marked_mask(self.mesh, marked)
+        mask = marked_mask(self.mesh, marked, allow_empty=False)
         f, st = self._forest, self._state.copy()
         lv = self._leaves
         par = f.parent[lv.node]
