@@ -206,3 +206,14 @@ def test_maps_broadcast_over_arrays():
     assert out.shape == (4, 5, 2)
     np.testing.assert_allclose(out[2, 3], N7(p[2, 3]))
     assert in_half_diagram(N4(p), atol=1e-12).all()
+
+
+def test_closure_of_several_classes_is_the_union_of_their_closures():
+    from tripart.shapes import closure, find_classes
+
+    a, b = np.array([0.3, 0.5]), np.array([0.1, 0.2])
+    both = closure(np.stack([a, b, a]), "7t-le")
+    each = np.concatenate([closure(a, "7t-le").apexes, closure(b, "7t-le").apexes])
+    assert both.complete and (find_classes(both.apexes, each) >= 0).all()
+    assert (find_classes(each, both.apexes) >= 0).all()
+    assert (both.generation[:2] == 0).all() and both.size <= len(each)

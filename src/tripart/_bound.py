@@ -24,24 +24,15 @@ from ._forest import FAMILIES
 from .geometry import angles
 from .mesh import TriMesh
 from .partitions import get_scheme
-from .shapes import ATOL, apex, find_classes, triangle, unique_classes
+from .shapes import ATOL, apex, closure, triangle
 
 
 def class_closure(apexes: np.ndarray, scheme: str, cap: int = 1_000_000) -> np.ndarray:
     """All classes ``(k, 2)`` among the descendants, under ``scheme``, of classes ``apexes``."""
-    sch = get_scheme(scheme)
-    first, _ = unique_classes(apexes, ATOL)
-    known = frontier = np.asarray(apexes, dtype=float)[first]
-    while len(frontier):
-        kids, _ = sch.apply(triangle(frontier))
-        kids = apex(kids)
-        first, _ = unique_classes(kids, ATOL)
-        kids = kids[first]
-        frontier = kids[find_classes(known, kids, ATOL) < 0]
-        known = np.concatenate([known, frontier])
-        if len(known) > cap:
-            raise ValueError(f"the closure under {scheme} passed {cap} classes")
-    return known
+    found = closure(apexes, scheme, ATOL, cap)
+    if not found.complete:
+        raise ValueError(f"the closure under {scheme} passed {cap} classes")
+    return found.apexes
 
 
 def bound_table(apexes: np.ndarray, family: str) -> dict[str, float]:

@@ -71,6 +71,8 @@ def closure(
     """The class closure of the class with apex ``t0 (2,)`` under ``scheme``.
 
     As in :func:`.chain`, ``t0`` stands for the triangle ``(0, 0), (1, 0), t0``.
+    ``t0`` may also be several apexes ``(k, 2)``: the closure of all of them
+    together (every distinct one is generation 0).
 
     Stops when a generation brings no new class (``complete``), or when more
     than ``cap`` classes are known (not ``complete``; the first ``cap`` classes
@@ -79,8 +81,9 @@ def closure(
     sch = get_scheme(scheme)
     if int(cap) != cap or cap < 1:
         raise ValueError(f"cap must be a positive integer, got {cap!r}")
-    known = apex(triangle(check_apexes(np.asarray(t0, dtype=float).reshape(1, 2), "t0")))
-    gen = np.zeros(1, dtype=np.int64)
+    known = apex(triangle(check_apexes(np.asarray(t0, dtype=float).reshape(-1, 2), "t0")))
+    known = known[unique_classes(known, atol)[0]]
+    gen = np.zeros(len(known), dtype=np.int64)
     frontier = known
     level = 0
     while len(frontier):
