@@ -26,7 +26,7 @@ TOL = 1e-6
 
 
 def min_angle(mesh: TriMesh) -> float:
-    return float(np.degrees(angles(mesh.xyz).min()))
+    return float(angles(mesh.xyz).min())
 
 
 def planar_and_surface() -> dict[str, TriMesh]:

@@ -22,7 +22,7 @@ def test_rounds_towards_a_corner_stay_above_the_bound(tmp_path, capsys, family):
     assert text.count("regularly") == 5
     mesh = io.read(out)
     bound = AdaptiveMesh(example("square"), family).min_angle_bound()
-    assert np.degrees(angles(mesh.xyz).min()) >= bound - 1e-6
+    assert angles(mesh.xyz).min() >= bound - 1e-6
     assert_conforming(mesh, example("square"))
     assert mesh.areas.min() < 1 / 128 / 4**3  # it did grade towards the corner
 

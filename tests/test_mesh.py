@@ -205,9 +205,20 @@ def test_edge_numbering_threads_and_fallback_agree() -> None:
         unique_edges(tri, len(pts), workers=0)
 
 
-def test_angles_in_degrees_and_radians() -> None:
-    from tripart.geometry import angles, angles_deg
+def test_every_public_angle_is_in_degrees() -> None:
+    """One unit for angles in the API, the CLI's: the right isosceles triangle gives
+    90, 45, 45 whichever function is asked."""
+    from tripart import geometry, quality, shapes
 
     t = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    np.testing.assert_allclose(angles_deg(t), [90.0, 45.0, 45.0])
-    np.testing.assert_allclose(angles(t), np.radians([90.0, 45.0, 45.0]))
+    np.testing.assert_allclose(geometry.angles(t), [90.0, 45.0, 45.0])
+    np.testing.assert_allclose(quality.angles_deg(t), [90.0, 45.0, 45.0])
+    ab = shapes.apex(t)
+    np.testing.assert_allclose(shapes.apex_angles(ab), [90.0, 45.0, 45.0])
+    assert shapes.min_angle(ab) == pytest.approx(45.0)
+    assert shapes.max_angle(ab) == pytest.approx(90.0)
+    ch = shapes.chain(ab, "7t-le")
+    np.testing.assert_allclose(ch.angles_deg[0], [90.0, 45.0, 45.0])
+    assert ch.worst_cycle_min_angle == pytest.approx(shapes.min_angle(ch.cycle).min())
+    s = quality.summary(TriMesh(t, [[0, 1, 2]]))
+    assert (s.min_angle, s.max_angle) == pytest.approx((45.0, 90.0))

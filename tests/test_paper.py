@@ -253,7 +253,7 @@ def test_readme_quick_start_numbers_about_the_paper():
     quick = " ".join(text[text.index("## Quick start"):text.index("Install with the test")].split())
     assert f"the computed area is {exact_areas()['R_N']:.4f}" in quick and "0.6486" in quick
     assert f"predicts N^-{predicted_h1_rate([1 / 9] * 5 + [2 / 9] * 2):.3f}" in quick
-    _, s7 = sweep("7t-le", 1000)
-    _, s4 = sweep("4t-le", 1000)
+    s7 = sweep("7t-le", 1000)
+    s4 = sweep("4t-le", 1000)
     assert f"at 1000 x 1000 they are {s7.distinct.max()} and {s4.distinct.max()}" in quick
     assert "Finite Elements in Analysis and Design 44 (2008) 748-758" in quick

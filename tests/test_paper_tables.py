@@ -76,7 +76,7 @@ def test_json_schema_and_rows_in_the_papers_order(tables):
 
 
 def test_test_triangle_is_built_from_the_two_smallest_angles():
-    g, b, a = np.degrees(apex_angles(printed_apex(["169.900", "8.572", "1.527"])))
+    g, b, a = apex_angles(printed_apex(["169.900", "8.572", "1.527"]))
     assert (a, b) == pytest.approx((1.527, 8.572), abs=1e-9)
     assert g == pytest.approx(180 - 1.527 - 8.572, abs=1e-9)  # not the printed 169.900
 
@@ -93,7 +93,7 @@ def test_computed_rows_follow_the_chain(tables):
 
 def test_input_box_spans_the_rounding():
     box = input_box(["114.624", "54.900", "10.475"], grid=5)
-    ang = np.degrees(apex_angles(box))
+    ang = apex_angles(box)
     assert ang[:, 2].min() == pytest.approx(10.475 - HALF_UNIT)
     assert ang[:, 2].max() == pytest.approx(10.475 + HALF_UNIT)
     assert ang[:, 1].min() == pytest.approx(54.900 - HALF_UNIT)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tripart import TriMesh, plot
-from tripart.shapes import apex, chain, sweep
+from tripart.shapes import apex, chain, sweep, sweep_chains
 
 
 @pytest.fixture(autouse=True)
@@ -51,6 +51,8 @@ def test_sweep_figure_shares_one_colour_scale():
     full = images[0].get_array()
     np.testing.assert_array_equal(np.ma.getdata(full), np.ma.getdata(full)[:, ::-1])  # mirrored
     assert plot.plot_sweep(sweeps, "worst_cycle_min_angle").axes
+    with pytest.raises(ValueError, match="carry their grid"):
+        plot.plot_sweep([sweep_chains([[0.25, 0.3]], "7t-le")])
     with pytest.raises(ValueError, match="quantity"):
         plot.plot_sweep(sweeps, "nope")
 

@@ -96,8 +96,8 @@ def test_quoted_numbers():
     )
     for s in ("4t-similar", "9t-similar"):  # "nothing changes"
         assert e[s].mean_eta == pytest.approx(base.mean_eta, rel=1e-12)
-    _, s7 = sweep("7t-le", 300)
-    _, s4 = sweep("4t-le", 300)
+    s7 = sweep("7t-le", 300)
+    s4 = sweep("4t-le", 300)
     assert f"at most {s7.distinct.max()} dissimilar" in quick
     assert f"never below {s7.worst_cycle_min_angle.min():.0f} degrees" in quick
     assert s7.worst_cycle_min_angle.min() >= 30 - 1e-9

@@ -96,16 +96,16 @@ def test_half_diagram_area_and_corners():
     assert area == pytest.approx(HALF_DIAGRAM_AREA, abs=1e-6)
     equilateral = apex_from_angles([60, 60, 60])
     np.testing.assert_allclose(equilateral, [0.5, np.sqrt(3) / 2], atol=1e-15)
-    np.testing.assert_allclose(np.degrees(apex_angles(equilateral)), 60.0, atol=1e-12)
+    np.testing.assert_allclose(apex_angles(equilateral), 60.0, atol=1e-12)
 
 
 @SETTINGS
 @given(apexes(min_b=1e-2), st.permutations([0, 1, 2]))
 def test_apex_from_angles_round_trip(p, perm):
-    ang = np.degrees(apex_angles(p))
+    ang = apex_angles(p)
     np.testing.assert_allclose(apex_from_angles(ang[perm]), p, atol=1e-9)
     assert np.all(np.diff(ang) <= 1e-9)  # gamma >= beta >= alpha in H
-    assert min_angle(p) == pytest.approx(np.radians(ang[2]))
+    assert min_angle(p) == pytest.approx(ang[2])
 
 
 def test_apex_from_angles_errors():

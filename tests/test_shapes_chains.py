@@ -118,7 +118,10 @@ def test_step_limits_raise():
 
 
 def test_sweep_grid_and_summary():
-    grid, sw = sweep("7t-le", resolution=40)
+    sw = sweep("7t-le", resolution=40)
+    grid = sw.grid
+    assert type(sw) is type(sweep_chains(grid.points[:3], "7t-le")) and sw.scheme == "7t-le"
+    assert sweep_chains(grid.points[:3], "7t-le").grid is None
     assert len(sw) == len(grid.points) == grid.mask.sum()
     assert in_half_diagram(grid.points).all()
     share = grid.mask.mean()

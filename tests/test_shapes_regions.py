@@ -76,7 +76,7 @@ def test_tn1_zones_follow_the_shortest_side_of_MBC():
     clear = np.sort(sides, axis=1)[:, 1] - np.sort(sides, axis=1)[:, 0] > 1e-9
     np.testing.assert_array_equal(tn1_smallest_vertex(p)[clear], shortest[clear])
     # and that angle is N7's smallest angle
-    kid_angles = np.degrees(apex_angles(N7(p)))[:, 2]
+    kid_angles = apex_angles(N7(p))[:, 2]
     picked = np.take_along_axis(
         np.degrees(np.stack([_angle_at(N7.child_triangles(p), k) for k in range(3)], axis=1)),
         tn1_smallest_vertex(p)[:, None], axis=1,

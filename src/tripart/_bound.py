@@ -40,11 +40,11 @@ def bound_table(apexes: np.ndarray, family: str) -> dict[str, float]:
     n_div, names = FAMILIES[family]
     classes = class_closure(apexes, names[0b111])
     tri = triangle(classes)
-    out = {names[0b111]: float(np.degrees(angles(tri).min()))}
+    out = {names[0b111]: float(angles(tri).min())}
     for code, name in names.items():
         if code != 0b111:
             kids, _ = get_scheme(name).apply(tri)
-            out[name] = float(np.degrees(angles(kids).min()))
+            out[name] = float(angles(kids).min())
     out["classes"] = float(len(classes))
     return out
 

@@ -55,9 +55,10 @@ def signed_areas(xyz: np.ndarray) -> np.ndarray:
 
 
 def angles(xyz: np.ndarray) -> np.ndarray:
-    """Interior angles in radians at the three vertices, ``(..., 3)``.
+    """Interior angles in degrees at the three vertices, ``(..., 3)``; they sum to 180.
 
     Computed as ``atan2(|u x v|, u . v)``, accurate for flat triangles too.
+    Every angle tripart's API returns is in degrees, as on the command line.
     """
     xyz = np.asarray(xyz, dtype=float)
     u = np.roll(xyz, -1, axis=-2) - xyz  # to next vertex
@@ -67,13 +68,7 @@ def angles(xyz: np.ndarray) -> np.ndarray:
         cr = np.abs(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
     else:
         cr = np.linalg.norm(np.cross(u, v), axis=-1)
-    return np.arctan2(cr, dot)
-
-
-def angles_deg(xyz: np.ndarray) -> np.ndarray:
-    """Interior angles in degrees (the unit of the CLI and of every summary), ``(..., 3)``;
-    :func:`angles` gives them in radians."""
-    return np.degrees(angles(xyz))
+    return np.degrees(np.arctan2(cr, dot))
 
 
 def pairwise_longer(sq: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:

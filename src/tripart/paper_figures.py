@@ -66,7 +66,7 @@ def construction(ab) -> tuple[object, dict]:
         ax.set_title(titles[k], fontsize=10)
         ax.set_aspect("equal")
         ax.set_axis_off()
-    g = np.degrees(apex_angles(np.asarray(ab)))
+    g = apex_angles(np.asarray(ab))
     fig.suptitle(f"7T-LE of the triangle ({g[0]:.1f}°, {g[1]:.1f}°, {g[2]:.1f}°), step by step")
     return fig, {"diagonals": diag}
 

@@ -134,8 +134,8 @@ def side_by_side() -> list[SideBySide]:
         for scheme, v in t["schemes"].items():
             ch = chain(p0, scheme)
             steps = max(len(v["rows"]), ch.distinct + 1) - 1
-            comp = np.degrees(apex_angles(iterates(p0, scheme, steps)))
-            spread = np.degrees(apex_angles(iterates(box, scheme, steps)))  # (rows, n, 3)
+            comp = apex_angles(iterates(p0, scheme, steps))
+            spread = apex_angles(iterates(box, scheme, steps))  # (rows, n, 3)
             out.append(SideBySide(
                 t["test"], t["table"], scheme, [float(x) for x in t["input_angles"]],
                 v["rows"], comp, spread.min(axis=1), spread.max(axis=1), ch.distinct,
@@ -212,7 +212,7 @@ def other_construction(tables: list[SideBySide] | None = None) -> list[dict]:
             continue
         alt = apex_from_angles([g, b, 180.0 - g - b])
         rows = np.array([[float(x) for x in r] for r in sb.printed])
-        comp = np.degrees(apex_angles(iterates(alt, sb.scheme, len(rows) - 1)))
+        comp = apex_angles(iterates(alt, sb.scheme, len(rows) - 1))
         d_doc = float(np.abs(rows - sb.computed[: len(rows)]).max())
         d_alt = float(np.abs(rows - comp).max())
         out.append({"test": sb.test, "scheme": sb.scheme, "alpha": a,

@@ -173,22 +173,26 @@ def _full_image(grid: DiagramGrid, values: np.ndarray) -> np.ndarray:
 
 
 def plot_sweep(
-    sweeps: Sequence[tuple[DiagramGrid, Sweep]],
+    sweeps: Sequence[Sweep],
     quantity: str = "distinct",
     fig: Figure | None = None,
 ) -> Figure:
     """Colour maps of ``quantity`` over the full diagram, one panel per sweep, one colour scale.
 
     ``quantity`` is ``"distinct"`` (log colour scale) or ``"best_cycle_min_angle"`` /
-    ``"worst_cycle_min_angle"`` (degrees).
+    ``"worst_cycle_min_angle"`` (degrees). Each sweep must carry its grid, as those
+    of :func:`tripart.shapes.sweep` do.
     """
     from matplotlib.colors import BoundaryNorm, Normalize
 
     if quantity not in _SWEEP_LABELS:
         raise ValueError(f"quantity must be one of {', '.join(_SWEEP_LABELS)}, got {quantity!r}")
+    if any(getattr(s, "grid", None) is None for s in sweeps):
+        raise ValueError("plot_sweep needs sweeps made by tripart.shapes.sweep (they carry "
+                         "their grid); sweep_chains of arbitrary apexes has none")  # fmt: skip
     fig = _figure(fig, (5.5 * len(sweeps) + 1.5, 4.4))
     axs = fig.subplots(1, len(sweeps), squeeze=False)[0]
-    vals = [np.asarray(getattr(s, quantity), dtype=float) for _, s in sweeps]
+    vals = [np.asarray(getattr(s, quantity), dtype=float) for s in sweeps]
     lo = min(v.min() for v in vals)
     hi = max(v.max() for v in vals)
     if quantity == "distinct":  # one colour per count up to 12, then wider bins
@@ -197,9 +201,9 @@ def plot_sweep(
         cmap = "turbo"
     else:
         norm, cmap = Normalize(lo, hi), "viridis"
-    for ax, (grid, s), v in zip(axs, sweeps, vals, strict=True):
+    for ax, s, v in zip(axs, sweeps, vals, strict=True):
         im = ax.imshow(
-            _full_image(grid, v), origin="lower", extent=(0, 1, 0, B_MAX), norm=norm,
+            _full_image(s.grid, v), origin="lower", extent=(0, 1, 0, B_MAX), norm=norm,
             cmap=cmap, interpolation="nearest",
         )  # fmt: skip
         draw_diagram(ax)

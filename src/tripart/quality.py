@@ -23,8 +23,9 @@ def eta(xyz: np.ndarray) -> np.ndarray:
 
 
 def angles_deg(xyz: np.ndarray) -> np.ndarray:
-    """Interior angles in degrees at the three vertices, ``(..., 3)``; they sum to 180."""
-    return np.degrees(angles(xyz))
+    """Interior angles in degrees at the three vertices, ``(..., 3)``; they sum to 180
+    (the same as :func:`tripart.geometry.angles`)."""
+    return angles(xyz)
 
 
 def quality_class(e: np.ndarray) -> np.ndarray:

@@ -99,10 +99,10 @@ def _extremal(sw) -> dict:
     i = int(np.argmin(sw.worst_cycle_min_angle))
     ch = chain(sw.apexes[i], sw.scheme)
     cyc = ch.cycle
-    k = int(np.argmin(np.degrees(apex_angles(cyc))[:, 2]))
+    k = int(np.argmin(apex_angles(cyc)[:, 2]))
     return {"start": sw.apexes[i].tolist(), "angle": float(sw.worst_cycle_min_angle[i]),
             "class_apex": cyc[k].tolist(),
-            "class_angles": np.degrees(apex_angles(cyc[k])).tolist(),
+            "class_angles": apex_angles(cyc[k]).tolist(),
             "attained_by": float(np.mean(sw.worst_cycle_min_angle <= sw.worst_cycle_min_angle[i]
                                          + 1e-9))}  # fmt: skip
 
@@ -115,9 +115,9 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
     for n in settings.grid_resolutions:
         row = {"resolution": n}
         for s in ("4t-le", "7t-le"):
-            g, sw = sweeps[s] if n == settings.resolution else sweep(s, n)
+            sw = sweeps[s] if n == settings.resolution else sweep(s, n)
             row[s] = int(sw.distinct.max())
-            row["min_b"] = float(g.points[:, 1].min())
+            row["min_b"] = float(sw.grid.points[:, 1].min())
         grid.append(row)
     eq_n = all(r["4t-le"] == r["resolution"] for r in grid)
     doc.h3("Chain lengths depend on the grid", "claims-grid")
@@ -148,8 +148,8 @@ def claims_section(doc: Document, out: Path, settings, sweeps: dict, meshes: dic
                f"{facts['4t-le a = b/sqrt(3)']['b'][0]:.1e}. The curves stop at b = "
                f"{facts['4t-le a = 0.1']['b'][0]:.1e} (4T-LE) and {a7['b'][0]:.0e} (7T-LE), "
                "where one step of the map nears the class tolerance 1e-9.")  # fmt: skip
-    ext = _extremal(sweeps["7t-le"][1])
-    best = float(sweeps["7t-le"][1].best_cycle_min_angle.min())
+    ext = _extremal(sweeps["7t-le"])
+    best = float(sweeps["7t-le"].best_cycle_min_angle.min())
     ca, cb = ext["class_apex"]
     doc.h3("The 30-degree result and its extremal apex", "claims-30")
     doc.p(

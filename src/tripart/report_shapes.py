@@ -49,7 +49,7 @@ def _n(count: int, word: str) -> str:
 
 
 def _angles(p: np.ndarray) -> str:
-    g, b, a = np.degrees(apex_angles(np.asarray(p, dtype=float)))
+    g, b, a = apex_angles(np.asarray(p, dtype=float))
     return f"({g:.2f}°, {b:.2f}°, {a:.2f}°)"
 
 
@@ -194,7 +194,7 @@ def sweeps(doc: Document, out: Path, settings, data: dict) -> None:
 
     res = settings.resolution
     sweeps = {s: sweep(s, res) for s in MAPS}
-    s4, s7 = sweeps["4t-le"][1], sweeps["7t-le"][1]
+    s4, s7 = sweeps["4t-le"], sweeps["7t-le"]
     n = len(s7)
     doc.h2("Sweeps over the geometric diagram (Fig. 19)", "sweeps")
     doc.p(
@@ -252,10 +252,10 @@ def sweeps(doc: Document, out: Path, settings, data: dict) -> None:
                               "best_cycle_min_angle")]  # fmt: skip
     table = np.column_stack([s7.apexes] + [np.column_stack(
         [sw.distinct, sw.cycle_start, sw.worst_cycle_min_angle, sw.best_cycle_min_angle])
-        for _, sw in sweeps.values()])  # fmt: skip
+        for sw in sweeps.values()])  # fmt: skip
     lines = [",".join(cols_csv)] + [",".join(f"{x:.6g}" for x in row) for row in table]
     write_text_atomic(out / "sweep.csv", "\n".join(lines) + "\n")
-    data.update({s: {**sw.as_dict(), "resolution": res} for s, (_, sw) in sweeps.items()})
+    data.update({s: {**sw.as_dict(), "resolution": res} for s, sw in sweeps.items()})
     return sweeps
 
 

@@ -63,16 +63,15 @@ def _sweep(scheme: str, args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     hint = "use a smaller --resolution"
     check_fits(predict_sweep(args.resolution, bool(args.plot)), "this sweep", hint)
-    grid, sw = _sweep(args.scheme, args)
+    sw = _sweep(args.scheme, args)
     if args.plot:
         from .. import plot
 
-        both = {args.scheme: (grid, sw)}
+        both = {args.scheme: sw}
         for s in MAPS:
             if s not in both:
                 both[s] = _sweep(s, args)
-        pairs = [both[s] for s in MAPS]
-        fig = plot.plot_sweep(pairs, args.quantity, fig=plot.new_figure((12.5, 4.6)))
+        fig = plot.plot_sweep([both[s] for s in MAPS], args.quantity, fig=plot.new_figure((12.5, 4.6)))
         plot.save_figure(fig, args.plot)
     out = sw.as_dict()
     if args.json:

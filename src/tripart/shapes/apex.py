@@ -119,26 +119,27 @@ def in_half_diagram(ab: np.ndarray, atol: float = 0.0) -> np.ndarray:
 
 
 def apex_angles(ab: np.ndarray) -> np.ndarray:
-    """Angles ``(gamma, beta, alpha)`` in radians of the classes with apexes ``(..., 2)``.
+    """Angles ``(gamma, beta, alpha)`` in degrees of the classes with apexes ``(..., 2)``.
 
     ``beta = atan2(b, a)`` at ``(0, 0)``, ``alpha = atan2(b, 1 - a)`` at ``(1, 0)``
-    and ``gamma = pi - alpha - beta``.
+    and ``gamma = 180 - alpha - beta``. Every angle tripart's API returns is in
+    degrees, as on the command line.
     """
     ab = np.asarray(ab, dtype=float)
     a, b = ab[..., 0], ab[..., 1]
-    beta = np.arctan2(b, a)
-    alpha = np.arctan2(b, 1.0 - a)
-    return np.stack([np.pi - alpha - beta, beta, alpha], axis=-1)
+    beta = np.degrees(np.arctan2(b, a))
+    alpha = np.degrees(np.arctan2(b, 1.0 - a))
+    return np.stack([180.0 - alpha - beta, beta, alpha], axis=-1)
 
 
 def min_angle(ab: np.ndarray) -> np.ndarray:
-    """Smallest angle ``alpha`` (radians) of classes with apexes in ``H``, ``(...)``."""
+    """Smallest angle ``alpha`` (degrees) of classes with apexes in ``H``, ``(...)``."""
     ab = np.asarray(ab, dtype=float)
-    return np.arctan2(ab[..., 1], 1.0 - ab[..., 0])
+    return np.degrees(np.arctan2(ab[..., 1], 1.0 - ab[..., 0]))
 
 
 def max_angle(ab: np.ndarray) -> np.ndarray:
-    """Largest angle ``gamma`` (radians) of classes with apexes in ``H``, ``(...)``."""
+    """Largest angle ``gamma`` (degrees) of classes with apexes in ``H``, ``(...)``."""
     return apex_angles(ab)[..., 0]
 
 

@@ -15,6 +15,7 @@ the chains that repeat.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 
@@ -47,7 +48,7 @@ class Chain:
     @property
     def angles_deg(self) -> np.ndarray:
         """``(gamma, beta, alpha)`` in degrees of every class of :attr:`apexes`."""
-        return np.degrees(apex_angles(self.apexes))
+        return apex_angles(self.apexes)
 
     @property
     def cycle(self) -> np.ndarray:
@@ -57,12 +58,12 @@ class Chain:
     @property
     def best_cycle_min_angle(self) -> float:
         """Largest minimum angle (degrees) among the terminal cycle's classes."""
-        return float(np.degrees(min_angle(self.cycle).max()))
+        return float(min_angle(self.cycle).max())
 
     @property
     def worst_cycle_min_angle(self) -> float:
         """Smallest minimum angle (degrees) among the terminal cycle's classes."""
-        return float(np.degrees(min_angle(self.cycle).min()))
+        return float(min_angle(self.cycle).min())
 
     def as_dict(self) -> dict:
         """The JSON form: ``scheme``, ``sequence``, ``distinct``, ``cycle_start``."""
@@ -114,7 +115,9 @@ class Sweep:
 
     ``distinct`` and ``cycle_start`` as in :class:`Chain`; ``best_cycle_min_angle``
     and ``worst_cycle_min_angle`` (degrees) are the largest and the smallest
-    minimum angle among each terminal cycle's classes.
+    minimum angle among each terminal cycle's classes. ``grid`` is the
+    :class:`DiagramGrid` the apexes come from when the sweep was made by
+    :func:`sweep` (``None`` for :func:`sweep_chains` of arbitrary apexes).
     """
 
     scheme: str
@@ -124,6 +127,7 @@ class Sweep:
     best_cycle_min_angle: np.ndarray
     worst_cycle_min_angle: np.ndarray
     atol: float
+    grid: DiagramGrid | None = None
 
     def __len__(self) -> int:
         return len(self.apexes)
@@ -173,7 +177,7 @@ def sweep_chains(
     for lo in range(0, n, chunk):  # loop over chunks of apexes, not apexes
         sl = slice(lo, min(lo + chunk, n))
         distinct[sl], start[sl], best[sl], worst[sl] = _sweep_block(ab[sl], n_map, atol, max_steps)
-    return Sweep(n_map.scheme, ab, distinct, start, np.degrees(best), np.degrees(worst), atol)
+    return Sweep(n_map.scheme, ab, distinct, start, best, worst, atol)
 
 
 def sweep(
@@ -181,11 +185,13 @@ def sweep(
     resolution: int = 200,
     atol: float = ATOL,
     max_steps: int = 100_000,
-) -> tuple[DiagramGrid, Sweep]:
+) -> Sweep:
     """Chains of every centre of a ``resolution x resolution`` grid over H's bounding box
-    that lies in H (:func:`half_diagram_grid`); returns the grid and the sweep."""
+    that lies in H (:func:`half_diagram_grid`): a :class:`Sweep`, like
+    :func:`sweep_chains`, that also carries its ``grid`` (for maps, ``grid.image``)."""
     grid = half_diagram_grid(resolution)
-    return grid, sweep_chains(grid.points, scheme, atol=atol, max_steps=max_steps)
+    sw = sweep_chains(grid.points, scheme, atol=atol, max_steps=max_steps)
+    return dataclasses.replace(sw, grid=grid)
 
 
 def _warn_if_too_flat(ab: np.ndarray, n_map: NewClassMap, atol: float) -> None:
@@ -225,7 +231,7 @@ def _sweep_block(
     cap = 16
     ha, hb, hm = np.empty((cap, n)), np.empty((cap, n)), np.empty((cap, n))
     ha[0], hb[0] = ab[:, 0], ab[:, 1]
-    hm[0] = min_angle(ab)  # minimum angle of every class so far
+    hm[0] = min_angle(ab)  # minimum angle (degrees) of every class so far
     rows = np.arange(n)  # which apex each running chain belongs to
     for k in range(1, max_steps + 1):
         if rows.size == 0:
@@ -249,7 +255,7 @@ def _sweep_block(
             cap *= 2
             ha, hb, hm = (np.concatenate([h, np.empty_like(h)]) for h in (ha, hb, hm))
         ha[k], hb[k] = na, nb
-        hm[k] = np.arctan2(nb, 1.0 - na)  # min_angle
+        hm[k] = np.degrees(np.arctan2(nb, 1.0 - na))  # min_angle
     if rows.size:
         raise RuntimeError(
             f"{n_map.scheme}: {rows.size} chains did not end in {max_steps} steps, "

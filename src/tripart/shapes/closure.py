@@ -42,7 +42,7 @@ class Closure:
     @property
     def angles_deg(self) -> np.ndarray:
         """``(gamma, beta, alpha)`` in degrees of every class."""
-        return np.degrees(apex_angles(self.apexes))
+        return apex_angles(self.apexes)
 
     def as_dict(self) -> dict:
         """The JSON form of the closure."""
