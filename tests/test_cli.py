@@ -240,3 +240,31 @@ def test_write_failure_leaves_no_output(tmp_path, capsys):
     assert_one_line_error(err, code, 1)
     assert "cannot write" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.vtu"]
+
+
+def test_closed_pipe_is_quiet():
+    """``tripart schemes | head -1``: the reader leaves early; no error line, no traceback,
+    exit 141 (128 + SIGPIPE) as other Unix tools."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "src")}
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before tripart writes
+    p = subprocess.run([sys.executable, "-m", "tripart", "sweep", "--scheme", "7t-le",
+                        "--resolution", "40"], stdout=w, stderr=subprocess.PIPE, env=env)  # fmt: skip
+    os.close(w)
+    assert p.returncode == 141 and p.stderr == b""
+
+
+def test_broken_pipe_elsewhere_is_an_error(capsys, monkeypatch):
+    """A broken pipe that is not standard output's is reported like any OSError."""
+    from tripart.cli import schemes
+
+    def boom(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(schemes, "run", boom)
+    assert main(["schemes"]) == 1
+    assert "tripart schemes: error:" in capsys.readouterr().err

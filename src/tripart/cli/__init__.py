@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import select
+import signal
 import sys
 import warnings
 
@@ -78,6 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     except Terminated as exc:
         print(f"tripart {args.command}: stopped by {exc}", file=sys.stderr)
         return 128 + exc.signum
+    except BrokenPipeError as exc:
+        if _stdout_closed():  # `tripart ... | head`: the reader left; quiet, as Unix tools
+            return 128 + signal.SIGPIPE
+        print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except UsageError as exc:
         print(f"tripart {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -88,6 +96,22 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"tripart {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _stdout_closed() -> bool:
+    """Whether standard output is a pipe whose reader has gone (poll reports an error on
+    it); if so, point it at ``/dev/null`` so that the interpreter's last flush does not
+    print a traceback (as Python's ``signal`` documentation advises)."""
+    try:
+        fd = sys.stdout.fileno()
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        closed = any(ev & select.POLLERR for _, ev in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll (Windows) or no real stdout
+        return False
+    if closed:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), fd)
+    return closed
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
