@@ -26,17 +26,30 @@ triangles before it: a counting pass (:func:`count_block`, the block refined
 ``L - 1`` levels, about a seventh of the work) finds how many of each every
 input triangle's descendants make at each level; their prefix sums over the
 input triangles give each block the offset of each of its input triangles.
+
+Line cells (boundary lines with their tags) go with the block of the
+triangle that owns their edge, the first triangle on it, so each is in one
+block only. A block splits its lines as :func:`tripart.refine` does (segments
+of a line in place, in the line's direction); line ``i`` of the input becomes
+``n**L`` segments whose global rows are ``F_i .. F_i + n**L - 1``, ``F_i`` the
+segments of the lines before it (a line that is not an edge of the triangles
+stays one line in memory; it belongs to no triangle, so the blocks drop it,
+with a warning). Every block checks its children as the whole-mesh
+refinement does (:func:`tripart._robust.check_refined`), and a refusal names
+the input triangle by its row in the input.
 """
 
 from __future__ import annotations
 
+import re
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
+from ._robust import check_refined
 from .global_refinement import refine_once
 from .labelling import label
 
@@ -69,10 +82,11 @@ def morton_order(points: np.ndarray) -> np.ndarray:
 class Block:
     """One block, refined: a piece of the output in its own numbering.
 
-    ``mesh``: the refined block (points, triangles, data carried as
+    ``mesh``: the refined block (points, triangles, lines, data carried as
     :func:`tripart.refine` carries them); ``global_id (n,)``: the global point
     id of every point; ``parent (k,)``: the input triangle of every triangle;
-    ``triangle_ids (k,)``: each triangle's row in the whole refined mesh.
+    ``triangle_ids (k,)``: each triangle's row in the whole refined mesh;
+    ``line_ids``: each line's row in its lines.
     """
 
     index: int
@@ -80,6 +94,7 @@ class Block:
     global_id: np.ndarray
     parent: np.ndarray
     triangle_ids: np.ndarray
+    line_ids: np.ndarray = field(default_factory=lambda: np.arange(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,8 +102,10 @@ class BlockPlan:
     """Everything a block needs to refine itself with global ids, and nothing more.
 
     ``rows``: the input triangles of every block (sorted); ``counts``: the
-    global ``(points, edges)`` before each level. Small (the size of the
-    input), picklable: a block is a task on any machine that has this.
+    global ``(points, edges)`` before each level; ``lines``: the input lines
+    of every block (sorted), ``line_first``: the first output row of every
+    input line's segments. Small (the size of the input), picklable: a block
+    is a task on any machine that has this.
     """
 
     scheme: str
@@ -101,6 +118,9 @@ class BlockPlan:
     #: at each level by each input triangle's descendants, and their prefix sums
     made: np.ndarray | None = None
     first: np.ndarray | None = None
+    lines: tuple[np.ndarray, ...] = ()
+    line_first: np.ndarray | None = None
+    n_output_lines: int = 0
 
     @property
     def n_blocks(self) -> int:
@@ -171,13 +191,54 @@ def plan_blocks(mesh: TriMesh, scheme: str | Scheme, levels: int, blocks: int) -
         else:
             c, own, inner = uniform
             n, e, t = n + (n_div - 1) * e + own * t, n_div * e + inner * t, c * t
-    return BlockPlan(s.name, int(levels), rows, tuple(counts), t, n, made, first)
+    lines, line_first, n_lines = _line_plan(mesh, rows, n_div ** int(levels))
+    return BlockPlan(s.name, int(levels), rows, tuple(counts), t, n, made, first,
+                     lines, line_first, n_lines)  # fmt: skip
 
 
-def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np.ndarray]:
-    """The sub-mesh of triangles ``rows`` in its own numbering (monotone in the global ids),
-    with the global ids of its points and of its edges. Floating point data is kept; the
-    input's line cells are not part of a block."""
+def line_owners(mesh: TriMesh) -> np.ndarray:
+    """``(k,)``: the triangle that owns every line, the first on its edge (``-1``: a line
+    that is not an edge of the triangles)."""
+    eid = mesh.line_edges
+    te = mesh.triangle_edges.ravel()
+    order = np.argsort(te, kind="stable")  # triangle after triangle on every edge
+    first_at = np.searchsorted(te[order], np.arange(len(mesh.edges)))
+    owner = order[first_at.clip(max=max(len(te) - 1, 0))] // 3
+    return np.where(eid >= 0, owner[np.where(eid >= 0, eid, 0)], -1)
+
+
+def _line_plan(mesh: TriMesh, rows: tuple[np.ndarray, ...], per_line: int):
+    """The lines of every block, the first output row of every line, and their number."""
+    k = len(mesh.lines)
+    if k == 0:
+        return tuple(np.arange(0) for _ in rows), np.arange(0), 0
+    owner = line_owners(mesh)
+    lost = owner < 0
+    if lost.any():
+        warnings.warn(
+            f"{int(lost.sum())} line cells are not edges of the triangles (first: line "
+            f"{int(np.flatnonzero(lost)[0])}); they belong to no block and are not written",
+            stacklevel=3,
+        )
+    counts = np.where(lost, 1, per_line)
+    first = np.cumsum(counts) - counts
+    block_of = np.empty(mesh.n_triangles, dtype=np.int64)
+    for i, r in enumerate(rows):  # a loop over blocks
+        block_of[r] = i
+    owned = np.flatnonzero(~lost)
+    by_block = block_of[owner[owned]]
+    order = np.argsort(by_block, kind="stable")
+    cuts = np.searchsorted(by_block[order], np.arange(len(rows) + 1))
+    lines = tuple(owned[order[a:z]] for a, z in zip(cuts[:-1], cuts[1:]))
+    return lines, first, int(counts.sum())
+
+
+def block_mesh(
+    mesh: TriMesh, rows: np.ndarray, lines: np.ndarray | None = None
+) -> tuple[TriMesh, np.ndarray, np.ndarray]:
+    """The sub-mesh of triangles ``rows`` and lines ``lines`` (rows of ``mesh.lines`` on
+    edges of these triangles) in its own numbering (monotone in the global ids), with the
+    global ids of its points and of its edges. Floating point data is kept."""
     tri = mesh.triangles[rows]
     tedges = mesh.triangle_edges[rows]
     pid, local_tri = np.unique(tri, return_inverse=True)
@@ -185,9 +246,13 @@ def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np
     local_edges = np.searchsorted(pid, mesh.edges[eid])
     pdata = {k: v[pid] for k, v in mesh.point_data.items() if np.issubdtype(v.dtype, np.inexact)}
     cdata = {k: np.take(v, rows, axis=0) for k, v in mesh.cell_data.items()}
+    lines = np.arange(0) if lines is None else lines
+    local_lines = np.searchsorted(pid, mesh.lines[lines])
+    line_edges = np.searchsorted(eid, mesh.line_edges[lines])
+    ldata = {k: np.take(v, lines, axis=0) for k, v in mesh.line_data.items()}
     sub = TriMesh._trusted(
-        mesh.points[pid], local_tri.reshape(-1, 3), pdata, cdata, field_data=mesh.field_data,
-        topology=(local_edges, local_te.reshape(-1, 3)),
+        mesh.points[pid], local_tri.reshape(-1, 3), pdata, cdata, local_lines, ldata,
+        mesh.field_data, topology=(local_edges, local_te.reshape(-1, 3)), line_edges=line_edges,
     )  # fmt: skip
     return sub, pid.astype(np.int64, copy=False), eid.astype(np.int64, copy=False)
 
@@ -195,12 +260,15 @@ def block_mesh(mesh: TriMesh, rows: np.ndarray) -> tuple[TriMesh, np.ndarray, np
 def refine_block(
     sub: TriMesh, pid: np.ndarray, eid: np.ndarray, rows: np.ndarray, plan: BlockPlan,
     index: int = 0, workers: int = 1, made: np.ndarray | None = None,
-    first: np.ndarray | None = None,
+    first: np.ndarray | None = None, line_first: np.ndarray | None = None,
 ) -> Block:  # fmt: skip
     """Refine one block ``plan.levels`` times; see the module docstring for the ids.
 
     ``made``, ``first``: this block's rows of ``plan.made`` and ``plan.first`` (taken
-    from the plan when not given; a task can carry just these, see :func:`light`).
+    from the plan when not given; a task can carry just these, see :func:`light`);
+    ``line_first``: the first output row of each of the block's lines (``sub.lines``).
+    Every level's children are checked as :func:`tripart.refine_levels` checks them: a
+    ``ValueError`` names the input triangle of a flat or inverted child.
     """
     s = get_scheme(plan.scheme)
     uniform = _uniform(s)
@@ -208,10 +276,18 @@ def refine_block(
         made, first = plan.made[:, rows], plan.first[:, rows]
     n_div = s.edge_division
     tid = rows.astype(np.int64)
-    parent = np.arange(len(rows))
+    parent, source = np.arange(len(rows)), sub
+    line_first = np.arange(len(sub.lines)) if line_first is None else line_first
+    line_ids = (np.asarray(line_first, dtype=np.int64)[:, None]
+                + np.arange(n_div ** plan.levels)).ravel()  # fmt: skip
     for level, (n, e) in enumerate(plan.counts):
         last = level == plan.levels - 1
         step = refine_once(sub, s, workers=workers, topology=not last)
+        try:
+            check_refined(sub, step.mesh, step.parent, root=parent, level=level + 1,
+                          source=source)  # fmt: skip
+        except ValueError as exc:
+            raise ValueError(_global_names(str(exc), rows, tid, pid)) from None
         sub = step.mesh
         parent = np.take(parent, step.parent)
         if uniform is not None:  # first ids by formula
@@ -230,14 +306,40 @@ def refine_block(
         if not last:
             eid = np.concatenate([(n_div * eid[:, None] + np.arange(n_div)).ravel(),
                                   n_div * e + inner_ids])  # fmt: skip
-    if len(pid) != sub.n_points or len(tid) != sub.n_triangles:  # pragma: no cover
+    if len(pid) != sub.n_points or len(tid) != sub.n_triangles or len(line_ids) != len(
+        sub.lines
+    ):  # pragma: no cover
         raise RuntimeError("internal error: block ids do not match the refined block")
-    return Block(index, sub, pid, np.take(rows, parent), tid)
+    return Block(index, sub, pid, np.take(rows, parent), tid, line_ids)
+
+
+def _global_names(message: str, rows: np.ndarray, tid: np.ndarray, pid: np.ndarray) -> str:
+    """A refusal of :func:`~tripart._robust.check_refined` on a block, with the block's
+    triangle and point numbers turned into the whole mesh's (the message
+    :func:`tripart.refine` gives)."""
+    pattern = r"input triangle (\d+)(?: \(via triangle (\d+) \[(\d+), (\d+), (\d+)\])?"
+
+    def named(m: re.Match) -> str:
+        text = f"input triangle {int(rows[int(m[1])])}"
+        if m[2] is not None:
+            verts = ", ".join(str(int(pid[int(v)])) for v in m.groups()[2:])
+            text += f" (via triangle {int(tid[int(m[2])])} [{verts}]"
+        return text
+
+    return re.sub(pattern, named, message, count=1)
 
 
 def light(plan: BlockPlan) -> BlockPlan:
     """``plan`` without the per-triangle arrays (for tasks that carry their own rows)."""
-    return replace(plan, rows=(), made=None, first=None)
+    return replace(plan, rows=(), made=None, first=None, lines=(), line_first=None)
+
+
+def block_lines(plan: BlockPlan, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Block ``i``'s input lines and the first output row of each."""
+    if not plan.lines:
+        return np.arange(0), np.arange(0)
+    lines = plan.lines[i]
+    return lines, plan.line_first[lines]
 
 
 def block_counts(plan: BlockPlan, i: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -258,5 +360,7 @@ def iter_blocks(mesh: TriMesh, plan: BlockPlan, workers: int = 1):
             stacklevel=2,
         )
     for i, rows in enumerate(plan.rows):
-        sub, pid, eid = block_mesh(mesh, rows)
-        yield refine_block(sub, pid, eid, rows, plan, i, workers, *block_counts(plan, i))
+        lines, line_first = block_lines(plan, i)
+        sub, pid, eid = block_mesh(mesh, rows, lines)
+        yield refine_block(sub, pid, eid, rows, plan, i, workers, *block_counts(plan, i),
+                           line_first)  # fmt: skip
