@@ -5,6 +5,14 @@ named after the index, each with point data ``global_id`` (int64) and cell
 data ``parent`` (the input triangle) next to the input's data. Shared points
 appear in every piece that uses them, with the same ``global_id``.
 
+Line cells (the input's boundary lines, split) follow the triangles of a
+piece, with cell data ``line_id`` (int64, their row in the merged lines; -1 on
+triangles). As in :func:`tripart.io.write`, every cell has every key: a key
+that only triangles (or only lines) have is filled with 0 or NaN on the other
+kind (``parent``: -1 on lines). The index says which keys are whose, in a
+comment that VTK readers skip, so :func:`read_pieces` gives back the cell
+data and line data of :func:`tripart.refine` exactly.
+
 Atomic: pieces are written (each to a temporary name, then renamed) into a
 temporary folder beside the output; only when every piece is there is the
 folder renamed to ``OUT/`` and the index written (temporary file, then
@@ -15,6 +23,7 @@ ever names a missing piece and nothing is left behind.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import shutil
@@ -37,8 +46,20 @@ _VTK_TYPES = {
 }  # fmt: skip
 
 
+#: the comment of the index naming the cell data keys of triangles and of lines (JSON, with
+#: every ``-`` escaped, as a comment holds no ``--``)
+_NOTE = "tripart cell data keys:"
+_DASH = "\\u002d"
+
+
 def piece_name(stem: str, index: int) -> str:
     return f"{stem}_{index:04d}.vtu"
+
+
+def _fill(like: np.ndarray, n: int, value=None) -> np.ndarray:
+    if value is None:
+        value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
+    return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
 
 
 def write_piece(
@@ -47,16 +68,35 @@ def write_piece(
     triangles: np.ndarray,
     point_data: Mapping[str, np.ndarray],
     cell_data: Mapping[str, np.ndarray],
+    lines: np.ndarray | None = None,
+    line_data: Mapping[str, np.ndarray] | None = None,
 ) -> int:
-    """Write one piece (binary ``.vtu``, uncompressed) atomically; returns its size in bytes."""
+    """Write one piece (binary ``.vtu``, uncompressed) atomically; returns its size in bytes.
+
+    ``line_data`` (``None``: no lines in the output) gives every key of the lines, so
+    that every piece has the same arrays, with or without lines of its own."""
     path = Path(path)
     pts = np.asarray(points, dtype=np.float64)
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
-    m = meshio.Mesh(
-        pts, [("triangle", np.asarray(triangles))], point_data=dict(point_data),
-        cell_data={k: [np.asarray(v)] for k, v in cell_data.items()},
-    )  # fmt: skip
+    triangles = np.asarray(triangles)
+    cells, data = [("triangle", triangles)], {k: [np.asarray(v)] for k, v in cell_data.items()}
+    if line_data is not None:
+        lines = np.empty((0, 2), dtype=np.int64) if lines is None else np.asarray(lines)
+        n, k = len(triangles), len(lines)
+        for key, val in line_data.items():
+            val = np.asarray(val)
+            if key not in data:
+                data[key] = [_fill(val, n, -1 if key == "line_id" else None)]
+            data[key].append(val)
+        for key, blocks in data.items():
+            if len(blocks) == 1:
+                blocks.append(_fill(blocks[0], k, -1 if key == "parent" else None))
+        if k:
+            cells.append(("line", lines))
+        else:
+            data = {key: blocks[:1] for key, blocks in data.items()}
+    m = meshio.Mesh(pts, cells, point_data=dict(point_data), cell_data=data)
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         meshio.vtu.write(str(tmp), m, binary=True, compression=None)
@@ -82,17 +122,26 @@ def _arrays(data: Mapping[str, np.ndarray]) -> str:
 
 
 def index_text(
-    sources: list[str], point_data: Mapping[str, np.ndarray], cell_data: Mapping[str, np.ndarray]
-) -> str:
+    sources: list[str], point_data: Mapping[str, np.ndarray], cell_data: Mapping[str, np.ndarray],
+    line_data: Mapping[str, np.ndarray] | None = None,
+) -> str:  # fmt: skip
     """The ``.pvtu`` XML naming ``sources`` (paths relative to the index), with the data
-    arrays of the pieces (one row of each is enough: names, types, components)."""
+    arrays of the pieces (one row of each is enough: names, types, components) and,
+    with ``line_data``, the comment that says which cell data keys are the lines'."""
     pieces = "".join(f"    <Piece Source={quoteattr(s)}/>\n" for s in sources)
+    cells = dict(cell_data)
+    note = ""
+    if line_data:
+        for key, val in line_data.items():
+            cells.setdefault(key, val)
+        keys = json.dumps({"triangle": list(cell_data), "line": list(line_data)})
+        note = f"    <!-- {_NOTE} {keys.replace('-', _DASH)} -->\n"
     return (
         '<?xml version="1.0"?>\n'
         '<VTKFile type="PUnstructuredGrid" version="0.1" byte_order="LittleEndian">\n'
         '  <PUnstructuredGrid GhostLevel="0">\n'
         f"    <PPointData>\n{_arrays(point_data)}    </PPointData>\n"
-        f"    <PCellData>\n{_arrays(cell_data)}    </PCellData>\n"
+        f"{note}    <PCellData>\n{_arrays(cells)}    </PCellData>\n"
         '    <PPoints>\n      <PDataArray type="Float64" NumberOfComponents="3"/>\n'
         f"    </PPoints>\n{pieces}  </PUnstructuredGrid>\n</VTKFile>\n"
     )
@@ -127,7 +176,10 @@ class PieceFolder:
     def piece(self, i: int) -> Path:
         return self.folder / piece_name(self.stem, i)
 
-    def commit(self, n_pieces: int, point_data: Mapping, cell_data: Mapping) -> Path:
+    def commit(
+        self, n_pieces: int, point_data: Mapping, cell_data: Mapping,
+        line_data: Mapping | None = None,
+    ) -> Path:  # fmt: skip
         """Move the pieces into place and write the index naming them."""
         names = [piece_name(self.stem, i) for i in range(n_pieces)]
         missing = [n for n in names if not (self.folder / n).is_file()]
@@ -142,7 +194,7 @@ class PieceFolder:
         os.replace(self.folder, self.final)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
-        text = index_text([f"{self.stem}/{n}" for n in names], point_data, cell_data)
+        text = index_text([f"{self.stem}/{n}" for n in names], point_data, cell_data, line_data)
         return write_text_atomic(self.index, text)
 
     def discard(self) -> None:
@@ -170,19 +222,29 @@ def piece_sources(index: str | os.PathLike) -> list[Path]:
     return [index.parent / s for s in sources]
 
 
+def cell_keys(index: str | os.PathLike) -> dict[str, list[str]] | None:
+    """``{"triangle": keys, "line": keys}`` from the comment of an index with lines, else
+    ``None`` (every cell data key is the triangles')."""
+    text = Path(index).read_text(encoding="utf-8")
+    found = re.search(rf"<!-- {re.escape(_NOTE)} (.*?) -->", text)
+    return None if found is None else json.loads(found[1])
+
+
 def read_pieces(index: str | os.PathLike) -> TriMesh:
     """Merge the pieces of a ``.pvtu`` index back into one :class:`~tripart.TriMesh`.
 
     Points are merged by their ``global_id`` and put at that row (so the
     result numbers its points like :func:`tripart.refine`), triangles are
-    concatenated piece by piece; point data (``global_id`` dropped) and cell
-    data (``parent`` kept) are carried. For meshes that fit in memory.
+    concatenated piece by piece, lines put at their ``line_id``; point data
+    (``global_id`` dropped), cell data (``parent`` kept) and line data
+    (``line_id`` dropped) are carried. For meshes that fit in memory.
     Raises ``FileNotFoundError``, or ``ValueError`` for a piece without
     ``global_id`` or ids that do not cover ``0 .. n-1``.
     """
     index = Path(index)
     if not index.is_file():
         raise FileNotFoundError(f"no such file: {str(index)!r}")
+    keys = cell_keys(index)
     parts = []
     for src in piece_sources(index):
         if not src.is_file():
@@ -190,16 +252,26 @@ def read_pieces(index: str | os.PathLike) -> TriMesh:
         m = meshio.read(str(src), file_format="vtu")
         if "global_id" not in m.point_data:
             raise ValueError(f"piece {str(src)!r} has no point data 'global_id'")
-        tri = np.concatenate([c.data for c in m.cells if c.type == "triangle"])
-        cdata = {k: np.concatenate(v) for k, v in m.cell_data.items()}
-        parts.append((m.points, tri, dict(m.point_data), cdata))
-    n = 1 + max((int(p[2]["global_id"].max()) for p in parts if len(p[0])), default=-1)
+        kinds = {t: [i for i, c in enumerate(m.cells) if c.type == t] for t in ("triangle", "line")}
+        got = {}
+        for kind, blocks in kinds.items():
+            wanted = m.cell_data if keys is None else keys[kind]
+            conn = [m.cells[i].data for i in blocks]
+            got[kind] = (
+                np.concatenate(conn) if conn else np.empty((0, 3 if kind == "triangle" else 2),
+                                                           dtype=np.int64),
+                {k: np.concatenate([m.cell_data[k][i] for i in blocks]) for k in wanted
+                 if blocks and k in m.cell_data},
+            )  # fmt: skip
+        parts.append((m.points, dict(m.point_data), got))
+    n = 1 + max((int(p[1]["global_id"].max()) for p in parts if len(p[0])), default=-1)
     dim = 3 if any(len(p[0]) and np.any(p[0][:, 2] != 0) for p in parts) else 2
     points = np.full((n, dim), np.nan)
     seen = np.zeros(n, dtype=bool)
     pdata: dict[str, np.ndarray] = {}
-    tris, cdata = [], {}
-    for pts, tri, pd, cd in parts:
+    conn: dict[str, list] = {"triangle": [], "line": []}
+    data: dict[str, dict[str, list]] = {"triangle": {}, "line": {}}
+    for pts, pd, got in parts:
         gid = pd.pop("global_id").astype(np.int64)
         points[gid] = pts[:, :dim]
         seen[gid] = True
@@ -207,11 +279,22 @@ def read_pieces(index: str | os.PathLike) -> TriMesh:
             if k not in pdata:
                 pdata[k] = np.zeros((n,) + v.shape[1:], dtype=v.dtype)
             pdata[k][gid] = v
-        tris.append(gid[tri])
-        for k, v in cd.items():
-            cdata.setdefault(k, []).append(v)
+        for kind, (c, cd) in got.items():
+            conn[kind].append(gid[c])
+            for k, v in cd.items():
+                data[kind].setdefault(k, []).append(v)
     if not seen.all():
         raise ValueError(f"{str(index)!r}: global ids do not cover 0 .. {n - 1}")
-    triangles = np.concatenate(tris) if tris else np.empty((0, 3), dtype=np.int64)
-    cells = {k: np.concatenate(v) for k, v in cdata.items()}
-    return TriMesh(points, triangles, pdata, cells)
+    triangles = np.concatenate(conn["triangle"]) if parts else np.empty((0, 3), dtype=np.int64)
+    cells = {k: np.concatenate(v) for k, v in data["triangle"].items()}
+    lines = np.concatenate(conn["line"]) if parts else np.empty((0, 2), dtype=np.int64)
+    line_data = {k: np.concatenate(v) for k, v in data["line"].items()}
+    if keys is not None:
+        order = np.argsort(line_data.pop("line_id", np.arange(len(lines))), kind="stable")
+        lines = lines[order]
+        line_data = {k: v[order] for k, v in line_data.items()}
+        for k in keys["line"]:
+            if k != "line_id" and k not in line_data:  # no piece has lines
+                like = cells.get(k, np.zeros(0))
+                line_data[k] = np.zeros((0,) + like.shape[1:], like.dtype)
+    return TriMesh(points, triangles, pdata, cells, lines, line_data)

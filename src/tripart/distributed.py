@@ -25,7 +25,15 @@ import numpy as np
 
 from ._pieces import PieceFolder, write_piece
 from ._xdmf_blocks import write_xdmf
-from .blocks import BlockPlan, block_counts, block_mesh, light, plan_blocks, refine_block
+from .blocks import (
+    BlockPlan,
+    block_counts,
+    block_lines,
+    block_mesh,
+    light,
+    plan_blocks,
+    refine_block,
+)
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 
@@ -73,14 +81,18 @@ def limit_heap_growth() -> bool:
 def _payload(mesh: TriMesh, plan: BlockPlan, i: int) -> dict[str, Any]:
     """Plain arrays for block task ``i`` (picklable, a few MB)."""
     rows = plan.rows[i]
-    sub, pid, eid = block_mesh(mesh, rows)
+    lines, line_first = block_lines(plan, i)
+    sub, pid, eid = block_mesh(mesh, rows, lines)
     made, first = block_counts(plan, i)
     return {
         "points": np.asarray(sub.points), "triangles": np.asarray(sub.triangles),
         "edges": np.asarray(sub.edges), "triangle_edges": np.asarray(sub.triangle_edges),
         "point_data": {k: np.asarray(v) for k, v in sub.point_data.items()},
         "cell_data": {k: np.asarray(v) for k, v in sub.cell_data.items()},
+        "lines": np.asarray(sub.lines), "line_edges": np.asarray(sub.line_edges),
+        "line_data": {k: np.asarray(v) for k, v in sub.line_data.items()},
         "pid": pid, "eid": eid, "rows": rows, "made": made, "first": first,
+        "line_first": line_first,
     }  # fmt: skip
 
 
@@ -89,16 +101,21 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
     and the names and types of the piece's data (for the index)."""
     sub = TriMesh._trusted(
         payload["points"], payload["triangles"], payload["point_data"], payload["cell_data"],
-        topology=(payload["edges"], payload["triangle_edges"]),
+        payload["lines"], payload["line_data"], topology=(payload["edges"],
+        payload["triangle_edges"]), line_edges=payload["line_edges"],
     )  # fmt: skip
     b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index,
-                     made=payload["made"], first=payload["first"])  # fmt: skip
+                     made=payload["made"], first=payload["first"],
+                     line_first=payload["line_first"])  # fmt: skip
     pdata = {**b.mesh.point_data, "global_id": b.global_id}
     cdata = {**b.mesh.cell_data, "parent": b.parent.astype(np.int64)}
+    ldata = {**b.mesh.line_data, "line_id": b.line_ids} if plan.n_output_lines else None
     with _WRITING:  # one piece written at a time per process: meshio holds the whole text
-        size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata)
+        size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata,
+                           b.mesh.lines, ldata)  # fmt: skip
     schema = {"point": {k: v[:1] for k, v in pdata.items()},
-              "cell": {k: v[:1] for k, v in cdata.items()}}  # fmt: skip
+              "cell": {k: v[:1] for k, v in cdata.items()},
+              "line": {k: v[:1] for k, v in (ldata or {}).items()}}  # fmt: skip
     return {"index": index, "triangles": b.mesh.n_triangles, "points": b.mesh.n_points,
             "bytes": size, "schema": schema}  # fmt: skip
 
@@ -128,14 +145,19 @@ def piece_sizes(mesh: TriMesh, plan: BlockPlan) -> tuple[np.ndarray, np.ndarray]
 
 def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
     """Upper estimate of the pieces' size from their exact point and triangle counts:
-    per triangle its connectivity, offset, type, ``parent`` and cell data, per point its
-    coordinates, ``global_id`` and point data, times 4/3 and a margin (meshio writes
+    per triangle its connectivity, offset, type, ``parent`` and cell data, per line the
+    same and its ``line_id``, per point its coordinates, ``global_id`` and point data
+    (every cell has every key of triangles and lines), times 4/3 and a margin (meshio writes
     binary VTU data base64-encoded), plus a little per piece."""
-    per_tri = 3 * 8 + 8 + 8 + 8 + sum(v[:1].nbytes for v in mesh.cell_data.values())
+    cell = sum(v[:1].nbytes for v in mesh.cell_data.values())
+    line = 8 + sum(v[:1].nbytes for v in mesh.line_data.values()) if plan.n_output_lines else 0
+    per_tri = 3 * 8 + 8 + 8 + 8 + cell + line  # a triangle has the lines' data filled in
+    per_line = 2 * 8 + 8 + 8 + 8 + cell + line  # a line the triangles', ``parent`` too
     pdata = [v for v in mesh.point_data.values() if np.issubdtype(v.dtype, np.inexact)]
     per_point = 3 * 8 + 8 + sum(v[:1].nbytes for v in pdata)
     n_points, n_tri = piece_sizes(mesh, plan)
     raw = int(n_tri.sum()) * per_tri + int(n_points.sum()) * per_point
+    raw += plan.n_output_lines * per_line
     return int(BASE64 * raw + 4096 * plan.n_blocks)
 
 
@@ -143,6 +165,27 @@ def largest_block_triangles(plan: BlockPlan) -> int:
     """Output triangles of the largest block."""
     c = get_scheme(plan.scheme).max_children
     return max((len(r) for r in plan.rows), default=0) * c**plan.levels
+
+
+#: bytes a block holds per output line beyond its data: the line, its edge, the splitting's
+#: source and position arrays, and the piece writer's copies (base64 text of each)
+LINE_BYTES = 96
+
+
+def largest_block_bytes(mesh: TriMesh, plan: BlockPlan, per_triangle: int) -> tuple[int, int]:
+    """``(triangles, bytes)`` of the block that needs the most memory: ``per_triangle``
+    bytes per output triangle (a bound: every triangle with the most children) plus, per
+    output line, :data:`LINE_BYTES` and four copies of its data (lines multiply by the
+    edge division per level, not by the children: few beside the triangles, except
+    when every edge is a line)."""
+    s = get_scheme(plan.scheme)
+    tri_per, line_per = s.max_children**plan.levels, s.edge_division**plan.levels
+    data = sum(np.asarray(v)[:1].nbytes for v in mesh.line_data.values())
+    lines = [len(x) for x in plan.lines] if plan.lines else [0] * plan.n_blocks
+    need = [len(r) * tri_per * per_triangle + k * line_per * (LINE_BYTES + 4 * data)
+            for r, k in zip(plan.rows, lines)]  # fmt: skip
+    i = int(np.argmax(need)) if need else 0
+    return (len(plan.rows[i]) * tri_per if need else 0), (int(need[i]) if need else 0)
 
 
 def _local_tasks(executor: Executor, calls: Iterator[tuple], limit: int) -> Iterator[dict]:
@@ -188,8 +231,10 @@ def refine_blocks(
     The blocks follow a Morton curve of the centroids; every point carries its
     ``global_id`` (the row it has in ``tripart.refine(mesh, scheme,
     levels).mesh``) and every triangle its ``parent`` (input triangle); point
-    and cell data are carried as :func:`tripart.refine` carries them (input
-    line cells are not written). ``client``: a ``dask.distributed.Client``
+    and cell data, line cells and their data are carried as :func:`tripart.refine`
+    carries them (a line cell with its ``line_id``, its row in the lines of
+    ``tripart.refine``'s result, in the piece of the first triangle on its
+    edge). ``client``: a ``dask.distributed.Client``
     whose workers run the blocks (the output folder must be shared with them);
     without one, ``workers`` local threads (default: up to 2), or processes
     when ``processes``. Returns a :class:`BlocksSummary`. Nothing is left
@@ -234,7 +279,7 @@ def refine_blocks(
                 pool.shutdown(wait=True, cancel_futures=True)
         done = len(results)
         schema = results[0]["schema"]
-        path = folder.commit(done, schema["point"], schema["cell"])
+        path = folder.commit(done, schema["point"], schema["cell"], schema["line"])
     except BaseException:
         folder.discard()
         raise

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import logging
 import os
 import shutil
@@ -15,15 +16,17 @@ from pathlib import Path
 
 from ..blocks import plan_blocks
 from ..distributed import (
-    largest_block_triangles,
+    largest_block_bytes,
     limit_heap_growth,
     predicted_disk_bytes,
     refine_blocks,
 )
+from ..global_refinement import predicted_triangles
 from ..partitions import SCHEMES
 from ..quality import summary
 from . import DataError, UsageError
-from ._common import BYTES_PER_TRIANGLE, available_memory, load_input, positive_int
+from ._common import BYTES_PER_TRIANGLE, available_memory, positive_int
+from ._progress import Phases, Pieces, human_bytes
 
 #: seconds to wait for a Dask scheduler before giving up
 CONNECT_TIMEOUT = 3
@@ -107,10 +110,66 @@ def connect(address: str, timeout: float | None = None):
 
 
 def run_blocks(args: argparse.Namespace) -> int:
-    """The ``--blocks`` path of ``tripart refine``."""
+    """The ``--blocks`` path of ``tripart refine``: phase lines (read, plan), then the
+    pieces as they are written (a bar on a terminal), then the report (``--json``:
+    one JSON object; ``--quiet``: nothing)."""
+    from .refine import big, read_phase
+
     folder = _check_args(args)
-    mesh, name = load_input(args)
     scheme = SCHEMES[args.scheme]
+    phases = Phases("refine", total=3, quiet=args.quiet)
+    pieces = None
+    try:
+        mesh, name = read_phase(args, phases,
+                                lambda m: predicted_triangles(m, scheme, args.levels))  # fmt: skip
+        with phases.phase("plan") as info:
+            plan = _plan(args, mesh, scheme, folder)
+            info.append(f"{plan.n_blocks} blocks, {plan.n_output_triangles} triangles, "
+                        f"{plan.n_output_points} points")  # fmt: skip
+        client = connect(args.scheduler) if args.scheduler else None
+        before = None if args.no_summary else summary(mesh)
+        limit_heap_growth()
+        lines = not args.quiet and big(mesh.n_triangles, plan.n_output_triangles)
+        pieces = Pieces("refine", plan.n_blocks, lines=lines, quiet=args.quiet)
+        with phases.phase("refine and write in blocks") as info, (
+            client if client is not None else contextlib.nullcontext()
+        ):
+            s = refine_blocks(mesh, scheme, args.levels, args.blocks, args.output,
+                              client=client, workers=args.block_workers,
+                              progress=pieces)  # fmt: skip
+            info.append(f"{s.pieces} pieces, {s.triangles} triangles, {human_bytes(s.bytes)}")
+    finally:
+        if pieces is not None:
+            pieces.close()
+        phases.close()
+    at_once = 1 if args.scheduler else min(args.block_workers or 2, plan.n_blocks)
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{at_once} local thread(s)"
+    if args.json:
+        print(json.dumps({
+            "input": name, "scheme": scheme.name, "levels": args.levels, "mode": "conforming",
+            "blocks": s.pieces, "on": where, "before": before.as_dict() if before else None,
+            "output": str(s.path), "triangles": s.triangles, "points": s.points,
+            "lines": plan.n_output_lines, "bytes": s.bytes, "seconds": phases.times,
+        }))  # fmt: skip
+        return 0
+    if args.quiet:
+        return 0
+    print(f"input:   {name}")
+    print(f"refine:  {scheme.name}, {args.levels} level(s), conforming, "
+          f"{s.pieces} blocks on {where}")  # fmt: skip
+    if before:
+        print(f"before:  {before.format()}")
+    where = (f"{Path(args.output).with_suffix('.h5').name} beside it" if s.path.suffix == ".xdmf"
+             else f"{s.pieces} pieces in {Path(args.output).with_suffix('')}/")  # fmt: skip
+    print(
+        f"wrote:   {args.output} ({s.path.suffix[1:]}; {where}, {s.triangles} triangles, "
+        f"{s.points} points, {s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
+    )
+    return 0
+
+
+def _plan(args: argparse.Namespace, mesh, scheme, folder: Path):
+    """The plan of the blocks, after the size, memory and disk guards."""
     try:
         plan = plan_blocks(mesh, scheme, args.levels, args.blocks)
     except ValueError as exc:
@@ -121,12 +180,12 @@ def run_blocks(args: argparse.Namespace) -> int:
             f"--max-triangles {args.max_triangles:,}"
         )
     at_once = 1 if args.scheduler else min(args.block_workers or 2, plan.n_blocks)
-    per_block = largest_block_triangles(plan)
-    memory, per = available_memory(), BYTES_PER_TRIANGLE[mesh.dim]
-    if memory is not None and at_once * per_block * per > memory:
+    memory = available_memory()
+    per_block, need = largest_block_bytes(mesh, plan, BYTES_PER_TRIANGLE[mesh.dim])
+    if memory is not None and at_once * need > memory:
         raise DataError(
             f"the largest block would have {per_block:,} triangles; {at_once} at a time need "
-            f"about {at_once * per_block * per / 2**30:.1f} GiB, over the "
+            f"about {at_once * need / 2**30:.1f} GiB, over the "
             f"{memory / 2**30:.1f} GiB of available memory; use more --blocks"
         )
     need, free = predicted_disk_bytes(mesh, plan), shutil.disk_usage(folder).free
@@ -135,21 +194,4 @@ def run_blocks(args: argparse.Namespace) -> int:
             f"the pieces would take about {need / 2**30:.2f} GiB, over the "
             f"{free / 2**30:.2f} GiB free in {str(folder)!r}"
         )
-    client = connect(args.scheduler) if args.scheduler else None
-    before = summary(mesh)
-    limit_heap_growth()
-    with client if client is not None else contextlib.nullcontext():
-        s = refine_blocks(mesh, scheme, args.levels, args.blocks, args.output, client=client,
-                          workers=args.block_workers)  # fmt: skip
-    where = f"scheduler {args.scheduler}" if args.scheduler else f"{at_once} local thread(s)"
-    print(f"input:   {name}")
-    print(f"refine:  {scheme.name}, {args.levels} level(s), conforming, "
-          f"{s.pieces} blocks on {where}")  # fmt: skip
-    print(f"before:  {before.format()}")
-    where = (f"{Path(args.output).with_suffix('.h5').name} beside it" if s.path.suffix == ".xdmf"
-             else f"{s.pieces} pieces in {Path(args.output).with_suffix('')}/")  # fmt: skip
-    print(
-        f"wrote:   {args.output} ({s.path.suffix[1:]}; {where}, {s.triangles} triangles, "
-        f"{s.points} points, {s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
-    )
-    return 0
+    return plan

@@ -126,3 +126,34 @@ class Phases:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+class Pieces:
+    """Progress over the pieces of a block refinement: a bar of pieces done on a terminal,
+    else (with ``lines``) a line ``tripart COMMAND: pieces K/N (S s)`` at every tenth of
+    them; ``quiet``: nothing. Call it with ``(done, total)`` as each piece is written."""
+
+    def __init__(self, command: str, total: int, lines: bool = True, quiet: bool = False):
+        self.command, self.total = command, total
+        self.lines = lines and not quiet
+        self.start = time.perf_counter()
+        self._next = 0
+        self._bar = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, file=sys.stderr, leave=False, unit="piece",
+                             desc=f"{command}: pieces")  # fmt: skip
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._bar is not None:
+            self._bar.update(done - self._bar.n)
+        elif self.lines and (done >= self._next or done == total):
+            seconds = time.perf_counter() - self.start
+            print(f"tripart {self.command}: pieces {done}/{total} ({seconds:.2f} s)",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            self._next = done + max(1, total // 10)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
