@@ -43,8 +43,14 @@ def assert_pieces_equal(index, mesh, scheme, levels, n_pieces):
     ref_order = np.lexsort(ref.mesh.triangles.T[::-1])
     np.testing.assert_array_equal(back.triangles[order], ref.mesh.triangles[ref_order])
     np.testing.assert_array_equal(back.cell_data["parent"][order], ref.parent[ref_order])
+    assert set(back.cell_data) == {*ref.mesh.cell_data, "parent"}
     for key, val in ref.mesh.cell_data.items():
         np.testing.assert_array_equal(back.cell_data[key][order], val[ref_order])
+    np.testing.assert_array_equal(back.lines, ref.mesh.lines)  # in tripart.refine's order
+    assert set(back.line_data) == set(ref.mesh.line_data)
+    for key, val in ref.mesh.line_data.items():
+        assert back.line_data[key].dtype == val.dtype
+        np.testing.assert_array_equal(back.line_data[key], val)
     return back
 
 

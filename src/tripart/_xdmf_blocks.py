@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
@@ -57,8 +58,9 @@ def _xml(
                 "      </Attribute>\n")  # fmt: skip
 
     n_cells = n_tri + n_lines
-    attrs = "".join(attr(k, "Node", f"/point_data/{k}", v, n_points) for k, v in pdata.items())
-    attrs += "".join(attr(k, "Cell", f"/cell_data/{k}", v, n_cells) for k, v in cdata.items())
+    attrs = "".join(attr(k, "Node", f"/point_data/{_h5(k)}", v, n_points)
+                    for k, v in pdata.items())  # fmt: skip
+    attrs += "".join(attr(k, "Cell", f"/cell_data/{_h5(k)}", v, n_cells) for k, v in cdata.items())
     geom = "XY" if dim == 2 else "XYZ"
     if n_lines:
         topo = (f'      <Topology TopologyType="Mixed" NumberOfElements="{n_cells}">\n'
@@ -139,7 +141,7 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 for key, val in b.mesh.cell_data.items():
                     if key not in cells:
                         cdata_like[key] = val[:1]
-                        cells[key] = dset(f"cell_data/{key}", (n_cells,) + val.shape[1:],
+                        cells[key] = dset(f"cell_data/{_h5(key)}", (n_cells,) + val.shape[1:],
                                           val.dtype, _fill_value(val))  # fmt: skip
                     cells[key][at : at + k] = val
                 at += k
@@ -147,13 +149,13 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 g["gid"], g["points"] = b.global_id, b.mesh.points
                 for key, val in b.mesh.point_data.items():
                     pdata_like.setdefault(key, val[:1])
-                    g[f"point_data/{key}"] = val
+                    g[f"point_data/{_h5(key)}"] = val
                 splits.append(np.searchsorted(b.global_id, np.r_[starts, n]))
         if n_lines:
             _write_lines(lines, t, n_lines, topo, cells, cdata_like, dset)
         cdata_like = {"parent": np.zeros(1, np.int64), **cdata_like}
         pts = dset("points", (n, mesh.dim), np.float64)
-        pdata = {k: dset(f"point_data/{k}", (n,) + v.shape[1:], v.dtype)
+        pdata = {k: dset(f"point_data/{_h5(k)}", (n,) + v.shape[1:], v.dtype)
                  for k, v in pdata_like.items()}  # fmt: skip
         for r, lo in enumerate(starts):  # points by ranges of global ids
             hi = min(lo + RANGE_ROWS, n)
@@ -168,11 +170,18 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 local = g["gid"][a:z] - lo
                 bufs["points"][local] = g["points"][a:z]
                 for k in pdata_like:
-                    bufs[k][local] = g[f"point_data/{k}"][a:z]
+                    bufs[k][local] = g[f"point_data/{_h5(k)}"][a:z]
             pts[lo:hi] = bufs.pop("points")
             for k, v in bufs.items():
                 pdata[k][lo:hi] = v
     return pdata_like, cdata_like, n_lines
+
+
+def _h5(key: str) -> str:
+    """The HDF5 dataset name of data ``key``: its hex digits when it holds more than
+    letters, digits, ``_`` and ``-`` (an XDMF reference ``file:path`` holds no second ``:``,
+    and ``/`` would make groups)."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else "x" + key.encode().hex()
 
 
 def _fill_value(like: np.ndarray):
@@ -190,7 +199,7 @@ def _write_lines(lines, t: int, n_lines: int, topo, cells: dict, like: dict, dse
         val = np.concatenate([x[2][key] for x in lines])[order]
         if key not in cells:
             like[key] = val[:1]
-            cells[key] = dset(f"cell_data/{key}", (t + n_lines,) + val.shape[1:], val.dtype,
+            cells[key] = dset(f"cell_data/{_h5(key)}", (t + n_lines,) + val.shape[1:], val.dtype,
                               _fill_value(val))  # fmt: skip
         cells[key][t:] = val
 
