@@ -86,7 +86,7 @@ class Block:
     :func:`tripart.refine` carries them); ``global_id (n,)``: the global point
     id of every point; ``parent (k,)``: the input triangle of every triangle;
     ``triangle_ids (k,)``: each triangle's row in the whole refined mesh;
-    ``line_ids``: each line's row in its lines.
+    ``line_ids``: each line's row in the lines of the whole refined mesh.
     """
 
     index: int

@@ -161,12 +161,6 @@ def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
     return int(BASE64 * raw + 4096 * plan.n_blocks)
 
 
-def largest_block_triangles(plan: BlockPlan) -> int:
-    """Output triangles of the largest block."""
-    c = get_scheme(plan.scheme).max_children
-    return max((len(r) for r in plan.rows), default=0) * c**plan.levels
-
-
 #: bytes a block holds per output line beyond its data: the line, its edge, the splitting's
 #: source and position arrays, and the piece writer's copies (base64 text of each)
 LINE_BYTES = 96
@@ -239,8 +233,10 @@ def refine_blocks(
     without one, ``workers`` local threads (default: up to 2), or processes
     when ``processes``. Returns a :class:`BlocksSummary`. Nothing is left
     behind on failure (see :mod:`tripart._pieces`). Raises ``ValueError`` for
-    bad arguments, ``FileNotFoundError``/``PermissionError`` for an output
-    folder that is missing or not writable.
+    bad arguments or a child too flat for double precision (the message of
+    :func:`tripart.refine`, see :func:`tripart.blocks.refine_block`),
+    ``FileNotFoundError``/``PermissionError`` for an output folder that is
+    missing or not writable.
 
     >>> import os, tempfile, tripart
     >>> from tripart.examples import example

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..blocks import plan_blocks
 from ..distributed import (
+    LINE_BYTES,
     largest_block_bytes,
     limit_heap_growth,
     predicted_disk_bytes,
@@ -168,6 +169,10 @@ def run_blocks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _row_bytes(data) -> int:
+    return sum(v[:1].nbytes for v in data.values())
+
+
 def _plan(args: argparse.Namespace, mesh, scheme, folder: Path):
     """The plan of the blocks, after the size, memory and disk guards."""
     try:
@@ -182,10 +187,13 @@ def _plan(args: argparse.Namespace, mesh, scheme, folder: Path):
     at_once = 1 if args.scheduler else min(args.block_workers or 2, plan.n_blocks)
     memory = available_memory()
     per_block, need = largest_block_bytes(mesh, plan, BYTES_PER_TRIANGLE[mesh.dim])
-    if memory is not None and at_once * need > memory:
+    need *= at_once
+    if Path(args.output).suffix == ".xdmf":  # the driver gathers every line, sorts them once
+        need += plan.n_output_lines * 2 * (LINE_BYTES + _row_bytes(mesh.line_data))
+    if memory is not None and need > memory:
         raise DataError(
             f"the largest block would have {per_block:,} triangles; {at_once} at a time need "
-            f"about {at_once * need / 2**30:.1f} GiB, over the "
+            f"about {need / 2**30:.1f} GiB, over the "
             f"{memory / 2**30:.1f} GiB of available memory; use more --blocks"
         )
     need, free = predicted_disk_bytes(mesh, plan), shutil.disk_usage(folder).free
