@@ -53,14 +53,16 @@ def test_pieces_hold_the_lines_of_in_memory_refinement(tmp_path, name):
         assert len(back.lines) > len(mesh.lines)
         n = s.bytes
         assert n <= predicted_disk_bytes(mesh, plan_blocks(mesh, scheme, levels, n_blocks))
-    for src in (tmp_path / "7t-le-2-5").iterdir():  # a line is in one piece, with line_id
+    seen = []
+    for src in sorted((tmp_path / "7t-le-2-5").iterdir()):  # a line's segments: one piece
         m = meshio.read(src)
         kinds = [c.type for c in m.cells]
         if "line" in kinds:
-            at = kinds.index("line")
-            assert np.all(m.cell_data["line_id"][at] >= 0)
-            assert np.all(m.cell_data["parent"][at] == -1)
-        assert np.all(m.cell_data["line_id"][0] == -1)
+            parent = m.cell_data["parent"][kinds.index("line")]
+            assert np.all(np.diff(parent) >= 0)  # the input line they lie in, in order
+            seen.append(parent)
+    np.testing.assert_array_equal(np.sort(np.concatenate(seen)),
+                                  np.repeat(np.arange(len(mesh.lines)), 9))  # fmt: skip
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -82,7 +84,9 @@ def test_xdmf_holds_the_lines(tmp_path, name, monkeypatch):
             assert sorted(map(tuple, back.triangles)) == sorted(map(tuple, ref.triangles))
             by = {tuple(t): v for t, v in zip(back.triangles.tolist(), back.cell_data[key])}
             assert [by[tuple(t)] for t in ref.triangles.tolist()] == val.tolist()
-        assert np.all(back.line_data["parent"] == -1)
+        per = 3**levels  # the input line of every line
+        np.testing.assert_array_equal(back.line_data["parent"],
+                                      np.repeat(np.arange(len(mesh.lines)), per))  # fmt: skip
 
 
 def test_gmsh_physical_lines(tmp_path, capsys):

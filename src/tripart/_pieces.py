@@ -6,12 +6,13 @@ data ``parent`` (the input triangle) next to the input's data. Shared points
 appear in every piece that uses them, with the same ``global_id``.
 
 Line cells (the input's boundary lines, split) follow the triangles of a
-piece, with cell data ``line_id`` (int64, their row in the merged lines; -1 on
-triangles). As in :func:`tripart.io.write`, every cell has every key: a key
-that only triangles (or only lines) have is filled with 0 or NaN on the other
-kind (``parent``: -1 on lines). The index says which keys are whose, in a
-comment that VTK readers skip, so :func:`read_pieces` gives back the cell
-data and line data of :func:`tripart.refine` exactly.
+piece, with their data and ``parent``: the input line they lie in (all the
+segments of a line are in one piece, in order, so that is their order too).
+As in :func:`tripart.io.write`, every cell has every key: a key that only
+triangles (or only lines) have is filled with 0 or NaN on the other kind. The
+index says which keys are whose, in a comment that VTK readers skip, so
+:func:`read_pieces` gives back the cell data and line data of
+:func:`tripart.refine` exactly.
 
 Atomic: pieces are written (each to a temporary name, then renamed) into a
 temporary folder beside the output; only when every piece is there is the
@@ -56,9 +57,8 @@ def piece_name(stem: str, index: int) -> str:
     return f"{stem}_{index:04d}.vtu"
 
 
-def _fill(like: np.ndarray, n: int, value=None) -> np.ndarray:
-    if value is None:
-        value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
+def _fill(like: np.ndarray, n: int) -> np.ndarray:
+    value = np.nan if np.issubdtype(like.dtype, np.inexact) else 0
     return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
 
 
@@ -87,11 +87,11 @@ def write_piece(
         for key, val in line_data.items():
             val = np.asarray(val)
             if key not in data:
-                data[key] = [_fill(val, n, -1 if key == "line_id" else None)]
+                data[key] = [_fill(val, n)]
             data[key].append(val)
-        for key, blocks in data.items():
+        for blocks in data.values():
             if len(blocks) == 1:
-                blocks.append(_fill(blocks[0], k, -1 if key == "parent" else None))
+                blocks.append(_fill(blocks[0], k))
         if k:
             cells.append(("line", lines))
         else:
@@ -235,9 +235,9 @@ def read_pieces(index: str | os.PathLike) -> TriMesh:
 
     Points are merged by their ``global_id`` and put at that row (so the
     result numbers its points like :func:`tripart.refine`), triangles are
-    concatenated piece by piece, lines put at their ``line_id``; point data
-    (``global_id`` dropped), cell data (``parent`` kept) and line data
-    (``line_id`` dropped) are carried. For meshes that fit in memory.
+    concatenated piece by piece, lines in the order of their ``parent`` (input
+    line); point data (``global_id`` dropped), cell data (``parent`` kept) and
+    line data (``parent`` dropped) are carried. For meshes that fit in memory.
     Raises ``FileNotFoundError``, or ``ValueError`` for a piece without
     ``global_id`` or ids that do not cover ``0 .. n-1``.
     """
@@ -290,11 +290,11 @@ def read_pieces(index: str | os.PathLike) -> TriMesh:
     lines = np.concatenate(conn["line"]) if parts else np.empty((0, 2), dtype=np.int64)
     line_data = {k: np.concatenate(v) for k, v in data["line"].items()}
     if keys is not None:
-        order = np.argsort(line_data.pop("line_id", np.arange(len(lines))), kind="stable")
+        order = np.argsort(line_data.pop("parent", np.arange(len(lines))), kind="stable")
         lines = lines[order]
         line_data = {k: v[order] for k, v in line_data.items()}
         for k in keys["line"]:
-            if k != "line_id" and k not in line_data:  # no piece has lines
+            if k != "parent" and k not in line_data:  # no piece has lines
                 like = cells.get(k, np.zeros(0))
                 line_data[k] = np.zeros((0,) + like.shape[1:], like.dtype)
     return TriMesh(points, triangles, pdata, cells, lines, line_data)

@@ -13,7 +13,7 @@ as :func:`tripart.io.write` writes it: every triangle, then every line in the
 order of :func:`tripart.refine`; lines are gathered as blocks arrive (they grow
 by the edge division per level, not by the children), and every cell data
 array covers both kinds, filled with 0 or NaN where a kind lacks the key
-(``parent``: -1 on lines).
+(``parent`` of a line: the input line it lies in).
 
 Atomic: the ``.h5`` and the ``.xdmf`` are written under temporary names and
 renamed into place (HDF5 first, the ``.xdmf`` that names it last); on failure
@@ -114,7 +114,8 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
         rows = plan.rows[i]
         lines_in, line_first = block_lines(plan, i)
         sub, pid, eid = block_mesh(mesh, rows, lines_in)
-        return refine_block(sub, pid, eid, rows, plan, i, 1, *block_counts(plan, i), line_first)
+        return refine_block(sub, pid, eid, rows, plan, i, 1, *block_counts(plan, i), line_first,
+                            lines_in)  # fmt: skip
 
     with h5py.File(h5, "w") as f, h5py.File(scratch, "w") as s:
         def dset(name, shape, dtype, fill=None):
@@ -126,7 +127,7 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
             topo = dset("topology", (4 * n_cells,), np.int64)
         else:
             tri = dset("triangles", (t, 3), np.int64)
-        cells = {"parent": dset("cell_data/parent", (n_cells,), np.int64, fill=-1)}
+        cells = {"parent": dset("cell_data/parent", (n_cells,), np.int64)}
         at = 0
         with ThreadPoolExecutor(max(1, workers)) as pool:
             for b in _in_order(pool, one, plan.n_blocks, max(1, workers) + 1):
@@ -134,7 +135,8 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 conn = b.global_id[b.mesh.triangles]
                 if n_lines:
                     topo[4 * at : 4 * (at + k)] = np.column_stack([np.full(k, 4), conn]).ravel()
-                    lines.append((b.line_ids, b.global_id[b.mesh.lines], dict(b.mesh.line_data)))
+                    lines.append((b.line_ids, b.global_id[b.mesh.lines],
+                                  {**b.mesh.line_data, "parent": b.line_parent}))  # fmt: skip
                 else:
                     tri[at : at + k] = conn
                 cells["parent"][at : at + k] = b.parent
@@ -189,7 +191,7 @@ def _fill_value(like: np.ndarray):
 
 
 def _write_lines(lines, t: int, n_lines: int, topo, cells: dict, like: dict, dset) -> None:
-    """Every block's lines after the triangles, at their rows (``line_id``), with their data;
+    """Every block's lines after the triangles, in the order of their rows, with their data;
     keys only the lines have get a dataset whose triangle part is its fill value."""
     order = np.argsort(np.concatenate([x[0] for x in lines]), kind="stable")
     conn = np.concatenate([x[1] for x in lines])[order]

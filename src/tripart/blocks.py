@@ -86,7 +86,8 @@ class Block:
     :func:`tripart.refine` carries them); ``global_id (n,)``: the global point
     id of every point; ``parent (k,)``: the input triangle of every triangle;
     ``triangle_ids (k,)``: each triangle's row in the whole refined mesh;
-    ``line_ids``: each line's row in the lines of the whole refined mesh.
+    ``line_ids``: each line's row in the lines of the whole refined mesh;
+    ``line_parent``: the input line each line lies in.
     """
 
     index: int
@@ -95,6 +96,7 @@ class Block:
     parent: np.ndarray
     triangle_ids: np.ndarray
     line_ids: np.ndarray = field(default_factory=lambda: np.arange(0))
+    line_parent: np.ndarray = field(default_factory=lambda: np.arange(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,12 +263,14 @@ def refine_block(
     sub: TriMesh, pid: np.ndarray, eid: np.ndarray, rows: np.ndarray, plan: BlockPlan,
     index: int = 0, workers: int = 1, made: np.ndarray | None = None,
     first: np.ndarray | None = None, line_first: np.ndarray | None = None,
+    line_rows: np.ndarray | None = None,
 ) -> Block:  # fmt: skip
     """Refine one block ``plan.levels`` times; see the module docstring for the ids.
 
     ``made``, ``first``: this block's rows of ``plan.made`` and ``plan.first`` (taken
     from the plan when not given; a task can carry just these, see :func:`light`);
-    ``line_first``: the first output row of each of the block's lines (``sub.lines``).
+    ``line_first``, ``line_rows``: the first output row and the input row of each of the
+    block's lines (``sub.lines``).
     Every level's children are checked as :func:`tripart.refine_levels` checks them: a
     ``ValueError`` names the input triangle of a flat or inverted child.
     """
@@ -280,6 +284,8 @@ def refine_block(
     line_first = np.arange(len(sub.lines)) if line_first is None else line_first
     line_ids = (np.asarray(line_first, dtype=np.int64)[:, None]
                 + np.arange(n_div ** plan.levels)).ravel()  # fmt: skip
+    line_rows = np.arange(len(sub.lines)) if line_rows is None else line_rows
+    line_parent = np.repeat(np.asarray(line_rows, dtype=np.int64), n_div**plan.levels)
     for level, (n, e) in enumerate(plan.counts):
         last = level == plan.levels - 1
         step = refine_once(sub, s, workers=workers, topology=not last)
@@ -310,7 +316,7 @@ def refine_block(
         sub.lines
     ):  # pragma: no cover
         raise RuntimeError("internal error: block ids do not match the refined block")
-    return Block(index, sub, pid, np.take(rows, parent), tid, line_ids)
+    return Block(index, sub, pid, np.take(rows, parent), tid, line_ids, line_parent)
 
 
 def _global_names(message: str, rows: np.ndarray, tid: np.ndarray, pid: np.ndarray) -> str:
@@ -363,4 +369,4 @@ def iter_blocks(mesh: TriMesh, plan: BlockPlan, workers: int = 1):
         lines, line_first = block_lines(plan, i)
         sub, pid, eid = block_mesh(mesh, rows, lines)
         yield refine_block(sub, pid, eid, rows, plan, i, workers, *block_counts(plan, i),
-                           line_first)  # fmt: skip
+                           line_first, lines)  # fmt: skip

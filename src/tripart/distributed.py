@@ -92,7 +92,7 @@ def _payload(mesh: TriMesh, plan: BlockPlan, i: int) -> dict[str, Any]:
         "lines": np.asarray(sub.lines), "line_edges": np.asarray(sub.line_edges),
         "line_data": {k: np.asarray(v) for k, v in sub.line_data.items()},
         "pid": pid, "eid": eid, "rows": rows, "made": made, "first": first,
-        "line_first": line_first,
+        "line_first": line_first, "line_rows": lines,
     }  # fmt: skip
 
 
@@ -106,10 +106,10 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
     )  # fmt: skip
     b = refine_block(sub, payload["pid"], payload["eid"], payload["rows"], plan, index,
                      made=payload["made"], first=payload["first"],
-                     line_first=payload["line_first"])  # fmt: skip
+                     line_first=payload["line_first"], line_rows=payload["line_rows"])  # fmt: skip
     pdata = {**b.mesh.point_data, "global_id": b.global_id}
     cdata = {**b.mesh.cell_data, "parent": b.parent.astype(np.int64)}
-    ldata = {**b.mesh.line_data, "line_id": b.line_ids} if plan.n_output_lines else None
+    ldata = {**b.mesh.line_data, "parent": b.line_parent} if plan.n_output_lines else None
     with _WRITING:  # one piece written at a time per process: meshio holds the whole text
         size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata,
                            b.mesh.lines, ldata)  # fmt: skip
@@ -146,13 +146,14 @@ def piece_sizes(mesh: TriMesh, plan: BlockPlan) -> tuple[np.ndarray, np.ndarray]
 def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
     """Upper estimate of the pieces' size from their exact point and triangle counts:
     per triangle its connectivity, offset, type, ``parent`` and cell data, per line the
-    same and its ``line_id``, per point its coordinates, ``global_id`` and point data
+    same, per point its coordinates, ``global_id`` and point data
     (every cell has every key of triangles and lines), times 4/3 and a margin (meshio writes
     binary VTU data base64-encoded), plus a little per piece."""
     cell = sum(v[:1].nbytes for v in mesh.cell_data.values())
-    line = 8 + sum(v[:1].nbytes for v in mesh.line_data.values()) if plan.n_output_lines else 0
-    per_tri = 3 * 8 + 8 + 8 + 8 + cell + line  # a triangle has the lines' data filled in
-    per_line = 2 * 8 + 8 + 8 + 8 + cell + line  # a line the triangles', ``parent`` too
+    lines_only = [v for k, v in mesh.line_data.items() if k not in mesh.cell_data]
+    line = sum(v[:1].nbytes for v in lines_only) if plan.n_output_lines else 0
+    per_tri = 3 * 8 + 8 + 8 + 8 + cell + line  # a triangle has the lines' own keys filled in
+    per_line = 2 * 8 + 8 + 8 + 8 + cell + line  # a line the triangles' keys
     pdata = [v for v in mesh.point_data.values() if np.issubdtype(v.dtype, np.inexact)]
     per_point = 3 * 8 + 8 + sum(v[:1].nbytes for v in pdata)
     n_points, n_tri = piece_sizes(mesh, plan)
@@ -226,9 +227,8 @@ def refine_blocks(
     ``global_id`` (the row it has in ``tripart.refine(mesh, scheme,
     levels).mesh``) and every triangle its ``parent`` (input triangle); point
     and cell data, line cells and their data are carried as :func:`tripart.refine`
-    carries them (a line cell with its ``line_id``, its row in the lines of
-    ``tripart.refine``'s result, in the piece of the first triangle on its
-    edge). ``client``: a ``dask.distributed.Client``
+    carries them (a line cell in the piece of the first triangle on its edge,
+    with ``parent``: the input line it lies in). ``client``: a ``dask.distributed.Client``
     whose workers run the blocks (the output folder must be shared with them);
     without one, ``workers`` local threads (default: up to 2), or processes
     when ``processes``. Returns a :class:`BlocksSummary`. Nothing is left
