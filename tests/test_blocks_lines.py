@@ -234,3 +234,18 @@ def test_cli_quiet_and_json(tmp_path, capsys, monkeypatch):
     report = json.loads(text)
     assert report["blocks"] == 4 and report["triangles"] == 320 * 7 and report["lines"] == 0
     assert set(report["seconds"]) == {"read", "plan", "refine and write in blocks"}
+
+
+def test_a_key_of_both_kinds_has_one_type_in_the_pieces_and_the_index(tmp_path):
+    base = random_delaunay(1, n_inner=12)
+    m = with_boundary_lines(base)
+    mesh = tripart.TriMesh(m.points, m.triangles, cell_data={"tag": np.arange(len(base))},
+                           lines=m.lines, line_data={"tag": np.linspace(0, 1, len(m.lines))})
+    tripart.refine_blocks(mesh, "7t-le", 1, 3, tmp_path / "o.pvtu")
+    assert '<PDataArray type="Float64" Name="tag"/>' in (tmp_path / "o.pvtu").read_text()
+    for src in (tmp_path / "o").iterdir():
+        assert meshio.read(src).cell_data["tag"][0].dtype == np.float64
+    back, ref = io.read_pieces(tmp_path / "o.pvtu"), tripart.refine(mesh, "7t-le").mesh
+    np.testing.assert_array_equal(back.line_data["tag"], ref.line_data["tag"])
+    order, ref_order = np.lexsort(back.triangles.T[::-1]), np.lexsort(ref.triangles.T[::-1])
+    np.testing.assert_array_equal(back.cell_data["tag"][order], ref.cell_data["tag"][ref_order])

@@ -88,6 +88,9 @@ def write_piece(
             val = np.asarray(val)
             if key not in data:
                 data[key] = [_fill(val, n)]
+            elif data[key][0].dtype != val.dtype:  # one type over the cells of a piece
+                kind = np.result_type(data[key][0], val)
+                data[key], val = [data[key][0].astype(kind)], val.astype(kind)
             data[key].append(val)
         for blocks in data.values():
             if len(blocks) == 1:
@@ -133,7 +136,8 @@ def index_text(
     note = ""
     if line_data:
         for key, val in line_data.items():
-            cells.setdefault(key, val)
+            tri = cells.setdefault(key, val)
+            cells[key] = tri.astype(np.result_type(tri, val))
         keys = json.dumps({"triangle": list(cell_data), "line": list(line_data)})
         note = f"    <!-- {_NOTE} {keys.replace('-', _DASH)} -->\n"
     return (
