@@ -50,6 +50,7 @@ def test_pieces_hold_the_lines_of_in_memory_refinement(tmp_path, name):
         out = tmp_path / f"{scheme}-{levels}-{n_blocks}.pvtu"
         s = tripart.refine_blocks(mesh, scheme, levels, n_blocks, out)
         back = assert_pieces_equal(out, mesh, scheme, levels, s.pieces)
+        assert s.lines == len(back.lines)
         assert len(back.lines) > len(mesh.lines)
         n = s.bytes
         assert n <= predicted_disk_bytes(mesh, plan_blocks(mesh, scheme, levels, n_blocks))
@@ -73,8 +74,9 @@ def test_xdmf_holds_the_lines(tmp_path, name, monkeypatch):
     mesh = CASES[name]()
     for levels, n_blocks in [(1, 2), (2, 6)]:
         out = tmp_path / "o.xdmf"
-        tripart.refine_blocks(mesh, "7t-le", levels, n_blocks, out)
+        s = tripart.refine_blocks(mesh, "7t-le", levels, n_blocks, out)
         ref = tripart.refine(mesh, "7t-le", levels).mesh
+        assert s.lines == len(ref.lines)
         back = io.read(out)  # meshio's XDMF reader
         np.testing.assert_array_equal(back.points, ref.points)
         np.testing.assert_array_equal(back.lines, ref.lines)
@@ -103,6 +105,7 @@ def test_gmsh_physical_lines(tmp_path, capsys):
                           "--blocks", "4")  # fmt: skip
     assert code == 0, err
     back = assert_pieces_equal(tmp_path / "r.pvtu", mesh, "7t-le", 2, 4)
+    assert f"{len(back.lines)} lines" in text and len(back.lines) == 9 * len(mesh.lines)
     groups = np.unique(back.line_data["gmsh:physical"])
     np.testing.assert_array_equal(groups, np.unique(mesh.line_data["gmsh:physical"]))
     code, _, err = run(capsys, "refine", src, "-o", tmp_path / "r.xdmf", "--blocks", "3")

@@ -80,7 +80,7 @@ def _xml(
 
 def write_xdmf(mesh: TriMesh, plan: BlockPlan, out: Path, workers: int = 2) -> tuple[int, int]:
     """Refine ``mesh`` by ``plan`` into ``out`` (``.xdmf``) and ``out.with_suffix('.h5')``;
-    returns ``(triangles, bytes)``."""
+    returns ``(triangles, bytes, lines)``."""
     out = Path(out).absolute()
     h5 = out.with_suffix(".h5")
     if not out.parent.is_dir():
@@ -97,7 +97,7 @@ def write_xdmf(mesh: TriMesh, plan: BlockPlan, out: Path, workers: int = 2) -> t
         os.replace(tmp / out.name, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return plan.n_output_triangles, size
+    return plan.n_output_triangles, size, result[2]
 
 
 def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dict, int]:

@@ -50,7 +50,7 @@ BASE64 = 4 / 3 * 1.1
 @dataclass(frozen=True)
 class BlocksSummary:
     """What :func:`refine_blocks` wrote: the index, how many pieces, triangles, points
-    (distinct global ids), bytes of pieces, and the wall time in seconds."""
+    (distinct global ids), bytes of pieces, the wall time in seconds, and lines."""
 
     path: Path
     pieces: int
@@ -58,6 +58,7 @@ class BlocksSummary:
     points: int
     bytes: int
     seconds: float
+    lines: int = 0
 
 
 def limit_heap_growth() -> bool:
@@ -117,6 +118,7 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
               "cell": {k: v[:1] for k, v in cdata.items()},
               "line": {k: v[:1] for k, v in (ldata or {}).items()}}  # fmt: skip
     return {"index": index, "triangles": b.mesh.n_triangles, "points": b.mesh.n_points,
+            "lines": len(b.mesh.lines),
             "bytes": size, "schema": schema}  # fmt: skip
 
 
@@ -254,9 +256,9 @@ def refine_blocks(
     plan = plan_blocks(mesh, scheme, levels, blocks)
     if out.suffix == ".xdmf":
         n = int(workers or min(2, os.cpu_count() or 1))
-        tris, size = write_xdmf(mesh, plan, out, n)
+        tris, size, n_lines = write_xdmf(mesh, plan, out, n)
         return BlocksSummary(out, plan.n_blocks, tris, plan.n_output_points, size,
-                             time.perf_counter() - start)  # fmt: skip
+                             time.perf_counter() - start, n_lines)  # fmt: skip
     folder = PieceFolder(out)
     try:
         task_plan = light(plan)
@@ -282,6 +284,7 @@ def refine_blocks(
     return BlocksSummary(
         path, done, sum(r["triangles"] for r in results), plan.n_output_points,
         sum(r["bytes"] for r in results), time.perf_counter() - start,
+        sum(r["lines"] for r in results),
     )  # fmt: skip
 
 

@@ -150,7 +150,7 @@ def run_blocks(args: argparse.Namespace) -> int:
             "input": name, "scheme": scheme.name, "levels": args.levels, "mode": "conforming",
             "blocks": s.pieces, "on": where, "before": before.as_dict() if before else None,
             "output": str(s.path), "triangles": s.triangles, "points": s.points,
-            "lines": plan.n_output_lines, "bytes": s.bytes, "seconds": phases.times,
+            "lines": s.lines, "bytes": s.bytes, "seconds": phases.times,
         }))  # fmt: skip
         return 0
     if args.quiet:
@@ -164,7 +164,7 @@ def run_blocks(args: argparse.Namespace) -> int:
              else f"{s.pieces} pieces in {Path(args.output).with_suffix('')}/")  # fmt: skip
     print(
         f"wrote:   {args.output} ({s.path.suffix[1:]}; {where}, {s.triangles} triangles, "
-        f"{s.points} points, {s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
+        f"{s.points} points, {s.lines} lines, {s.bytes / 2**20:.1f} MiB, {s.seconds:.1f} s)"
     )
     return 0
 
