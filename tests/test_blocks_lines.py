@@ -82,8 +82,8 @@ def test_xdmf_holds_the_lines(tmp_path, name, monkeypatch):
         np.testing.assert_array_equal(back.lines, ref.lines)
         for key, val in ref.line_data.items():
             np.testing.assert_array_equal(back.line_data[key], val)
+        assert sorted(map(tuple, back.triangles)) == sorted(map(tuple, ref.triangles))
         for key, val in ref.cell_data.items():
-            assert sorted(map(tuple, back.triangles)) == sorted(map(tuple, ref.triangles))
             by = {tuple(t): v for t, v in zip(back.triangles.tolist(), back.cell_data[key])}
             assert [by[tuple(t)] for t in ref.triangles.tolist()] == val.tolist()
         per = 3**levels  # the input line of every line
