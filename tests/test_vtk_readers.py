@@ -99,4 +99,11 @@ def test_block_outputs(tmp_path, capsys, suffix):
     np.testing.assert_array_equal(np.unique(tri, axis=0), np.unique(want, axis=0))
     parent = _array(grid.GetCellData(), "parent")[types == VTK_TRIANGLE]
     assert parent.min() >= 0 and parent.max() == example("pentagon").n_triangles - 1
+    is_line = np.isin(types, LINES)  # the boundary lines, split, each once, with their tags
+    lines = gid[np.array([c for c, keep in zip(cells, is_line, strict=True) if keep])]
+    tags = _array(grid.GetCellData(), "boundary")[is_line]
+    got = sorted(zip(map(tuple, np.sort(lines, axis=1)), tags, strict=True))
+    want = sorted(zip(map(tuple, np.sort(ref.lines, axis=1)), ref.line_data["boundary"],
+                      strict=True))  # fmt: skip
+    assert got == want
     np.testing.assert_allclose(_array(grid.GetPointData(), "f"), ref.point_data["f"][gid])
