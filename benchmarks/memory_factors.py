@@ -1,21 +1,23 @@
-"""Measure the memory guard's factors: peak RSS of refinement and of every writer.
+"""Measure the memory guard's factors (``src/tripart/_memory.py``): the peak of live
+memory of refinement, of the quality summary, of every writer and of a round of
+``AdaptiveMesh``.
 
-Each measurement runs in a fresh subprocess: read a mesh with point, cell and line
-data, then measure the peak of live memory with tracemalloc (numpy reports its
-arrays to it) over one phase. Live memory, not RSS: memory the allocator keeps
-after a free is already counted as used and is reused, so the live peak is what
-the guard must find room for.
+Each measurement runs in a fresh subprocess on meshes with point, cell and line
+data, and measures the peak of live memory with tracemalloc (numpy reports its
+arrays to it) over one phase, beyond what the process held before it. Live memory,
+not RSS: memory the allocator keeps after a free is already counted as used (in
+``MemAvailable`` and in a cgroup's usage) and is reused, so the live peak is what
+the guard must find room for. Each factor is the largest measured one, plus 3 %.
 
-    python benchmarks/memory_factors.py              # every writer, prints the table
-    python benchmarks/memory_factors.py vtu gmsh     # some writers
-    python benchmarks/memory_factors.py --check vtu  # prediction vs the whole CLI run
+    python benchmarks/memory_factors.py              # refine, summary, every writer
+    python benchmarks/memory_factors.py vtu gmsh     # the same, some writers
+    python benchmarks/memory_factors.py --writers    # only the writers
+    python benchmarks/memory_factors.py --local      # rounds of AdaptiveMesh
     python benchmarks/memory_factors.py --shapes     # sweep and regions
-    python benchmarks/memory_factors.py --writers    # only the writers (faster)
+    python benchmarks/memory_factors.py --check vtu  # prediction vs the whole CLI run
 
-The printed ``WRITER_FACTORS`` / ``REFINE_BYTES_PER_TRIANGLE`` go into
-``src/tripart/_memory.py``; re-run after a writer changes (e.g. ASCII to binary).
-Linux only. Keep other big jobs off the machine while it runs: RSS is per process,
-but a swapping machine distorts nothing except the time.
+Paste the printed tables into ``src/tripart/_memory.py``; re-run after the engine
+(refinement, the forest) or a writer changes. Linux only.
 """
 
 from __future__ import annotations
@@ -115,6 +117,11 @@ def child(argv: list[str]) -> None:
         res["refine"] = peak(lambda: r.setdefault("r", tripart.refine(mesh, scheme, levels=lv)))
         outm = r["r"].mesh
         res["summary"] = peak(lambda: summary(outm))
+        from tripart import _threads
+        from tripart.quality import SUMMARY_CHUNK
+
+        m = outm.n_triangles
+        res["summary_rows"] = _threads.default_workers(m) * min(m, SUMMARY_CHUNK)
         try:
             res["write"] = peak(lambda: io.write(out, outm, file_format=fmt))
         except Exception as exc:  # noqa: BLE001 - reported
@@ -122,53 +129,84 @@ def child(argv: list[str]) -> None:
     print(json.dumps(res))
 
 
+def variants(mesh):
+    """``mesh``, then the same with less (no lines; point data only; bare), for the
+    writers that cannot write it all."""
+    t = type(mesh)
+    yield "all data", mesh
+    yield "no lines", t(mesh.points, mesh.triangles, mesh.point_data, mesh.cell_data)
+    yield "point data", t(mesh.points, mesh.triangles, mesh.point_data)
+    yield "bare", t(mesh.points, mesh.triangles)
+
+
+EXT = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk", "tetgen": "node"}
+
+
 def writers_child(argv: list[str]) -> None:
     """In the subprocess: refine ``src`` once, then the tracemalloc peak of writing it in
-    each format, one after the other (each write's peak measured alone)."""
+    each format, one after the other (each write's peak measured alone), with the
+    first of :func:`variants` that the format can write."""
     import tracemalloc
+    import warnings
 
     sys.path.insert(0, str(SRC))
     import tripart
     from tripart import _memory, io
 
+    warnings.simplefilter("ignore")  # data a format does not store
     src, formats = argv[0], argv[1:]
     io._maps()
     mesh = io.read(src)
     out = tripart.refine(mesh, "7t-le").mesh
-    counts = _memory.predict_counts(mesh, "7t-le", 1)
-    res = {"values": _memory.values_written(mesh, counts), "write": {}}
     tracemalloc.start()
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in formats:
-            ext = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk"}.get(fmt, fmt)
-            base = tracemalloc.get_traced_memory()[0]
-            tracemalloc.reset_peak()
-            try:
-                io.write(Path(tmp) / f"out.{ext}", out, file_format=fmt)
-            except Exception as exc:  # noqa: BLE001 - a format that cannot write this mesh
-                print(f"# {fmt}: {type(exc).__name__}", file=sys.stderr)
-            else:
-                res["write"][fmt] = tracemalloc.get_traced_memory()[1] - base
-    print(json.dumps(res))
+            for name, m in variants(out):
+                base = tracemalloc.get_traced_memory()[0]
+                tracemalloc.reset_peak()
+                try:
+                    io.write(Path(tmp) / f"out.{EXT.get(fmt, fmt)}", m, file_format=fmt)
+                except Exception as exc:  # noqa: BLE001 - a format that cannot write this mesh
+                    print(f"# {fmt} ({name}): {type(exc).__name__}", file=sys.stderr)
+                    continue
+                written = tracemalloc.get_traced_memory()[1] - base
+                counts = _memory.Counts(m.n_points, m.n_triangles, len(m.lines), 0)
+                values = _memory.values_written(m, counts)
+                print(json.dumps({"fmt": fmt, "write": written, "values": values,
+                                  "variant": name}), flush=True)  # fmt: skip
+                break
 
 
 def writers(formats: list[str], tmp: Path) -> None:
-    """Print WRITER_FACTORS: per format, slope and constant over three meshes."""
-    srcs = [make_input(tmp, "2d", 2), make_input(tmp, "3d", 3), make_input(tmp, "2d", 2, "b")]
+    """Print WRITER_FACTORS: per format, slope and constant over three meshes (smaller
+    ones for :data:`SLOW_WRITERS`)."""
     cmd = [sys.executable, __file__, "--writers-child"]
-    procs = [subprocess.Popen([*cmd, s, *formats], stdout=subprocess.PIPE, text=True) for s in srcs]
-    runs = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    got: dict[str, list[dict]] = {f: [] for f in formats}
+    for runs, fmts in ((WRITER_RUNS, [f for f in formats if f not in SLOW_WRITERS]),
+                       (SLOW_RUNS, [f for f in formats if f in SLOW_WRITERS])):  # fmt: skip
+        if not fmts:
+            continue
+        srcs = [make_input(tmp, *run) for run in runs]
+        procs = [subprocess.Popen([*cmd, s, *fmts], stdout=subprocess.PIPE, text=True)
+                 for s in srcs]  # fmt: skip
+        for p in procs:
+            for line in p.communicate()[0].splitlines():
+                if line.startswith("{"):
+                    r = json.loads(line)
+                    got[r["fmt"]].append(r)
     print("WRITER_FACTORS = {")
     for fmt in formats:
-        got = [(r["values"], r["write"][fmt]) for r in runs if fmt in r["write"]]
-        if len(got) < 2:
-            print(f"    # {fmt}: cannot write a mesh with lines and data")
+        rs = got[fmt]
+        if len(rs) < 2:
+            print(f"    # {fmt}: cannot write these meshes here: not measured")
             continue
-        per = max((b[1] - a[1]) / (b[0] - a[0]) for a in got for b in got if b[0] > a[0])
+        pts = [(r["values"], r["write"]) for r in rs]
+        per = max((b[1] - a[1]) / (b[0] - a[0]) for a in pts for b in pts if b[0] > a[0])
         per = max(per, 0.0)
-        const = max(0.0, *(w - per * v for v, w in got))
-        mib = ", ".join(f"{w / 2**20:.0f}" for _, w in got)
-        print(f'    "{fmt}": ({per * 1.03:.1f}, {const + 1e6:.3g}),  # writes {mib} MiB')
+        const = max(0.0, *(w - per * v for v, w in pts))
+        mib = ", ".join(f"{w / 2**20:.1f}" for _, w in pts)
+        what = ", ".join(sorted({r["variant"] for r in rs}))
+        print(f'    "{fmt}": ({per * 1.03:.1f}, {const + 1e6:.3g}),  # {mib} MiB, {what}')
     print("}")
 
 
@@ -188,6 +226,69 @@ def shape_child(argv: list[str]) -> None:
     with contextlib.redirect_stdout(_stdio.StringIO()):
         code = main(argv)
     print(json.dumps({"code": code, "measured": tracemalloc.get_traced_memory()[1] - base}))
+
+
+def local_child(argv: list[str]) -> None:
+    """In the subprocess: rounds of an AdaptiveMesh on a mesh with data, marking the
+    lowest ``frac`` of the centroids' x each round; per round the tracemalloc peak
+    beyond what the process held before it (the first round: before the hierarchy
+    was made, so its making counts), what it kept, and the sizes the model uses."""
+    import tracemalloc
+
+    import numpy as np
+
+    sys.path.insert(0, str(SRC))
+    from tripart import _memory
+    from tripart.hierarchy import AdaptiveMesh
+
+    kind, size, family, frac, rounds = argv[0], int(argv[1]), argv[2], float(argv[3]), int(argv[4])
+    mesh = with_mix_b(make_mesh(kind, size))
+    tracemalloc.start()
+    res, h, held = [], None, tracemalloc.get_traced_memory()[0]
+    for r in range(1, rounds + 1):
+        m = mesh if h is None else h.mesh
+        held = tracemalloc.get_traced_memory()[0]
+        x = m.points[m.triangles, 0].mean(axis=1)
+        mask = x <= np.quantile(x, frac)
+        out = _memory.local_round_counts(m, mask, family)
+        tracemalloc.reset_peak()
+        if h is None:
+            h = AdaptiveMesh(mesh, family)
+        h.refine(mask)
+        leaf = h.mesh
+        cur, pk = tracemalloc.get_traced_memory()
+        res.append({"round": r, "roots": mesh.n_triangles, "triangles": out.triangles,
+                    "actual": leaf.n_triangles, "points": out.points, "nodes": h._forest.n_nodes,
+                    "bound": _memory.forest_nodes(mesh.n_triangles, out.triangles, family),
+                    "peak": pk - held, "kept": cur - held - _memory.mesh_bytes(leaf),
+                    "point_bytes": _memory.forest_point_bytes(mesh, out)})  # fmt: skip
+        del leaf
+    print(json.dumps(res))
+
+
+def local(tmp: Path) -> None:
+    """Print HIERARCHY_BYTES: per family, the largest peak and kept bytes per forest node
+    (the bound of :func:`tripart._memory.forest_nodes`) over fresh and later rounds."""
+    cases = [("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
+             ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2)]  # fmt: skip
+    for family in ("trisect", "bisect"):
+        rows = []
+        for kind, size, frac, rounds in cases:
+            if family == "bisect":
+                rounds += 1  # quarters grow slower than sevenths
+            cmd = [sys.executable, __file__, "--local-child", kind, str(size), family,
+                   str(frac), str(rounds)]  # fmt: skip
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            rows += [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
+        const = 2e6
+        per_peak = max((r["peak"] - r["point_bytes"] - const) / r["bound"] for r in rows)
+        per_kept = max((r["kept"] - r["point_bytes"] - const) / r["bound"] for r in rows)
+        for r in rows:
+            print(f"# {family} {r['case']} round {r['round']}: {r['actual']:,} triangles "
+                  f"(estimated {r['triangles']:,}), {r['nodes']:,} nodes (bound {r['bound']:,}), "
+                  f"peak {r['peak'] / 2**20:.1f} MiB, kept {r['kept'] / 2**20:.1f} MiB, "
+                  f"{(r['peak'] - r['point_bytes']) / r['bound']:.0f} B per node")  # fmt: skip
+        print(f'    "{family}": ({per_peak * 1.03:.1f}, {per_kept * 1.03:.1f}, {const:.3g}),')
 
 
 def measure_shape(argv: list[str]) -> dict:
@@ -212,27 +313,34 @@ def shapes(tmp: Path) -> None:
     print(f"REGIONS_BYTES = (0.0, {mc * 1.05:.3g})")
 
 
-def make_input(folder: Path, kind: str, size: int, mix: str = "a") -> str:
-    """Write a test mesh with data arrays (``mix`` a or b) and return its file name."""
+def with_mix_b(mesh):
+    """Other data: a float32 vector point field and one float cell field."""
     import numpy as np
 
+    p = mesh.points
+    return type(mesh)(
+        p, mesh.triangles, {"v": np.c_[p, p][:, :4].astype(np.float32)},
+        {"w": np.zeros((mesh.n_triangles, 2))}, mesh.lines, mesh.line_data,
+    )  # fmt: skip
+
+
+def make_input(folder: Path, kind: str, size: int, mix: str = "a", variant: int = 0) -> str:
+    """Write a test mesh with data arrays (``mix`` a or b; ``variant``: which of
+    :func:`variants`) and return its file name."""
     sys.path.insert(0, str(SRC))
     from tripart import io
 
     mesh = make_mesh(kind, size)
-    if mix == "b":  # other data: a float32 vector point field and one float cell field
-        p = mesh.points
-        mesh = type(mesh)(
-            p, mesh.triangles, {"v": np.c_[p, p][:, :4].astype(np.float32)},
-            {"w": np.zeros((mesh.n_triangles, 2))}, mesh.lines, mesh.line_data,
-        )  # fmt: skip
-    path = folder / f"in-{kind}-{size}-{mix}.vtu"
+    if mix == "b":
+        mesh = with_mix_b(mesh)
+    mesh = list(variants(mesh))[variant][1]
+    path = folder / f"in-{kind}-{size}-{mix}{variant or ''}.vtu"
     io.write(path, mesh)
     return str(path)
 
 
 def measure(phase: str, src: str, fmt: str, levels: int = 1) -> dict:
-    ext = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk"}.get(fmt, fmt)
+    ext = EXT.get(fmt, fmt)
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / f"out.{ext}")
         cmd = [sys.executable, __file__, "--child", phase, src, fmt, str(levels), out]
@@ -246,6 +354,13 @@ def measure(phase: str, src: str, fmt: str, levels: int = 1) -> dict:
 
 
 RUNS = (("2d", 1), ("2d", 2), ("3d", 3))
+#: the inputs of ``--writers`` (written refined once: 59,682, 109,760 and 59,682 triangles;
+#: small, as tracemalloc slows the ASCII writers and their read-back several times)
+WRITER_RUNS = (("2d", 1, "a"), ("3d", 2, "a"), ("2d", 1, "b"))
+#: writers whose read-back (meshio's reader, to say what the file holds) takes minutes
+#: on these: measured on 8,526, 15,680 and 8,526 triangles
+SLOW_WRITERS = ("wkt",)
+SLOW_RUNS = (("2d", 0, "a"), ("3d", 1, "a"), ("2d", 0, "b"))
 
 
 def main(argv: list[str]) -> None:
@@ -261,6 +376,13 @@ def main(argv: list[str]) -> None:
 
         with tempfile.TemporaryDirectory() as tmp:
             writers(argv[1:] or io.writer_names(), Path(tmp))
+        return
+    if argv[:1] == ["--local-child"]:
+        local_child(argv[1:])
+        return
+    if argv[:1] == ["--local"]:
+        with tempfile.TemporaryDirectory() as tmp:
+            local(Path(tmp))
         return
     if argv[:1] == ["--shape-child"]:
         shape_child(argv[1:])
@@ -289,41 +411,28 @@ def main(argv: list[str]) -> None:
                           f"{r['predicted_peak'] / 2**20:7.1f} MiB, ratio {ratio:.3f}")  # fmt: skip
             return
         srcs = [make_input(Path(tmp), k, n) for k, n in RUNS]
-        srcs.append(make_input(Path(tmp), "2d", 2, "b"))
-        base = [measure("phases", src, "vtu") for src in srcs[:3]]
+        base = [measure("phases", src, "vtu") for src in srcs]
         tri = [r["triangles"] for r in base]
-        for name, key, minus in (
-            ("REFINE_BYTES", "refine", True),
-            ("SUMMARY_BYTES", "summary", False),
-        ):
-            y = [r[key] - (r["out_bytes"] if minus else 0) for r in base]
-            per2 = (y[1] - y[0]) / (tri[1] - tri[0])  # 2-D: two sizes
-            const = max(0.0, y[0] - per2 * tri[0], y[1] - per2 * tri[1])
-            per3 = (y[2] - const) / tri[2]  # 3-D: one size, the same constant
-            print(
-                f"{name} = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
-                f"3: ({per3 * 1.03:.1f}, {const + 1e6:.3g})}}  # measured "
-                + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri))
-            )
-        print("WRITER_FACTORS = {")
-        for fmt in formats:
-            runs = [measure("phases", src, fmt) for src in srcs]
-            bad = [r for r in runs[:3] if "error" in r]
-            runs = [r for r in runs if "error" not in r]  # mix b may be refused alone
-            if bad:
-                print(
-                    f"    # {fmt}: cannot write a mesh with lines and data: {bad[0]['error'][:60]}"
-                )
-                continue
-            res = [r["write"] for r in runs]
-            val = [r["values"] for r in runs]
-            per = max(0.0, *((res[i] - res[j]) / (val[i] - val[j])
-                             for i, j in ((1, 0), (2, 1), (3, 0))
-                             if i < len(val) and val[i] != val[j]))  # fmt: skip
-            const = max(0.0, *(x - per * v for x, v in zip(res, val)))
-            mib = ", ".join(f"{x / 2**20:.0f}" for x in res)
-            print(f'    "{fmt}": ({per * 1.03:.1f}, {const + 1e6:.3g}),  # writes {mib} MiB')
-        print("}")
+        y = [r["refine"] - r["out_bytes"] for r in base]
+        per2 = (y[1] - y[0]) / (tri[1] - tri[0])  # 2-D: two sizes
+        const = max(0.0, y[0] - per2 * tri[0], y[1] - per2 * tri[1])
+        per3 = (y[2] - const) / tri[2]  # 3-D: one size, the same constant
+        print(
+            f"REFINE_BYTES = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
+            f"3: ({per3 * 1.03:.1f}, {const + 1e6:.3g})}}  # measured "
+            + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri))
+        )
+        # the summary: chunks in flight (threads x chunk), not the mesh, set its peak
+        rows = [r["summary_rows"] for r in base]
+        per = {d: max(r["summary"] / n for r, n, d2 in zip(base, rows, (2, 2, 3)) if d2 == d)
+               for d in (2, 3)}  # fmt: skip
+        print(
+            f"SUMMARY_BYTES = {{2: ({per[2] * 1.03:.1f}, 1e+06), 3: ({per[3] * 1.03:.1f}, "
+            "1e+06)}  # measured "
+            + ", ".join(f"{r['summary'] / 2**20:.1f} MiB for {n:,} in flight"
+                        for r, n in zip(base, rows))  # fmt: skip
+        )
+        writers(formats, Path(tmp))
 
 
 if __name__ == "__main__":
