@@ -200,13 +200,13 @@ def writers(formats: list[str], tmp: Path) -> None:
         if len(rs) < 2:
             print(f"    # {fmt}: cannot write these meshes here: not measured")
             continue
+        # proportional: a slope between meshes this close in size is noise, and the
+        # copies a writer makes grow with what it writes; 1 MB for first imports
         pts = [(r["values"], r["write"]) for r in rs]
-        per = max((b[1] - a[1]) / (b[0] - a[0]) for a in pts for b in pts if b[0] > a[0])
-        per = max(per, 0.0)
-        const = max(0.0, *(w - per * v for v, w in pts))
+        per = max(w / v for v, w in pts)
         mib = ", ".join(f"{w / 2**20:.1f}" for _, w in pts)
         what = ", ".join(sorted({r["variant"] for r in rs}))
-        print(f'    "{fmt}": ({per * 1.03:.1f}, {const + 1e6:.3g}),  # {mib} MiB, {what}')
+        print(f'    "{fmt}": ({per * 1.03:.1f}, 1e+06),  # {mib} MiB, {what}')
     print("}")
 
 
@@ -260,15 +260,15 @@ def local_child(argv: list[str]) -> None:
         res.append({"round": r, "roots": mesh.n_triangles, "triangles": out.triangles,
                     "actual": leaf.n_triangles, "points": out.points, "nodes": h._forest.n_nodes,
                     "bound": _memory.forest_nodes(mesh.n_triangles, out.triangles, family),
-                    "peak": pk - held, "kept": cur - held - _memory.mesh_bytes(leaf),
+                    "peak": pk - held, "kept": cur - held,
                     "point_bytes": _memory.forest_point_bytes(mesh, out)})  # fmt: skip
         del leaf
     print(json.dumps(res))
 
 
 def local(tmp: Path) -> None:
-    """Print HIERARCHY_BYTES: per family, the largest peak and kept bytes per forest node
-    (the bound of :func:`tripart._memory.forest_nodes`) over fresh and later rounds."""
+    """Print HIERARCHY_BYTES: per family, the largest peak bytes per forest node (the
+    bound of :func:`tripart._memory.forest_nodes`) over first and later rounds."""
     cases = [("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
              ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2)]  # fmt: skip
     for family in ("trisect", "bisect"):
@@ -282,13 +282,12 @@ def local(tmp: Path) -> None:
             rows += [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
         const = 2e6
         per_peak = max((r["peak"] - r["point_bytes"] - const) / r["bound"] for r in rows)
-        per_kept = max((r["kept"] - r["point_bytes"] - const) / r["bound"] for r in rows)
         for r in rows:
             print(f"# {family} {r['case']} round {r['round']}: {r['actual']:,} triangles "
                   f"(estimated {r['triangles']:,}), {r['nodes']:,} nodes (bound {r['bound']:,}), "
                   f"peak {r['peak'] / 2**20:.1f} MiB, kept {r['kept'] / 2**20:.1f} MiB, "
                   f"{(r['peak'] - r['point_bytes']) / r['bound']:.0f} B per node")  # fmt: skip
-        print(f'    "{family}": ({per_peak * 1.03:.1f}, {per_kept * 1.03:.1f}, {const:.3g}),')
+        print(f'    "{family}": ({per_peak * 1.03:.1f}, {const:.3g}),')
 
 
 def measure_shape(argv: list[str]) -> dict:
@@ -358,8 +357,9 @@ RUNS = (("2d", 1), ("2d", 2), ("3d", 3))
 #: small, as tracemalloc slows the ASCII writers and their read-back several times)
 WRITER_RUNS = (("2d", 1, "a"), ("3d", 2, "a"), ("2d", 1, "b"))
 #: writers whose read-back (meshio's reader, to say what the file holds) takes minutes
-#: on these: measured on 8,526, 15,680 and 8,526 triangles
-SLOW_WRITERS = ("wkt",)
+#: on these: measured on 8,526, 15,680 and 8,526 triangles. (wkt: meshio's reader,
+#: one regular expression over the file, did not finish in minutes even on these)
+SLOW_WRITERS = ("tetgen",)
 SLOW_RUNS = (("2d", 0, "a"), ("3d", 1, "a"), ("2d", 0, "b"))
 
 

@@ -159,48 +159,64 @@ needs_linux = pytest.mark.skipif(
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
+    """The benchmark module, and ``make(kind, size, variant)``: an input file with data
+    (mix b; ``variant``: less data, for writers that cannot write it all), made once."""
     sys.path.insert(0, str(BENCH))
     import memory_factors
 
     d = tmp_path_factory.mktemp("memory")
-    return memory_factors, {
-        "2d": memory_factors.make_input(d, "2d", 2, "b"),
-        "3d": memory_factors.make_input(d, "3d", 3, "b"),
-    }
+    made: dict[tuple, str] = {}
+
+    def make(kind: str, size: int, variant: int = 0) -> str:
+        key = (kind, size, variant)
+        if key not in made:
+            made[key] = memory_factors.make_input(d, kind, size, "b", variant)
+        return made[key]
+
+    return memory_factors, make
 
 
-#: vtu in every run (each case is a subprocess of seconds); TRIPART_MEMORY_ALL=1 runs
-#: every writer (measured: stl and obj within 20 %; xdmf cannot write this mesh)
-WRITERS = ["vtu"]
+#: (format, input, its size): vtu on 417,774 and 768,320 output triangles in every run
+#: (each case is a subprocess of seconds); TRIPART_MEMORY_ALL=1 runs every writer on
+#: 59,682 and 109,760 (tracemalloc slows the ASCII writers and their read-back), the
+#: slow ones (tetgen, wkt: their read-back takes minutes) on 8,526 and 15,680
+CASES = [("vtu", "2d", 2), ("vtu", "3d", 3)]
 if os.environ.get("TRIPART_MEMORY_ALL"):
     from tripart import io as _io
 
-    WRITERS = _io.writer_names()
+    sys.path.insert(0, str(BENCH))
+    from memory_factors import SLOW_WRITERS
+
+    CASES += [(f, k, n - (f in SLOW_WRITERS)) for f in _io.writer_names()
+              for k, n in (("2d", 1), ("3d", 2))]  # fmt: skip
 
 
 def assert_bound(r: dict) -> None:
-    if "error" in r:
-        pytest.skip(f"this writer cannot write the mesh: {r['error'][:100]}")
     ratio = r["predicted_peak"] / r["measured"]
-    assert 1.0 <= ratio, (r["predicted_peak"], r["measured"], ratio)  # never under
-    if ratio > 1.2:  # known: factors measured before the leaner summary and VTU writer
-        pytest.xfail(f"prediction {ratio:.2f} times the measured peak; re-measure the factors "
-                     "with benchmarks/memory_factors.py")  # fmt: skip
+    assert 1.0 <= ratio <= 1.2, (r["predicted_peak"], r["measured"], ratio)
 
 
 @needs_linux
-@pytest.mark.parametrize("fmt", WRITERS)
-def test_predicted_peak_of_refine_and_write(inputs, fmt):
-    bench, src = inputs
-    assert_bound(bench.measure("cli", src["2d" if fmt != "stl" else "3d"], fmt))
+@pytest.mark.parametrize(("fmt", "kind", "size"), CASES)
+def test_predicted_peak_of_refine_and_write(inputs, fmt, kind, size):
+    """Within 20 %, never under, with the most data the writer can write (all of it, or
+    no lines, or point data only, or none)."""
+    bench, make = inputs
+    for variant in range(4):
+        r = bench.measure("cli", make(kind, size, variant), fmt)
+        if "error" not in r:
+            break
+    else:
+        pytest.skip(f"{fmt} cannot write even a bare mesh here: {r['error'][:100]}")
+    assert_bound(r)
 
 
 @needs_linux
-@pytest.mark.xfail(reason="the CLI's rounds run on AdaptiveMesh, whose forest predict_local "
-                   "does not model yet (measured 2.9 times it; the CLI scales it by 4)")
 def test_predicted_peak_of_a_local_round(inputs):
-    bench, src = inputs
-    assert_bound(bench.measure("local", src["2d"], "vtu"))
+    bench, make = inputs
+    r = bench.measure("local", make("2d", 2), "vtu")
+    assert "error" not in r, r["error"]
+    assert_bound(r)
 
 
 @needs_linux

@@ -7,20 +7,28 @@ mesh's actual arrays, every point, cell and line data array with its dtype
 (:func:`mesh_bytes`). The peak is the larger of two phases, each measured:
 
 - refining: the output arrays, the previous level's mesh, and
-  ``REFINE_BYTES_PER_TRIANGLE`` of working arrays (labelling, edge numbering,
-  parent map, checks) per output triangle;
+  :data:`REFINE_BYTES` of working arrays (labelling, edge numbering, parent map,
+  checks) per output triangle;
 - after refining: the output mesh and its parent map, plus the larger of the
-  quality summary (``SUMMARY_BYTES``) and the writer's own copies,
-  ``WRITER_FACTORS[format] = (bytes per value, constant bytes)`` where *values*
-  counts every number written (coordinates padded to 3-D, connectivity, data).
+  quality summary (:func:`summary_bytes`: its chunks in flight, not the mesh) and
+  the writer's own copies, ``WRITER_FACTORS[format] = (bytes per value, constant
+  bytes)`` where *values* counts every number handed to the writer (coordinates
+  padded to 3-D, connectivity, data).
+
+A round of ``tripart refine --local`` runs on :class:`tripart.AdaptiveMesh`, whose
+forest keeps every node ever made: :func:`predict_local` bounds its nodes from the
+round's output size (:func:`forest_nodes`) and charges :data:`HIERARCHY_BYTES` per
+node, plus the forest's points.
 
 The factors are measured, not guessed: ``benchmarks/memory_factors.py`` measures
-the peak of live memory (tracemalloc, which numpy reports its arrays to) per phase
-and format and prints these tables; re-run it after a writer changes. A
-prediction is a bound, so each factor is the largest measured one. Live memory,
-not RSS: what the allocator keeps after a free is already counted as used (in
-``MemAvailable`` and in the cgroup's usage) and is reused, so the live peak is
-what must still fit.
+the peak of live memory (tracemalloc, which numpy reports its arrays to) per phase,
+format and family, and prints these tables; re-run it after the engine or a writer
+changes. :data:`REFINE_BYTES` and :data:`HIERARCHY_BYTES` depend on the refinement
+engine and the forest, :data:`SUMMARY_BYTES` on :mod:`tripart.quality`, the writer
+factors on :mod:`tripart.io` and meshio. A prediction is a bound, so each factor is
+the largest measured one (plus 3 %). Live memory, not RSS: what the allocator keeps
+after a free is already counted as used (in ``MemAvailable`` and in the cgroup's
+usage) and is reused, so the live peak is what must still fit.
 """
 
 from __future__ import annotations
@@ -37,57 +45,57 @@ from .partitions import Scheme, get_scheme
 
 #: working arrays of one refinement level beyond the output and the level's input, by
 #: dimension: (bytes per output triangle, constant bytes), measured by
-#: benchmarks/memory_factors.py (9.1 and 25.7 MiB for 59,682 and 417,774 triangles
-#: in 2-D, 56.4 MiB for 768,320 in 3-D)
-REFINE_BYTES = {2: (50.1, 7.64e6), 3: (70.4, 7.64e6)}
+#: benchmarks/memory_factors.py (3.1 and 21.9 MiB for 59,682 and 417,774 triangles
+#: in 2-D, 57.9 MiB for 768,320 in 3-D; labelling, edge numbering, the children's
+#: check: they depend on the refinement engine)
+REFINE_BYTES = {2: (56.5, 1.03e6), 3: (81.3, 1.03e6)}
 
-#: writer copies: format -> (bytes per value written, constant bytes), measured by
-#: benchmarks/memory_factors.py. Entries marked "live" are live-memory peaks of the
-#: write alone (``--writers``); the others were measured from the peak RSS of the
-#: whole command, which also counts refinement and freed memory kept by the
-#: allocator: upper bounds, re-measure them with ``--writers``. Formats not listed
-#: use DEFAULT_WRITER_FACTOR.
+#: writer copies: format -> (bytes per value handed to the writer, constant bytes):
+#: the largest live-memory peak of the write alone per value, over three meshes of
+#: 59,682 to 109,760 triangles with point, cell and line data (or the most of it the
+#: format can write), plus 3 %, and 1 MB for what a first write imports
+#: (``benchmarks/memory_factors.py --writers``; the MiB measured are in the comments).
+#: The read-back is included where :func:`tripart.io.write_files` reads the file back
+#: to say what it holds. Formats not listed use DEFAULT_WRITER_FACTOR.
 WRITER_FACTORS: dict[str, tuple[float, float]] = {
-    "abaqus": (37.4, 2e06),  # peaks 22, 113, 224 MiB
-    # ansys: cannot write a mesh with lines and data (meshio): not measured
-    "avsucd": (37.9, 2e06),  # peaks 23, 116, 227 MiB
-    "cgns": (36.4, 4.13e06),  # peaks 26, 116, 224 MiB
-    "dolfin-xml": (76.5, 2e06),  # peaks 42, 251, 454 MiB
-    # exodus: cannot write a mesh with lines and data (meshio): not measured
-    # flac3d: cannot write a mesh with lines and data (meshio): not measured
-    "gmsh": (41.6, 4.37e06),  # peaks 29, 186, 296 MiB
-    "gmsh22": (30.6, 4.28e06),  # peaks 23, 124, 218 MiB
-    # h5m: cannot write a mesh with lines and data (meshio): not measured
-    "hmf": (36.4, 5.16e06),  # peaks 27, 116, 224 MiB
-    "mdpa": (28.3, 5.6e06),  # peaks 23, 116, 205 MiB
-    "med": (30.6, 7.98e06),  # peaks 26, 116, 210 MiB
-    "medit": (28.3, 5.55e06),  # peaks 23, 116, 205 MiB
-    # nastran: cannot write a mesh with lines and data (meshio): not measured
-    "netgen": (29.0, 4.89e06),  # peaks 23, 116, 207 MiB
-    "neuroglancer": (36.8, 2e06),  # peaks 23, 110, 219 MiB
-    "obj": (0.0, 7.72e6),  # live: writes 6, 0, 6 MiB
-    "off": (26.5, 5.69e06),  # peaks 22, 132, 212 MiB
-    "permas": (31.6, 3.04e06),  # peaks 22, 112, 209 MiB
-    "ply": (40.3, 2e06),  # peaks 22, 110, 227 MiB
-    "stl": (26.3, 1e6),  # live: writes 85, 147, 85 MiB
-    # su2: cannot write a mesh with lines and data (meshio): not measured
-    # svg: cannot write a mesh with lines and data (meshio): not measured
-    # tecplot: cannot write a mesh with lines and data (meshio): not measured
-    # tetgen: cannot write a mesh with lines and data (meshio): not measured
-    # ugrid: cannot write a mesh with lines and data (meshio): not measured
-    "vtk": (39.6, 2e06),  # peaks 22, 113, 228 MiB
-    "vtk42": (38.2, 2e06),  # peaks 22, 109, 221 MiB
-    "vtk51": (38.7, 2e06),  # peaks 22, 110, 223 MiB
-    "vtu": (10.8, 1.26e7),  # live: writes 50, 75, 51 MiB
-    "wkt": (34.9, 2e06),  # peaks 22, 110, 214 MiB
-    "xdmf": (0.0, 2.96e7),  # live: writes 27, 10 MiB
+    "abaqus": (42.8, 1e+06),  # 20.3, 36.6, 20.3 MiB, all data
+    "ansys": (10.2, 1e+06),  # 4.8, 7.5, 4.8 MiB, all data, no lines
+    "avsucd": (42.8, 1e+06),  # 20.3, 35.9, 20.3 MiB, all data
+    "cgns": (4.4, 1e+06),  # 2.1, 2.5, 2.1 MiB, all data
+    "dolfin-xml": (59.5, 1e+06),  # 25.9, 51.4, 26.5 MiB, all data
+    "gmsh": (22.0, 1e+06),  # 9.7, 10.1, 5.5 MiB, all data (bare: 3-D)
+    "gmsh22": (24.8, 1e+06),  # 6.2, 11.3, 6.2 MiB, all data (bare: 3-D)
+    "h5m": (10.8, 1e+06),  # 3.9, 5.9, 3.4 MiB, point data
+    "hmf": (10.3, 1e+06),  # 4.9, 6.7, 4.6 MiB, all data
+    "mdpa": (36.5, 1e+06),  # 17.2, 30.2, 17.3 MiB, all data
+    "med": (10.3, 1e+06),  # 4.9, 6.7, 4.6 MiB, all data
+    "medit": (9.3, 1e+06),  # 4.2, 8.0, 4.2 MiB, all data
+    "netgen": (35.0, 1e+06),  # 16.6, 28.9, 16.5 MiB, all data
+    "neuroglancer": (6.1, 1e+06),  # 2.9, 4.1, 2.9 MiB, all data
+    "obj": (37.8, 1e+06),  # 17.8, 31.4, 17.9 MiB, all data
+    "off": (19.6, 1e+06),  # 9.3, 15.8, 9.3 MiB, all data
+    "permas": (27.4, 1e+06),  # 13.0, 22.8, 13.0 MiB, all data
+    "ply": (11.0, 1e+06),  # 5.2, 8.1, 4.2 MiB, all data
+    "stl": (25.5, 1e+06),  # 12.1, 20.9, 12.1 MiB, all data
+    "su2": (30.7, 1e+06),  # 14.5, 14.5 MiB, no lines (not the 3-D one)
+    "svg": (54.0, 1e+06),  # 25.6, 25.6 MiB, all data (not the 3-D one)
+    "tecplot": (82.2, 1e+06),  # 38.8, 66.0, 38.8 MiB, all data, no lines
+    "ugrid": (5.8, 1e+06),  # 2.1, 2.6, 2.1 MiB, no lines, point data
+    "vtk": (10.3, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtk42": (10.3, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtk51": (10.3, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtu": (8.0, 1e+06),  # 3.5, 4.3, 3.8 MiB, all data
+    "xdmf": (7.8, 1e+06),  # 3.7, 1.3, 3.7 MiB, all data
+    # not measured: exodus (needs netCDF4), flac3d and nastran (meshio fails on
+    # triangles), tetgen and wkt (meshio's read-back takes minutes on 8,526 triangles)
 }
-DEFAULT_WRITER_FACTOR = (80.0, 10e6)  # above every measured one
+DEFAULT_WRITER_FACTOR = (90.0, 10e6)  # above every measured one
 
-#: the quality summary printed after refining, by dimension: (bytes per triangle,
-#: constant bytes), measured (12.8 and 56.0 MiB for 59,682 and 417,774 triangles in
-#: 2-D, 133.0 MiB for 768,320 in 3-D)
-SUMMARY_BYTES = {2: (130.3, 8e6), 3: (179.1, 8e6)}
+#: the quality summary printed after refining (:func:`tripart.quality.summary`), by
+#: dimension: (bytes per triangle in flight, constant bytes), measured. It works in
+#: chunks of ``quality.SUMMARY_CHUNK`` triangles, one chunk per thread at a time, so
+#: its peak does not grow with the mesh: see :func:`summary_bytes`
+SUMMARY_BYTES = {2: (174.3, 1e6), 3: (219.9, 1e6)}  # measured 163 to 169, 210 to 214
 
 
 @dataclass(frozen=True)
@@ -188,10 +196,21 @@ def predict_refine(
     return Prediction(max(refine, write), refine, write, out)
 
 
+def summary_bytes(dim: int, triangles: int) -> int:
+    """Peak bytes of the quality summary of ``triangles`` triangles: the chunks in flight
+    (one per thread, ``quality.SUMMARY_CHUNK`` triangles each) times
+    :data:`SUMMARY_BYTES`."""
+    from . import _threads
+    from .quality import SUMMARY_CHUNK
+
+    rows = _threads.default_workers(triangles) * min(int(triangles), SUMMARY_CHUNK)
+    per, const = SUMMARY_BYTES[dim]
+    return int(per * rows + const)
+
+
 def _after(mesh: TriMesh, out: Counts, file_format: str | None) -> int:
     """What runs on the output once it exists: the quality summary, then the writer."""
-    per, const = SUMMARY_BYTES[mesh.dim]
-    return int(max(per * out.triangles + const, writer_bytes(mesh, out, file_format)))
+    return max(summary_bytes(mesh.dim, out.triangles), writer_bytes(mesh, out, file_format))
 
 
 def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts:
@@ -216,15 +235,54 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
     return Counts(mesh.n_points + n_split * (n_div - 1), m_out, lines, 0)
 
 
-def predict_local(mesh: TriMesh, out: Counts, file_format: str | None = None) -> Prediction:
-    """Peak bytes of one local refinement round of ``mesh`` with output sizes ``out``
-    (:func:`local_round_counts`), and of writing the result as ``file_format`` (if given)."""
-    out_bytes = mesh_bytes(mesh, out)
-    per, const = REFINE_BYTES[mesh.dim]
-    refine = out_bytes + int(per * out.triangles + const)
+#: one round of :class:`tripart.AdaptiveMesh` (what ``tripart refine --local`` runs), by
+#: family: (bytes per forest node, constant bytes), measured by ``benchmarks/
+#: memory_factors.py --local``: the peak of making the hierarchy (first round) or not
+#: (later rounds), refining, and building the leaf mesh, less the forest's points
+#: (:func:`forest_point_bytes`), over the bound :func:`forest_nodes`. The forest keeps,
+#: per node, its vertices, canonical corners, edges, parent, level, root, first child
+#: (105 bytes) and about 1.5 edges of 64 bytes (ends, squared length, parent, children,
+#: points, owners), in arrays that grow by doubling; the round adds its on/off flags,
+#: the leaves and the closure's work arrays.
+HIERARCHY_BYTES = {"trisect": (552.9, 2e6), "bisect": (572.1, 2e6)}  # measured 536 to 563
+#: on first rounds (60k to 1M triangles, 2-D and 3-D), 180 to 490 on later ones
+
+
+def forest_nodes(roots: int, triangles: int, family: str) -> int:
+    """Nodes of a refinement forest over ``roots`` input triangles whose leaf mesh has
+    ``triangles`` triangles, an upper bound (exact when no triangle is a closure one):
+    every node but the roots is one of the ``c`` children of a refined node, and each
+    refinement adds at least ``c - 1`` leaves, so ``nodes <= roots + c (triangles -
+    roots) / (c - 1)``. (A hierarchy that was coarsened keeps more nodes.)"""
+    from ._forest import FAMILIES
+
+    c = get_scheme(FAMILIES[family][1][0b111]).tables[0].n_children
+    return int(roots) + -(-c * max(0, int(triangles) - int(roots)) // (c - 1))
+
+
+def forest_point_bytes(mesh: TriMesh, out: Counts) -> int:
+    """The forest's points and their float data for an output of ``out``: arrays that
+    grow by doubling, so at most twice the rows."""
+    return 2 * out.points * (8 * mesh.dim + _row_bytes(mesh.point_data, floats_only=True))
+
+
+def predict_local(
+    mesh: TriMesh, out: Counts, file_format: str | None = None, family: str = "trisect",
+    roots: int | None = None,
+) -> Prediction:  # fmt: skip
+    """Peak bytes of one round of :class:`tripart.AdaptiveMesh` refining ``mesh`` (its
+    current leaf mesh) to output sizes ``out`` (:func:`local_round_counts`), and of
+    writing the result as ``file_format`` (if given) after the hierarchy is let go, as
+    ``tripart refine --local`` does. ``roots``: the hierarchy's input triangles
+    (default: ``mesh``'s, a first round, which also makes the hierarchy). Later rounds
+    are predicted as if the forest were made in them: a bound."""
+    roots = mesh.n_triangles if roots is None else int(roots)
+    per, const = HIERARCHY_BYTES[family]
+    nodes = forest_nodes(roots, out.triangles, family)
+    refine = int(per * nodes + forest_point_bytes(mesh, out) + const)
     write = 0
     if file_format is not None:
-        write = out_bytes + 8 * out.triangles + _after(mesh, out, file_format)
+        write = mesh_bytes(mesh, out) + _after(mesh, out, file_format)
     return Prediction(max(refine, write), refine, write, out)
 
 

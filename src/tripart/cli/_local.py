@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -12,11 +11,6 @@ from .._memory import check_fits, local_round_counts, predict_local
 from ..adaptive import centroids
 from ..mesh import TriMesh
 from . import DataError, UsageError
-
-#: peak memory of a round on the AdaptiveMesh forest over the one-shot prediction of
-#: tripart._memory.predict_local: measured 2.9 on the square example; 4 for margin
-HIERARCHY_FACTOR = 4.0
-
 
 def read_marked_file(path: str, n_triangles: int) -> np.ndarray:
     """Triangle indices from a text file, one per line (blank lines and ``#`` comments ok)."""
@@ -119,35 +113,38 @@ def local_rounds(
     The rounds refine one :class:`tripart.AdaptiveMesh` (the red-green rule: the
     minimum angle does not degrade over rounds); a round that marks nothing is
     skipped; after a round, a mesh larger than ``max_triangles`` stops the run with
-    a ``DataError``. The round's
-    output is first estimated from the one-shot closure of the marks (the red-green
-    rule can add the regular refinement of closure parents): over ``max_triangles``
-    or the available memory (with the writing of ``file_format`` after the last
-    round) it is refused before any work (``DataError`` / ``MemoryError``, see
-    :mod:`tripart._memory`).
+    a ``DataError``. Each round's output is first estimated from the one-shot
+    closure of the marks (exact on the first round; later, the red-green rule can
+    add the regular refinement of closure parents): over ``max_triangles`` or the
+    available memory (the hierarchy's forest, and the writing of ``file_format``
+    after the last round) it is refused before any work (``DataError`` /
+    ``MemoryError``, see :func:`tripart._memory.predict_local`); the first check
+    comes before the hierarchy is made.
     """
     from ..hierarchy import AdaptiveMesh
 
-    h = AdaptiveMesh(mesh, family)
+    h = None
     for r in range(1, rounds + 1):
-        mask = marker(h.mesh, h.root)
+        current = mesh if h is None else h.mesh
+        mask = marker(current, np.arange(mesh.n_triangles) if h is None else h.root)
         if not np.any(mask):
             print(f"round {r}: nothing marked")
             continue
-        out = local_round_counts(h.mesh, mask, family)
+        out = local_round_counts(current, mask, family)
         if max_triangles is not None and out.triangles > max_triangles:
             raise DataError(
                 f"round {r} would make {out.triangles:,} triangles, over the limit of "
                 f"--max-triangles {max_triangles:,}; nothing written"
             )
         last = file_format if r == rounds else None
-        one_shot = predict_local(h.mesh, out, last)  # the forest is not in this model yet:
-        peak = int(one_shot.peak * HIERARCHY_FACTOR)  # measured 2.9 times it, so scaled
-        check_fits(dataclasses.replace(one_shot, peak=peak), f"local refinement round {r}")
+        need = predict_local(current, out, last, family, roots=mesh.n_triangles)
+        check_fits(need, f"local refinement round {r}")
+        if h is None:
+            h = AdaptiveMesh(mesh, family)
         print(f"round {r}: {h.refine(mask).format()}")
         if max_triangles is not None and h.n_triangles > max_triangles:
             raise DataError(
                 f"round {r} made {h.n_triangles:,} triangles, over the limit of "
                 f"--max-triangles {max_triangles:,}; nothing written"
             )
-    return h.mesh
+    return mesh if h is None else h.mesh
