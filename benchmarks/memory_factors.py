@@ -13,6 +13,7 @@ the guard must find room for. Each factor is the largest measured one, plus 3 %.
     python benchmarks/memory_factors.py vtu gmsh     # the same, some writers
     python benchmarks/memory_factors.py --writers    # only the writers
     python benchmarks/memory_factors.py --local      # rounds of AdaptiveMesh
+    python benchmarks/memory_factors.py --study      # tripart study / paper budgets
     python benchmarks/memory_factors.py --shapes     # sweep and regions
     python benchmarks/memory_factors.py --check vtu  # prediction vs the whole CLI run
 
@@ -120,8 +121,11 @@ def child(argv: list[str]) -> None:
         from tripart import _threads
         from tripart.quality import SUMMARY_CHUNK
 
+        from tripart._robust import BLOCK
+
         m = outm.n_triangles
         res["summary_rows"] = _threads.default_workers(m) * min(m, SUMMARY_CHUNK)
+        res["check_rows"] = min(m, _threads.default_workers(m) * BLOCK)
         try:
             res["write"] = peak(lambda: io.write(out, outm, file_format=fmt))
         except Exception as exc:  # noqa: BLE001 - reported
@@ -290,6 +294,36 @@ def local(tmp: Path) -> None:
         print(f'    "{family}": ({per_peak * 1.03:.1f}, {const:.3g}),')
 
 
+def study_child(argv: list[str]) -> None:
+    """In the subprocess: the tracemalloc peak of ``run_study`` (every conforming scheme,
+    up to 6 levels) on an example under a budget, per triangle of its largest level."""
+    import tracemalloc
+
+    sys.path.insert(0, str(SRC))
+    from tripart.examples import example
+    from tripart.study import run_study
+
+    mesh = example(argv[0])
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    r = run_study(mesh, levels=6, max_triangles=int(argv[1]))
+    peak = tracemalloc.get_traced_memory()[1] - base
+    top = max(s.triangles for rows in r.levels.values() for s in rows)
+    print(json.dumps({"dim": mesh.dim, "peak": peak, "triangles": top}))
+
+
+def study() -> None:
+    """Print STUDY_BYTES: the study's peak per triangle of its largest level."""
+    per = {2: 0.0, 3: 0.0}
+    for name, budget in (("delaunay", 500_000), ("delaunay", 2_000_000), ("sphere", 2_000_000)):
+        cmd = [sys.executable, __file__, "--study-child", name, str(budget)]
+        r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
+        print(f"# {name}, budget {budget:,}: largest level {r['triangles']:,} triangles, "
+              f"peak {r['peak'] / 2**20:.1f} MiB, {r['peak'] / r['triangles']:.1f} B each")
+        per[r["dim"]] = max(per[r["dim"]], r["peak"] / r["triangles"])
+    print(f"STUDY_BYTES = {{2: {per[2] * 1.03:.0f}, 3: {per[3] * 1.03:.0f}}}")
+
+
 def measure_shape(argv: list[str]) -> dict:
     cmd = [sys.executable, __file__, "--shape-child", *argv]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -352,7 +386,7 @@ def measure(phase: str, src: str, fmt: str, levels: int = 1) -> dict:
     return got
 
 
-RUNS = (("2d", 1), ("2d", 2), ("3d", 3))
+RUNS = (("2d", 1), ("2d", 2), ("3d", 2), ("3d", 3))
 #: the inputs of ``--writers`` (written refined once: 59,682, 109,760 and 59,682 triangles;
 #: small, as tracemalloc slows the ASCII writers and their read-back several times)
 WRITER_RUNS = (("2d", 1, "a"), ("3d", 2, "a"), ("2d", 1, "b"))
@@ -383,6 +417,12 @@ def main(argv: list[str]) -> None:
     if argv[:1] == ["--local"]:
         with tempfile.TemporaryDirectory() as tmp:
             local(Path(tmp))
+        return
+    if argv[:1] == ["--study-child"]:
+        study_child(argv[1:])
+        return
+    if argv[:1] == ["--study"]:
+        study()
         return
     if argv[:1] == ["--shape-child"]:
         shape_child(argv[1:])
@@ -416,15 +456,19 @@ def main(argv: list[str]) -> None:
         y = [r["refine"] - r["out_bytes"] for r in base]
         per2 = (y[1] - y[0]) / (tri[1] - tri[0])  # 2-D: two sizes
         const = max(0.0, y[0] - per2 * tri[0], y[1] - per2 * tri[1])
-        per3 = (y[2] - const) / tri[2]  # 3-D: one size, the same constant
+        # 3-D: y = a t + b r, r the children of the certified check in flight
+        (t1, t2), (y1, y2) = tri[2:4], y[2:4]
+        r1, r2 = (r["check_rows"] for r in base[2:4])
+        a = (y2 - y1 * r2 / r1) / (t2 - t1 * r2 / r1)
+        b = (y1 - a * t1) / r1
         print(
             f"REFINE_BYTES = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
-            f"3: ({per3 * 1.03:.1f}, {const + 1e6:.3g})}}  # measured "
+            f"3: ({a * 1.03:.1f}, {const + 1e6:.3g})}}; CHECK_BYTES_3D = {b * 1.03:.0f}  # "
             + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri))
         )
         # the summary: chunks in flight (threads x chunk), not the mesh, set its peak
         rows = [r["summary_rows"] for r in base]
-        per = {d: max(r["summary"] / n for r, n, d2 in zip(base, rows, (2, 2, 3)) if d2 == d)
+        per = {d: max(r["summary"] / n for r, n, d2 in zip(base, rows, (2, 2, 3, 3)) if d2 == d)
                for d in (2, 3)}  # fmt: skip
         print(
             f"SUMMARY_BYTES = {{2: ({per[2] * 1.03:.1f}, 1e+06), 3: ({per[3] * 1.03:.1f}, "

@@ -45,10 +45,15 @@ from .partitions import Scheme, get_scheme
 
 #: working arrays of one refinement level beyond the output and the level's input, by
 #: dimension: (bytes per output triangle, constant bytes), measured by
-#: benchmarks/memory_factors.py (3.1 and 21.9 MiB for 59,682 and 417,774 triangles
-#: in 2-D, 57.9 MiB for 768,320 in 3-D; labelling, edge numbering, the children's
-#: check: they depend on the refinement engine)
-REFINE_BYTES = {2: (56.5, 1.03e6), 3: (81.3, 1.03e6)}
+#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 3.1 and 21.9
+#: MiB for 59,682 and 417,774 triangles in 2-D, 4.5, 31.2 and 60.4 MiB for 15,680,
+#: 109,760 and 768,320 in 3-D). They depend on the refinement engine.
+REFINE_BYTES = {2: (56.5, 1.03e6), 3: (39.3, 1.03e6)}
+#: the certified check of the children on 3-D surfaces (``tripart._robust``): blocks of
+#: ``BLOCK`` children, one per thread at a time, cost this many bytes per child in
+#: flight (measured with the 3-D figures above; 2-D meshes pass a cheap screen, in
+#: REFINE_BYTES, unless their triangles are nearly flat)
+CHECK_BYTES_3D = 270.0
 
 #: writer copies: format -> (bytes per value handed to the writer, constant bytes):
 #: the largest live-memory peak of the write alone per value, over three meshes of
@@ -191,9 +196,20 @@ def predict_refine(
     prev = predict_counts(mesh, scheme, levels - 1, soup) if levels >= 2 else None
     prev_bytes = mesh_bytes(mesh, prev) if prev else 0
     per, const = REFINE_BYTES[mesh.dim]
-    refine = out_bytes + prev_bytes + int(per * out.triangles + const)
+    refine = out_bytes + prev_bytes + int(per * out.triangles + const) + _check(mesh.dim, out)
     write = out_bytes + 8 * out.triangles + _after(mesh, out, file_format)
     return Prediction(max(refine, write), refine, write, out)
+
+
+def _check(dim: int, out: Counts) -> int:
+    """The children's check in flight (3-D: :data:`CHECK_BYTES_3D`)."""
+    if dim != 3:
+        return 0
+    from . import _robust, _threads
+
+    block = getattr(_robust, "BLOCK", 1 << 16)
+    rows = min(out.triangles, _threads.default_workers(out.triangles) * block)
+    return int(CHECK_BYTES_3D * rows)
 
 
 def summary_bytes(dim: int, triangles: int) -> int:
@@ -284,6 +300,24 @@ def predict_local(
     if file_format is not None:
         write = mesh_bytes(mesh, out) + _after(mesh, out, file_format)
     return Prediction(max(refine, write), refine, write, out)
+
+
+#: ``tripart study`` / ``tripart paper`` (:func:`tripart.study.run_study` on every
+#: conforming scheme): peak bytes per triangle of the largest level, by dimension,
+#: measured by ``benchmarks/memory_factors.py --study`` (193 and 210 in 2-D, 285 in
+#: 3-D). Measured whole rather than built from the refinement factors: besides
+#: refining (a mesh without data, :data:`REFINE_BYTES`) the study computes the eta of
+#: every triangle from a copy of its coordinates and keeps the finest level's etas of
+#: every scheme, which those factors do not model.
+STUDY_BYTES = {2: 216, 3: 294}
+
+
+def study_budget(max_triangles: int, dim: int, available: int | None) -> int:
+    """``max_triangles``, lowered so that a study's largest level fits in ``available``
+    bytes (:data:`STUDY_BYTES`)."""
+    if available is None:
+        return max_triangles
+    return max(1, min(int(max_triangles), int(available) // STUDY_BYTES[dim]))
 
 
 #: shape analysis, (bytes per grid cell, constant bytes), measured by

@@ -14,9 +14,10 @@ from . import DataError, UsageError
 #: available memory lowers it further
 DEFAULT_MAX_TRIANGLES = 50_000_000
 
-#: generous estimate of the peak memory per output triangle, by dimension: measured
-#: (tracemalloc, 7t-le) about 90 B while refining and 150 B while writing .vtu; the
-#: quality summary works in fixed-size chunks
+#: generous estimate of the peak memory per output triangle, by dimension, of the
+#: pieces ``--blocks`` (cli/_blocks.py) holds at once; not measured by
+#: benchmarks/memory_factors.py. The study's budget uses ``_memory.STUDY_BYTES``
+#: and refinement ``_memory.predict_refine``, both measured
 BYTES_PER_TRIANGLE = {2: 200, 3: 250}
 
 

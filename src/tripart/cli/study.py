@@ -8,13 +8,14 @@ import sys
 from pathlib import Path
 
 from .. import io
+from .._memory import study_budget
 from ..examples import EXAMPLES, example
 from ..mesh import TriMesh
 from ..partitions import CONFORMING, SCHEMES
 from ..study import run_study
 from . import DataError, UsageError
 from ._common import (
-    BYTES_PER_TRIANGLE, DEFAULT_MAX_TRIANGLES, available_memory, positive_int, whole_number,
+    DEFAULT_MAX_TRIANGLES, available_memory, positive_int, whole_number,
 )  # fmt: skip
 
 DESCRIPTION = f"""\
@@ -87,11 +88,10 @@ def parse_schemes(text: str) -> list[str]:
 
 
 def budget(max_triangles: int, dim: int) -> int:
-    """``max_triangles``, lowered to what fits in the available memory."""
-    memory = available_memory()
-    if memory is None:
-        return max_triangles
-    return max(1, min(max_triangles, memory // BYTES_PER_TRIANGLE[dim]))
+    """``max_triangles``, lowered to what fits in the available memory
+    (:func:`tripart._memory.study_budget`: measured bytes per triangle of the
+    largest level)."""
+    return study_budget(max_triangles, dim, available_memory())
 
 
 def load(args: argparse.Namespace) -> tuple[TriMesh, str]:
