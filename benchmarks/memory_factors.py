@@ -205,12 +205,14 @@ def writers(formats: list[str], tmp: Path) -> None:
             print(f"    # {fmt}: cannot write these meshes here: not measured")
             continue
         # proportional: a slope between meshes this close in size is noise, and the
-        # copies a writer makes grow with what it writes; 1 MB for first imports
+        # copies a writer makes grow with what it writes; 10 %: up to 8 % more per
+        # value on 7 times the size; 1 MB for first imports, 3 MB for HDF5's buffers
         pts = [(r["values"], r["write"]) for r in rs]
         per = max(w / v for v, w in pts)
         mib = ", ".join(f"{w / 2**20:.1f}" for _, w in pts)
         what = ", ".join(sorted({r["variant"] for r in rs}))
-        print(f'    "{fmt}": ({per * 1.03:.1f}, 1e+06),  # {mib} MiB, {what}')
+        const = "3e+06" if fmt in ("cgns", "h5m", "hmf", "med") else "1e+06"  # HDF5's own
+        print(f'    "{fmt}": ({per * 1.10:.1f}, {const}),  # {mib} MiB, {what}')
     print("}")
 
 
