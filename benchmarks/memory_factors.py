@@ -212,7 +212,7 @@ def writers(formats: list[str], tmp: Path) -> None:
         mib = ", ".join(f"{w / 2**20:.1f}" for _, w in pts)
         what = ", ".join(sorted({r["variant"] for r in rs}))
         const = "3e+06" if fmt in ("cgns", "h5m", "hmf", "med") else "1e+06"  # HDF5's own
-        print(f'    "{fmt}": ({per * 1.10:.1f}, {const}),  # {mib} MiB, {what}')
+        print(f'    "{fmt}": ({per * 1.06:.1f}, {const}),  # {mib} MiB, {what}')
     print("}")
 
 

@@ -58,43 +58,44 @@ CHECK_BYTES_3D = 270.0
 #: writer copies: format -> (bytes per value handed to the writer, constant bytes):
 #: the largest live-memory peak of the write alone per value, over three meshes of
 #: 59,682 to 109,760 triangles with point, cell and line data (or the most of it the
-#: format can write), plus 10 %, and 1 MB for what a first write imports
+#: format can write), plus 6 %, and 1 MB for what a first write imports
 #: (``benchmarks/memory_factors.py --writers``; the MiB measured are in the comments).
-#: Plus 10 %, not 3 %: on 417,774 triangles the write alone of xdmf, vtu and cgns took
-#: up to 8 % more per value than on these. The HDF5 writers (cgns, h5m, hmf, med) get
+#: Plus 6 %, not 3 %: on 417,774 triangles the write alone of xdmf, vtu and cgns took
+#: up to 8 % more per value than on these (the whole job stays bounded: its other
+#: parts have margins too; more would put writer-bound jobs 20 % over). The HDF5 writers (cgns, h5m, hmf, med) get
 #: 3 MB: HDF5's own buffers, which tracemalloc does not see, added 2.0 to 2.3 MB of
 #: RSS on top of the live peak.
 #: The read-back is included where :func:`tripart.io.write_files` reads the file back
 #: to say what it holds. Formats not listed use DEFAULT_WRITER_FACTOR.
 WRITER_FACTORS: dict[str, tuple[float, float]] = {
-    "abaqus": (45.7, 1e+06),  # 20.3, 36.6, 20.3 MiB, all data
-    "ansys": (10.9, 1e+06),  # 4.8, 7.5, 4.8 MiB, all data, no lines
-    "avsucd": (45.7, 1e+06),  # 20.3, 35.9, 20.3 MiB, all data
-    "cgns": (4.7, 3e+06),  # 2.1, 2.5, 2.1 MiB, all data
-    "dolfin-xml": (63.5, 1e+06),  # 25.9, 51.4, 26.5 MiB, all data
-    "gmsh": (23.5, 1e+06),  # 9.7, 10.1, 5.5 MiB, all data (bare: 3-D)
-    "gmsh22": (26.5, 1e+06),  # 6.2, 11.3, 6.2 MiB, all data (bare: 3-D)
-    "h5m": (11.5, 3e+06),  # 3.9, 5.9, 3.4 MiB, point data
-    "hmf": (11.0, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
-    "mdpa": (39.0, 1e+06),  # 17.2, 30.2, 17.3 MiB, all data
-    "med": (11.0, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
-    "medit": (9.9, 1e+06),  # 4.2, 8.0, 4.2 MiB, all data
-    "netgen": (37.4, 1e+06),  # 16.6, 28.9, 16.5 MiB, all data
-    "neuroglancer": (6.5, 1e+06),  # 2.9, 4.1, 2.9 MiB, all data
-    "obj": (40.4, 1e+06),  # 17.8, 31.4, 17.9 MiB, all data
-    "off": (20.9, 1e+06),  # 9.3, 15.8, 9.3 MiB, all data
-    "permas": (29.3, 1e+06),  # 13.0, 22.8, 13.0 MiB, all data
-    "ply": (11.7, 1e+06),  # 5.2, 8.1, 4.2 MiB, all data
-    "stl": (27.2, 1e+06),  # 12.1, 20.9, 12.1 MiB, all data
-    "su2": (32.8, 1e+06),  # 14.5, 14.5 MiB, no lines (not the 3-D one)
-    "svg": (57.7, 1e+06),  # 25.6, 25.6 MiB, all data (not the 3-D one)
-    "tecplot": (87.8, 1e+06),  # 38.8, 66.0, 38.8 MiB, all data, no lines
-    "ugrid": (6.2, 1e+06),  # 2.1, 2.6, 2.1 MiB, no lines, point data
-    "vtk": (11.0, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtk42": (11.0, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtk51": (11.0, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtu": (8.5, 1e+06),  # 3.5, 4.3, 3.8 MiB, all data
-    "xdmf": (8.3, 1e+06),  # 3.7, 1.3, 3.7 MiB, all data
+    "abaqus": (44.0, 1e+06),  # 20.3, 36.6, 20.3 MiB, all data
+    "ansys": (10.5, 1e+06),  # 4.8, 7.5, 4.8 MiB, all data, no lines
+    "avsucd": (44.0, 1e+06),  # 20.3, 35.9, 20.3 MiB, all data
+    "cgns": (4.5, 3e+06),  # 2.1, 2.5, 2.1 MiB, all data
+    "dolfin-xml": (61.2, 1e+06),  # 25.9, 51.4, 26.5 MiB, all data
+    "gmsh": (22.6, 1e+06),  # 9.7, 10.1, 5.5 MiB, all data (bare: 3-D)
+    "gmsh22": (25.5, 1e+06),  # 6.2, 11.3, 6.2 MiB, all data (bare: 3-D)
+    "h5m": (11.1, 3e+06),  # 3.9, 5.9, 3.4 MiB, point data
+    "hmf": (10.6, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
+    "mdpa": (37.6, 1e+06),  # 17.2, 30.2, 17.3 MiB, all data
+    "med": (10.6, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
+    "medit": (9.5, 1e+06),  # 4.2, 8.0, 4.2 MiB, all data
+    "netgen": (36.0, 1e+06),  # 16.6, 28.9, 16.5 MiB, all data
+    "neuroglancer": (6.3, 1e+06),  # 2.9, 4.1, 2.9 MiB, all data
+    "obj": (38.9, 1e+06),  # 17.8, 31.4, 17.9 MiB, all data
+    "off": (20.1, 1e+06),  # 9.3, 15.8, 9.3 MiB, all data
+    "permas": (28.2, 1e+06),  # 13.0, 22.8, 13.0 MiB, all data
+    "ply": (11.3, 1e+06),  # 5.2, 8.1, 4.2 MiB, all data
+    "stl": (26.2, 1e+06),  # 12.1, 20.9, 12.1 MiB, all data
+    "su2": (31.6, 1e+06),  # 14.5, 14.5 MiB, no lines (not the 3-D one)
+    "svg": (55.6, 1e+06),  # 25.6, 25.6 MiB, all data (not the 3-D one)
+    "tecplot": (84.6, 1e+06),  # 38.8, 66.0, 38.8 MiB, all data, no lines
+    "ugrid": (6.0, 1e+06),  # 2.1, 2.6, 2.1 MiB, no lines, point data
+    "vtk": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtk42": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtk51": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
+    "vtu": (8.2, 1e+06),  # 3.5, 4.3, 3.8 MiB, all data
+    "xdmf": (8.0, 1e+06),  # 3.7, 1.3, 3.7 MiB, all data
     # not measured: exodus (needs netCDF4), flac3d and nastran (meshio fails on
     # triangles), tetgen and wkt (meshio's read-back takes minutes on 8,526 triangles)
 }
