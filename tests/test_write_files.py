@@ -176,6 +176,28 @@ def test_the_record_is_what_meshio_reads_back(tmp_path, name):
     assert leftovers(tmp_path) == []
 
 
+def test_wkt_record_without_reading_back(tmp_path):
+    """WKT is in the table of what formats store (meshio's reader is too slow to run on
+    every write): triangles and points, and a warning for everything else."""
+    m = example("square").with_point_data(u=example("square").points[:, 0])
+    with pytest.warns(UserWarning, match=r"wkt does not store .*line cells.*point data 'u'"):
+        rec = io.write_files(tmp_path / "a.wkt", m)
+    r = meshio.read(tmp_path / "a.wkt")  # plain coordinates: meshio's reader copes
+    assert rec.triangles == len(r.cells[0].data) == m.n_triangles
+    assert rec.points == len(r.points) and rec.lines == 0 and rec.point_data == ()
+
+
+def test_big_files_of_other_formats_are_not_read_back(tmp_path, monkeypatch):
+    """Past READ_BACK_MAX triangles a format tripart has no table for is not parsed again
+    (some meshio readers take minutes); the record says so instead."""
+    from tripart import _formats
+
+    monkeypatch.setattr(_formats, "READ_BACK_MAX", 10)
+    monkeypatch.setattr(_formats.meshio, "read", lambda *a, **k: pytest.fail("read back"))
+    rec = io.write_files(tmp_path / "a.ply", example("square"))
+    assert "not read back" in rec.describe() and rec.triangles == example("square").n_triangles
+
+
 def test_compression_is_refused_where_it_does_not_apply(tmp_path):
     m = example("square")
     with pytest.raises(ValueError, match="applies to vtu and xdmf"):

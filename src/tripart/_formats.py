@@ -29,7 +29,11 @@ STORES = {
     "gmsh22": (True, True, True),  # only the tags reach its writer (see io.write)
     "stl": (False, False, False),
     "off": (False, False, False),
+    "wkt": (False, False, False),  # a TIN: triangles and coordinates only (meshio's writer)
 }
+#: past this many triangles a format outside :data:`STORES` is not read back to check
+#: what it kept: some meshio readers are slow (wkt parses by regular expressions)
+READ_BACK_MAX = 200_000
 #: formats whose meshio writer has ``binary=``; tripart writes them binary by default
 BINARY = ("gmsh", "gmsh22", "stl", "vtk", "ply")
 #: formats that take ``compression=``, and their default: none (zlib:1 is 10x slower)
@@ -133,6 +137,9 @@ def contents(p: Plan, m: meshio.Mesh, files: tuple[Path, ...], written: Path) ->
         back_p, back_c = (pdata if keep_p else []), (cdata if keep_c else [])
         back_lines = n_line if lines else 0
         n_points = len(m.points)
+    elif n_tri + n_line > READ_BACK_MAX:
+        back_p, back_c, back_lines, n_points = pdata, cdata, n_line, len(m.points)
+        note = "as given to meshio's writer, not read back (too big to check)"
     else:
         try:
             r = meshio.read(str(written), file_format=p.fmt)
