@@ -22,28 +22,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._forest import Forest, unique_ids
+from ._forest import Forest, take_rows, unique_ids
 
 _EMPTY = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(eq=False)
 class State:
-    """On/off flags over a forest; :meth:`grow` pads them when the forest grows."""
+    """On/off flags over a forest; :meth:`grow` pads them when the forest grows.
+
+    ``kidsplit`` flags the edges with a split child edge (kept with ``esplit``
+    by :func:`close` and :func:`reset_split`, so the closure reads one flag).
+    """
 
     refined: np.ndarray
     active: np.ndarray
     esplit: np.ndarray
+    kidsplit: np.ndarray
 
     @classmethod
     def initial(cls, forest: Forest, m: int) -> State:
         n, e = forest.node_capacity, forest.edge_capacity
         active = np.zeros(n, dtype=bool)
         active[:m] = True
-        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool))
+        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool),
+                   np.zeros(e, dtype=bool))  # fmt: skip
 
     def copy(self) -> State:
-        return State(self.refined.copy(), self.active.copy(), self.esplit.copy())
+        return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
+                     self.kidsplit.copy())  # fmt: skip
 
     def grow(self, forest: Forest) -> None:
         """Pad to the forest's capacity (so this reallocates only when the forest does)."""
@@ -53,7 +60,9 @@ class State:
             self.refined = np.concatenate([self.refined, pad])
             self.active = np.concatenate([self.active, pad])
         if len(self.esplit) < e:
-            self.esplit = np.concatenate([self.esplit, np.zeros(e - len(self.esplit), bool)])
+            pad = np.zeros(e - len(self.esplit), dtype=bool)
+            self.esplit = np.concatenate([self.esplit, pad])
+            self.kidsplit = np.concatenate([self.kidsplit, pad])
 
 
 def close(
@@ -68,7 +77,7 @@ def close(
     ``check``: leaves to look at in the first wave (besides the neighbours of
     the split edges). Returns ``(waves, regular refinements made)``.
     """
-    f, n = forest, forest.n_div
+    f = forest
     c = f.regular.n_children
     waves = n_refined = 0
     while to_refine.size or split.size or check.size:
@@ -82,27 +91,27 @@ def close(
             n_refined += len(to_refine)
             kids = (f.kid0[to_refine][:, None] + np.arange(c)).ravel()
             st.active[kids] = True
-            split = np.concatenate([split, f.cedge[to_refine].ravel()])
+            split = np.concatenate([split, take_rows(f.cedge, to_refine).ravel()])
         if split.size:
-            split = unique_ids(split[~st.esplit[split]], f.n_edges)
+            split = unique_ids(split[~np.take(st.esplit, split)], f.n_edges)
             f.ensure_split(split)
             st.grow(f)
             st.esplit[split] = True
-        par = f.eparent[split]
-        cand = np.concatenate([check, kids, f.eown[split].ravel(), f.eown[par[par >= 0]].ravel()])
+        par = np.take(f.eparent, split)
+        par = par[par >= 0]
+        st.kidsplit[par] = True
+        own = f.eown
+        cand = np.concatenate([check, kids, take_rows(own, split).ravel(),
+                               take_rows(own, par).ravel()])  # fmt: skip
         cand = unique_ids(cand[cand >= 0], f.n_nodes)
-        cand = cand[st.active[cand] & ~st.refined[cand]]
-        ce = f.cedge[cand]
-        code = np.zeros(len(cand), dtype=np.int64)
+        cand = cand[np.take(st.active, cand) & ~np.take(st.refined, cand)]
+        ce = take_rows(f.cedge, cand)
+        code = np.zeros(len(cand), dtype=np.uint8)
         forced = np.zeros(len(cand), dtype=bool)
         for col in range(3):  # column by column: no (m, 3) reductions
             e = ce[:, col]
-            code |= st.esplit[e].astype(np.int64) << col
-            k0 = f.ekid0[e]
-            has = k0 >= 0
-            k0 = np.where(has, k0, 0)
-            for j in range(n):  # the child edges of each edge: is one of them split?
-                forced |= has & st.esplit[k0 + j]
+            code |= np.take(st.esplit, e).view(np.uint8) << col
+            forced |= np.take(st.kidsplit, e)  # a neighbour two levels finer
         full = (code == 7) | forced
         to_refine = cand[full]
         split = ce[~full & (code != 0) & (code % 2 == 0), 0]
@@ -113,6 +122,7 @@ def close(
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
     st.esplit[:] = False
+    st.kidsplit[:] = False
     return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
@@ -173,26 +183,28 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
         if not r.any():
             break
         order, _, _ = _fill(order, np.where(r, c, 1), r, kid0[order])
-    s = st.esplit[f.cedge[order]]
-    code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
-    if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
+    s = np.take(st.esplit, take_rows(f.cedge, order)).view(np.uint8)
+    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    invalid = np.zeros(8, dtype=bool)
+    invalid[[2, 4, 6, 7]] = True  # AB not split, or all three (refined instead)
+    if np.take(invalid, code).any():  # pragma: no cover
         raise AssertionError("the closure left a leaf without a valid pattern")
     partial = sorted(k for k in f.patterns if k != 7)
     tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
     n_kids[partial] = [t.n_children for t in tables]
-    counts = n_kids[code]
+    counts = np.take(n_kids, code)
     start = np.cumsum(counts) - counts
     node = np.repeat(order, counts)
     cut = np.repeat(code != 0, counts)
     green = np.where(cut, np.arange(len(node)) - np.repeat(start, counts), -1)
     tri = np.empty((len(node), 3), dtype=np.int64)
     plain = np.flatnonzero(code == 0)
-    tri[start[plain]] = f.tri[order[plain]]
+    _rows(tri)[start[plain]] = _rows(take_rows(f.tri, order[plain]))
     rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
-    f.children_vertices(tables, which[code[rows]], order[rows], tri, start[rows],
+    f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
                         int(np.count_nonzero(cut)))  # fmt: skip
     used = np.zeros(len(f.points), dtype=bool)
     used[:n0] = True
@@ -201,6 +213,11 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))
     return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """Rows of a C-contiguous ``(m, k)`` integer array as ``m`` single items (fast row scatters)."""
+    return a.view(np.dtype((np.void, a.itemsize * a.shape[1]))).reshape(-1)
 
 
 def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np.ndarray):

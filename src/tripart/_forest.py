@@ -37,6 +37,20 @@ FAMILIES: dict[str, tuple[int, dict[int, str]]] = {
 _BIG = np.int64(1) << 31  # tie-break key lo * _BIG + hi (point ids stay below 2^31)
 
 
+def take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` for a 2-D ``a``: ``np.take`` along axis 0 is several times faster."""
+    return np.take(a, idx, axis=0)
+
+
+def squared_lengths(d: np.ndarray) -> np.ndarray:
+    """``|d|^2`` of vectors ``d (..., k)``, summed in coordinate order (one formula for
+    every edge of the forest, so equal edges compare equal wherever they come from)."""
+    sq = d[..., 0] * d[..., 0]
+    for k in range(1, d.shape[-1]):
+        sq += d[..., k] * d[..., k]
+    return sq
+
+
 def unique_ids(ids: np.ndarray, n: int) -> np.ndarray:
     """Sorted distinct values of ``ids`` (all in ``0 .. n - 1``), by a mask: no sort."""
     if ids.size == 0:
@@ -92,16 +106,20 @@ class Store:
         except KeyError:
             raise AttributeError(name) from None
 
+    def reserve(self, capacity: int) -> None:
+        """Room for ``capacity`` rows (never shrinks): appends up to it copy nothing."""
+        if capacity > self.capacity:
+            for name, a in self._a.items():
+                grown = np.empty((capacity,) + a.shape[1:], dtype=a.dtype)
+                grown[: self.n] = a[: self.n]
+                self._a[name] = grown
+
     def append(self, **blocks) -> int:
         """Append rows (every array gets ``k`` rows); returns the first new row."""
         k = len(next(iter(blocks.values())))
         first = self.n
         if first + k > self.capacity:
-            cap = max(2 * self.capacity, (3 * (first + k)) // 2, 16)
-            for name, a in self._a.items():
-                grown = np.empty((cap,) + a.shape[1:], dtype=a.dtype)
-                grown[:first] = a[:first]
-                self._a[name] = grown
+            self.reserve(max(2 * self.capacity, (3 * (first + k)) // 2, 16))
         for name, a in self._a.items():
             a[first : first + k] = blocks[name]
         self.n = first + k
@@ -129,16 +147,21 @@ class Forest:
                                             for i, k in enumerate(self._data_keys)})  # fmt: skip
         ev = np.asarray(edges, dtype=np.int64)
         E = len(ev)
-        d = pts[ev[:, 1]] - pts[ev[:, 0]]
+        d = take_rows(pts, ev[:, 1]) - take_rows(pts, ev[:, 0])
         full = np.full(E, -1, dtype=np.int64)
         self._edges = Store(
-            ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=full, ekid0=full.copy(),
+            ev=ev, esq=squared_lengths(d), eparent=full, ekid0=full.copy(),
             epts=full.copy(), eown=np.full((E, 2), -1),
         )  # fmt: skip
         z = np.zeros(0, dtype=np.int64)
         z3 = np.zeros((0, 3), dtype=np.int64)
         self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
                             level=z, root=z, kid0=z)  # fmt: skip
+        # room to grow (memory is committed only when written): a first refinement of
+        # a good part of the mesh then appends without copying the input's arrays
+        self._nodes.reserve(2 * m + 16)
+        self._edges.reserve(2 * E + 16)
+        self._points.reserve(2 * len(pts) + 16)
         self._add_nodes(np.asarray(triangles, np.int64), np.asarray(tri_edges, np.int64),
                         np.full(m, -1), np.zeros(m, np.int64), np.arange(m))  # fmt: skip
 
@@ -176,66 +199,82 @@ class Forest:
     # -- growth ----------------------------------------------------------------------
     def _add_nodes(self, tri, local_edges, parent, level, root) -> None:
         """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``)."""
-        sq = self.esq[local_edges]
+        sq = np.take(self.esq, local_edges)
         ev = self.ev
 
         def keys(rows: np.ndarray) -> np.ndarray:
-            e = ev[local_edges[rows]]
+            e = take_rows(ev, local_edges[rows])
             return e[..., 0] * _BIG + e[..., 1]
 
         longest, keep = canonical_from_comparisons(pairwise_longer(sq, keys))
-        nxt, prv = (longest + 1) % 3, (longest + 2) % 3
-        r = np.arange(len(tri))
-        abc = np.stack([np.where(keep, tri[r, longest], tri[r, nxt]),
-                        np.where(keep, tri[r, nxt], tri[r, longest]), tri[r, prv]], axis=1)
-        cedge = np.stack([local_edges[r, longest], np.where(keep, local_edges[r, nxt],
-                          local_edges[r, prv]), np.where(keep, local_edges[r, prv],
-                          local_edges[r, nxt])], axis=1)  # fmt: skip
+        r3 = 3 * np.arange(len(tri))  # flat positions: no (r, 3) fancy indexing
+        at_l = r3 + longest
+        at_n = r3 + (longest + 1) % 3
+        at_p = r3 + (longest + 2) % 3
+        tf, ef = tri.reshape(-1), local_edges.reshape(-1)
+        t_l, t_n = np.take(tf, at_l), np.take(tf, at_n)
+        e_n, e_p = np.take(ef, at_n), np.take(ef, at_p)
+        abc = np.stack([np.where(keep, t_l, t_n), np.where(keep, t_n, t_l), np.take(tf, at_p)],
+                       axis=1)  # fmt: skip
+        cedge = np.stack([np.take(ef, at_l), np.where(keep, e_n, e_p), np.where(keep, e_p, e_n)],
+                         axis=1)  # fmt: skip
         first = self._nodes.append(tri=tri, abc=abc, cedge=cedge, flipped=~keep, parent=parent,
-                                   level=level, root=root, kid0=-1 * np.ones(len(tri), np.int64))
+                                   level=level, root=root, kid0=np.int64(-1))
         ids = np.repeat(np.arange(first, first + len(tri)), 3)
-        self._own(local_edges.ravel(), ids)
+        self._own(ef, ids)
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
-        eown = self.eown
-        own0 = eown[:, 0]
-        free = own0[e] < 0
-        own0[e[free]] = t[free]
-        lost = own0[e] != t
-        eown[e[lost], 1] = t[lost]
+        flat = self.eown.reshape(-1)  # (E, 2) row-major: owner 0 of e at 2e, owner 1 at 2e+1
+        at0 = 2 * e
+        free = np.take(flat, at0) < 0
+        flat[at0[free]] = t[free]
+        lost = np.take(flat, at0) != t
+        flat[at0[lost] + 1] = t[lost]
 
-    def _add_edges(self, ev: np.ndarray, parent: np.ndarray) -> int:
-        a, b = ev[:, 0], ev[:, 1]
-        ev = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
-        pts = self.points
-        d = pts[ev[:, 1]] - pts[ev[:, 0]]
-        n = len(ev)
-        m1 = np.full(n, -1, dtype=np.int64)
-        return self._edges.append(ev=ev, esq=np.einsum("ij,ij->i", d, d), eparent=parent,
-                                  ekid0=m1, epts=m1, eown=np.full((n, 2), -1))  # fmt: skip
+    def _add_edges(self, ev: np.ndarray, parent: np.ndarray, esq: np.ndarray | None = None,
+                   ordered: bool = False) -> int:  # fmt: skip
+        """Append edges ``ev (k, 2)`` (``ordered``: lower id first already); ``esq``, their
+        squared lengths, is computed from the points when not given."""
+        if not ordered:
+            a, b = ev[:, 0], ev[:, 1]
+            ev = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+        if esq is None:
+            pts = self.points
+            esq = squared_lengths(take_rows(pts, ev[:, 1]) - take_rows(pts, ev[:, 0]))
+        return self._edges.append(ev=ev, esq=esq, eparent=parent, ekid0=np.int64(-1),
+                                  epts=np.int64(-1), eown=np.int64(-1))  # fmt: skip
 
     def ensure_split(self, edges: np.ndarray) -> None:
         """Give edges that never were split their points and child edges."""
-        e = unique_ids(edges[self.ekid0[edges] < 0], self.n_edges)
+        e = unique_ids(edges[np.take(self.ekid0, edges) < 0], self.n_edges)
         if e.size == 0:
             return
         n = self.n_div
-        lo, hi = self.ev[e, 0], self.ev[e, 1]
+        evf = self.ev.reshape(-1)
+        lo, hi = np.take(evf, 2 * e), np.take(evf, 2 * e + 1)
         p0 = len(self.points)
         frac = np.arange(1, n) / n
         new = {}
+        chain_xyz = None
         for key in self._points._a:  # edge points: lo + k / n (hi - lo), data alike
             val = getattr(self._points, key)
-            a, b = val[lo], val[hi]
+            a, b = take_rows(val, lo), take_rows(val, hi)
             add = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
             new[key] = add.reshape((-1,) + a.shape[1:])
+            if key == "points":  # the coordinates along each edge: lo, its points, hi
+                chain_xyz = np.concatenate([a[:, None], add, b[:, None]], axis=1)
         self._points.append(**new)
         chain = np.empty((len(e), n + 1), dtype=np.int64)
         chain[:, 0], chain[:, -1] = lo, hi
         chain[:, 1:-1] = p0 + (n - 1) * np.arange(len(e))[:, None] + np.arange(n - 1)
-        kids = np.stack([chain[:, :-1], chain[:, 1:]], axis=2).reshape(-1, 2)
-        first = self._add_edges(kids, np.repeat(e, n))
+        # segment k joins chain[k] and chain[k + 1]; all but the last run from the lower id
+        # (new points have the highest ids, and lo < hi), the last from new point to hi
+        kids = np.empty((len(e), n, 2), dtype=np.int64)
+        kids[:, :, 0], kids[:, :, 1] = chain[:, :-1], chain[:, 1:]
+        kids[:, -1, 0], kids[:, -1, 1] = hi, chain[:, -2]
+        esq = squared_lengths(chain_xyz[:, 1:] - chain_xyz[:, :-1])  # same values as gathered
+        first = self._add_edges(kids.reshape(-1, 2), np.repeat(e, n), esq.reshape(-1), True)
         self.epts[e] = p0 + (n - 1) * np.arange(len(e))
         self.ekid0[e] = first + n * np.arange(len(e))
 
@@ -247,13 +286,13 @@ class Forest:
         a node ``step`` lattice steps from its edge's first corner is ``k = step`` when
         the edge runs from its lower id, ``n_div - step`` when not.
         """
-        abc = self.abc[nodes]
+        abc = take_rows(self.abc, nodes)
         out = np.empty((len(nodes), len(table.names)), dtype=np.int64)
         out[:, :3] = abc
         idx, edge, step = _edge_node_columns(table)
         if len(idx):
             k = np.where(forward(abc)[:, edge], step, self.n_div - step)
-            out[:, idx] = self.epts[self.cedge[nodes][:, edge]] - 1 + k
+            out[:, idx] = np.take(self.epts, take_rows(self.cedge, nodes)[:, edge]) - 1 + k
         return out
 
     def edge_values(self, table: Table, nodes: np.ndarray, inner0: int) -> np.ndarray:
@@ -266,8 +305,9 @@ class Forest:
         n, q, r = self.n_div, table.n_inner, len(nodes)
         out = np.empty((r, 3 * n + q), dtype=np.int64)
         s = np.arange(n)
-        seg = np.where(forward(self.abc[nodes])[:, :, None], s, n - 1 - s)
-        out[:, : 3 * n] = (self.ekid0[self.cedge[nodes]][:, :, None] + seg).reshape(r, 3 * n)
+        seg = np.where(forward(take_rows(self.abc, nodes))[:, :, None], s, n - 1 - s)
+        k0 = np.take(self.ekid0, take_rows(self.cedge, nodes))
+        out[:, : 3 * n] = (k0[:, :, None] + seg).reshape(r, 3 * n)
         out[:, 3 * n :] = inner0 + q * np.arange(r)[:, None] + np.arange(q)
         return out
 
@@ -288,11 +328,11 @@ class Forest:
         if nodes.size == 0:
             return
         t = self.regular
-        self.ensure_split(self.cedge[nodes].ravel())
+        self.ensure_split(take_rows(self.cedge, nodes).ravel())
         r, c, q = len(nodes), t.n_children, t.n_inner
         pn = self.pattern_nodes(t, nodes)
         inner0 = self._add_edges(pn[:, t.inner_edges].reshape(-1, 2), np.full(r * q, -1))
-        flipped = self.flipped[nodes]
+        flipped = np.take(self.flipped, nodes)
         tri = np.empty((r * c, 3), dtype=np.int64)
         apply_tables(None, [t.children], flipped, lambda k, rows: pn, tri)
         ledges = np.empty((r * c, 3), dtype=np.int64)

@@ -19,12 +19,14 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
 
 from ._closure import Leaves, State, close, expand_lines, leaves, reset_split
-from ._forest import Forest, family_patterns
+from ._forest import Forest, family_patterns, take_rows, unique_ids
+from ._robust import _columns, _safe_parents, check_refined
 from .adaptive import marked_mask
 from .mesh import TriMesh
 
@@ -132,6 +134,7 @@ class AdaptiveMesh:
         self._prev = self._leaves
         self._mesh: TriMesh | None = mesh
         self._transfer: sp.csr_matrix | None = None
+        self._screened = np.zeros(0, dtype=np.int8)  # per node: 0 not yet, 1 safe, 2 not
         self.history: list[StepStats] = []
 
     # -- the current mesh --------------------------------------------------------------
@@ -201,7 +204,7 @@ class AdaptiveMesh:
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
         st = self._state.copy()
-        hosts = np.unique(self._leaves.node[mask])
+        hosts = unique_ids(self._leaves.node[mask], self._forest.n_nodes)
         waves, n_reg = close(self._forest, st, to_refine=hosts)
         return self._commit("refine", st, int(mask.sum()), n_reg, n_reg - len(hosts), waves)
 
@@ -235,8 +238,9 @@ class AdaptiveMesh:
     def _commit(self, kind, st, n_marked, n_reg, n_closure, waves) -> StepStats:
         before = self._leaves
         n_pts_before = len(before.gid)
-        self._state, self._prev = st, before
-        self._leaves = leaves(self._forest, st, self._m0, self._n0)
+        lv = leaves(self._forest, st, self._m0, self._n0)
+        self._check_children(st, lv)  # raises before anything changes
+        self._state, self._prev, self._leaves = st, before, lv
         self._mesh = self._transfer = None
         stats = StepStats(
             kind, n_marked, n_reg, n_closure, int(np.count_nonzero(self._leaves.green >= 0)),
@@ -244,6 +248,44 @@ class AdaptiveMesh:
         )  # fmt: skip
         self.history.append(stats)
         return stats
+
+    def _check_children(self, st: State, lv: Leaves) -> None:
+        """Refuse children that are flat or inverted in exact arithmetic, as global and
+        local refinement do (:func:`tripart._robust.check_refined`), naming the input
+        triangle. Looked at: the children of nodes refined in this step and the closure
+        triangles of the leaves; in 2-D only those of nodes that the screen
+        (:func:`tripart._robust._safe_parents`, once per node) cannot clear."""
+        f = self._forest
+        n = f.n_nodes
+        old = self._state.refined
+        k = min(len(old), n)
+        fresh = st.refined[:n].copy()
+        fresh[:k] &= ~old[:k]
+        cut = lv.node[lv.green == 0]  # one row per node cut by a partial pattern
+        nodes = np.concatenate([np.flatnonzero(fresh), cut])
+        if self.input.dim == 2:
+            if len(self._screened) < n:
+                pad = np.zeros(max(n, 2 * len(self._screened)) - len(self._screened), np.int8)
+                self._screened = np.concatenate([self._screened, pad])
+            todo = nodes[np.take(self._screened, nodes) == 0]
+            if todo.size:
+                pts = _columns(f.points)
+                ok = _safe_parents(pts, take_rows(f.tri, todo))
+                self._screened[todo] = np.where(ok, 1, 2)
+            nodes = nodes[np.take(self._screened, nodes) == 2]
+        if nodes.size == 0:
+            return
+        c = f.regular.n_children
+        reg = nodes[np.take(st.refined, nodes)]
+        kids = (np.take(f.kid0, reg)[:, None] + np.arange(c)).ravel()
+        pos = np.full(n, -1, dtype=np.int64)
+        pos[nodes] = np.arange(len(nodes))
+        green = np.flatnonzero((lv.green >= 0) & (np.take(pos, lv.node) >= 0))
+        after = np.concatenate([take_rows(f.tri, kids), take_rows(lv.tri, green)])
+        parent = np.concatenate([np.repeat(pos[reg], c), np.take(pos, lv.node[green])])
+        before = SimpleNamespace(points=f.points, triangles=take_rows(f.tri, nodes))
+        check_refined(before, SimpleNamespace(points=f.points, triangles=after), parent,
+                      root=np.take(f.root, nodes), source=self.input)  # fmt: skip
 
     # -- levels, for multigrid -----------------------------------------------------------
     def _level_leaves(self, k: int) -> Leaves:
@@ -313,8 +355,8 @@ class AdaptiveMesh:
             lines = lv.local[seg]
             line_data = {k: np.take(v, src, axis=0) for k, v in m.line_data.items()}
         return TriMesh(
-            f.points[lv.gid], lv.local[lv.tri],
-            {k: v[lv.gid] for k, v in f.point_data.items()},
+            take_rows(f.points, lv.gid), np.take(lv.local, lv.tri),
+            {k: take_rows(v, lv.gid) for k, v in f.point_data.items()},
             {k: np.take(v, root, axis=0) for k, v in m.cell_data.items()},
             lines, line_data, m.field_data, validate=False,
         )  # fmt: skip
