@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._forest import Forest, take_rows, unique_ids
+from .kernel import EDGE_SWAP, apply_tables
 
 _EMPTY = np.zeros(0, dtype=np.int64)
 
@@ -213,6 +214,55 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))
     return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+
+
+def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
+    """The edges of a leaf mesh from the forest, with no sort: ``(edges (E, 2),
+    triangle_edges (m, 3))`` in the leaf mesh's point numbers (``lv.local``), lower
+    first; edge ``i`` of a triangle joins its vertices ``i`` and ``i + 1``.
+
+    A regular leaf has its forest node's edges (local edge ``i`` is the canonical
+    edge opposite vertex ``i + 2``); a closure triangle has the segments of its node's
+    edges and the partial pattern's inner edges, through the one kernel as the
+    forest's children are. The edges in use are then numbered in forest order.
+    """
+    f = forest
+    m = len(lv.node)
+    tri_e = np.empty((m, 3), dtype=np.int64)
+    reg = np.flatnonzero(lv.green < 0)
+    node = lv.node[reg]
+    abc, ce, tri = take_rows(f.abc, node), take_rows(f.cedge, node), lv.tri[reg]
+    for i in range(3):  # opposite C: AB (0), opposite A: BC (1), opposite B: CA (2)
+        v = tri[:, (i + 2) % 3]
+        col = np.where(v == abc[:, 2], 0, np.where(v == abc[:, 0], 1, 2))
+        tri_e[reg, i] = np.take(ce.reshape(-1), 3 * np.arange(len(reg)) + col)
+    first = np.flatnonzero(lv.green == 0)  # the first closure triangle of each cut node
+    cut = lv.node[first]
+    s = np.take(lv.esplit, take_rows(f.cedge, cut)).view(np.uint8)
+    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    partial = sorted(k for k in f.patterns if k != 7)
+    tables = [f.patterns[k] for k in partial]
+    which = np.zeros(8, dtype=np.int64)
+    which[partial] = np.arange(len(partial))
+    choice = np.take(which, code)
+    count = np.bincount(choice, minlength=len(tables))
+    q = np.array([t.n_inner for t in tables], dtype=np.int64)
+    base = f.n_edges + np.cumsum(q * count) - q * count  # each table's block of inner edges
+    pairs = np.empty((int((q * count).sum()), 2), dtype=np.int64)
+
+    def values(k: int, rows) -> np.ndarray:
+        t, nodes = tables[k], cut[rows]
+        pn = f.pattern_nodes(t, nodes)[:, t.inner_edges].reshape(-1, 2)
+        pairs[base[k] - f.n_edges : base[k] - f.n_edges + len(pn)] = pn
+        return f.edge_values(t, nodes, int(base[k]))
+
+    apply_tables(choice, [t.child_edges for t in tables], np.take(f.flipped, cut), values,
+                 tri_e, EDGE_SWAP, first, m - len(reg))  # fmt: skip
+    ev = np.concatenate([f.ev, np.sort(pairs, axis=1)])
+    used = unique_ids(tri_e.ravel(), len(ev))
+    number = np.full(len(ev), -1, dtype=np.int64)
+    number[used] = np.arange(len(used))
+    return np.take(lv.local, take_rows(ev, used)), np.take(number, tri_e)
 
 
 def _rows(a: np.ndarray) -> np.ndarray:

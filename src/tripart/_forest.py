@@ -85,6 +85,17 @@ def _edge_node_columns(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return idx, edge, step
 
 
+@cache
+def _inner_owners(table: Table) -> np.ndarray:
+    """``(n_inner, 2)``: the two children of the table that have each inner edge."""
+    codes = table.child_edges.ravel() - 3 * table.n_div
+    kid = np.repeat(np.arange(len(table.child_edges)), 3)
+    out = np.stack([kid[codes == j] for j in range(table.n_inner)]).reshape(-1, 2)
+    if len(out) != table.n_inner:  # pragma: no cover
+        raise AssertionError("an inner edge of a table is not shared by two children")
+    return out
+
+
 class Store:
     """Arrays of equal length that grow at the end, with doubling capacity.
 
@@ -197,8 +208,12 @@ class Forest:
         return self._edges.capacity
 
     # -- growth ----------------------------------------------------------------------
-    def _add_nodes(self, tri, local_edges, parent, level, root) -> None:
-        """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``)."""
+    def _add_nodes(self, tri, local_edges, parent, level, root, inner=None) -> None:
+        """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``).
+
+        ``inner = (table, inner0)``: the nodes are the children of that table, row
+        after row, and edges from ``inner0`` on their inner edges (owned as the table says).
+        """
         sq = np.take(self.esq, local_edges)
         ev = self.ev
 
@@ -221,7 +236,16 @@ class Forest:
         first = self._nodes.append(tri=tri, abc=abc, cedge=cedge, flipped=~keep, parent=parent,
                                    level=level, root=root, kid0=np.int64(-1))
         ids = np.repeat(np.arange(first, first + len(tri)), 3)
-        self._own(ef, ids)
+        if inner is None:
+            self._own(ef, ids)
+            return
+        table, inner0 = inner
+        outer = ef < inner0  # the segments of the parents' edges: shared with neighbours
+        self._own(ef[outer], ids[outer])
+        c, q = len(table.children), table.n_inner
+        r = len(tri) // c
+        kids = first + c * np.arange(r)[:, None, None] + _inner_owners(table)[None]
+        self.eown[inner0 : inner0 + r * q] = kids.reshape(-1, 2)  # inner edge j of row i
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
@@ -299,15 +323,19 @@ class Forest:
         """Edge ids ``(r, 3 n_div + n_inner)`` in the columns :attr:`Table.child_edges` names.
 
         Segment ``s`` (from the first corner) of canonical edge ``e`` is child edge
-        ``ekid0[e] + k`` with ``k`` from the lower vertex id; inner edge ``j`` of row
-        ``i`` is ``inner0 + n_inner i + j``.
+        ``ekid0[e] + k`` with ``k`` from the lower vertex id (an edge the table does not
+        split is its segment 0 itself); inner edge ``j`` of row ``i`` is
+        ``inner0 + n_inner i + j``.
         """
         n, q, r = self.n_div, table.n_inner, len(nodes)
         out = np.empty((r, 3 * n + q), dtype=np.int64)
         s = np.arange(n)
         seg = np.where(forward(take_rows(self.abc, nodes))[:, :, None], s, n - 1 - s)
-        k0 = np.take(self.ekid0, take_rows(self.cedge, nodes))
-        out[:, : 3 * n] = (k0[:, :, None] + seg).reshape(r, 3 * n)
+        ce = take_rows(self.cedge, nodes)
+        out[:, : 3 * n] = (np.take(self.ekid0, ce)[:, :, None] + seg).reshape(r, 3 * n)
+        for e, div in enumerate(table.edge_divisions):
+            if div == 1:
+                out[:, e * n] = ce[:, e]
         out[:, 3 * n :] = inner0 + q * np.arange(r)[:, None] + np.arange(q)
         return out
 
@@ -340,5 +368,5 @@ class Forest:
                      lambda k, rows: self.edge_values(t, nodes, inner0), ledges, EDGE_SWAP)
         first_kid = self.n_nodes
         self._add_nodes(tri, ledges, np.repeat(nodes, c), np.repeat(self.level[nodes] + 1, c),
-                        np.repeat(self.root[nodes], c))  # fmt: skip
+                        np.repeat(self.root[nodes], c), (t, inner0))  # fmt: skip
         self.kid0[nodes] = first_kid + c * np.arange(r)

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
-from ._closure import Leaves, State, close, expand_lines, leaves, reset_split
+from ._closure import Leaves, State, close, expand_lines, leaf_topology, leaves, reset_split
 from ._forest import Forest, family_patterns, take_rows, unique_ids
 from ._robust import _columns, _safe_parents, check_refined
 from .adaptive import marked_mask
@@ -354,11 +354,12 @@ class AdaptiveMesh:
             seg = np.where(on[:, None], np.stack([a, b], axis=1), m.lines[src])
             lines = lv.local[seg]
             line_data = {k: np.take(v, src, axis=0) for k, v in m.line_data.items()}
-        return TriMesh(
+        return TriMesh._trusted(
             take_rows(f.points, lv.gid), np.take(lv.local, lv.tri),
             {k: take_rows(v, lv.gid) for k, v in f.point_data.items()},
             {k: np.take(v, root, axis=0) for k, v in m.cell_data.items()},
-            lines, line_data, m.field_data, validate=False,
+            lines, line_data, m.field_data,
+            topology=lambda: leaf_topology(f, lv),  # carried from the forest: no sort
         )  # fmt: skip
 
     def __repr__(self) -> str:
