@@ -86,14 +86,19 @@ def _edge_node_columns(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 @cache
-def _inner_owners(table: Table) -> np.ndarray:
-    """``(n_inner, 2)``: the two children of the table that have each inner edge."""
-    codes = table.child_edges.ravel() - 3 * table.n_div
+def _edge_owners(table: Table) -> tuple[np.ndarray, np.ndarray]:
+    """The children of a table (all of whose edges are split) that have each child edge:
+    ``(3 n_div,)`` for the segments (code ``e n_div + s``; one child each) and
+    ``(n_inner, 2)`` for the inner edges (two children each)."""
+    codes = table.child_edges.ravel()
     kid = np.repeat(np.arange(len(table.child_edges)), 3)
-    out = np.stack([kid[codes == j] for j in range(table.n_inner)]).reshape(-1, 2)
-    if len(out) != table.n_inner:  # pragma: no cover
-        raise AssertionError("an inner edge of a table is not shared by two children")
-    return out
+    n3 = 3 * table.n_div
+    seg = np.full(n3, -1, dtype=np.int64)
+    seg[codes[codes < n3]] = kid[codes < n3]
+    inner = [kid[codes == n3 + j] for j in range(table.n_inner)]
+    if (seg < 0).any() or any(len(k) != 2 for k in inner):  # pragma: no cover
+        raise AssertionError("a table's child edges are not each on one or two children")
+    return seg, np.array(inner, dtype=np.int64).reshape(-1, 2)
 
 
 class Store:
@@ -208,12 +213,9 @@ class Forest:
         return self._edges.capacity
 
     # -- growth ----------------------------------------------------------------------
-    def _add_nodes(self, tri, local_edges, parent, level, root, inner=None) -> None:
-        """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``).
-
-        ``inner = (table, inner0)``: the nodes are the children of that table, row
-        after row, and edges from ``inner0`` on their inner edges (owned as the table says).
-        """
+    def _add_nodes(self, tri, local_edges, parent, level, root, own: bool = True) -> int:
+        """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``);
+        returns the first new node. ``own=False``: the caller records the edges' owners."""
         sq = np.take(self.esq, local_edges)
         ev = self.ev
 
@@ -235,17 +237,9 @@ class Forest:
                          axis=1)  # fmt: skip
         first = self._nodes.append(tri=tri, abc=abc, cedge=cedge, flipped=~keep, parent=parent,
                                    level=level, root=root, kid0=np.int64(-1))
-        ids = np.repeat(np.arange(first, first + len(tri)), 3)
-        if inner is None:
-            self._own(ef, ids)
-            return
-        table, inner0 = inner
-        outer = ef < inner0  # the segments of the parents' edges: shared with neighbours
-        self._own(ef[outer], ids[outer])
-        c, q = len(table.children), table.n_inner
-        r = len(tri) // c
-        kids = first + c * np.arange(r)[:, None, None] + _inner_owners(table)[None]
-        self.eown[inner0 : inner0 + r * q] = kids.reshape(-1, 2)  # inner edge j of row i
+        if own:
+            self._own(ef, np.repeat(np.arange(first, first + len(tri)), 3))
+        return first
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
@@ -364,9 +358,20 @@ class Forest:
         tri = np.empty((r * c, 3), dtype=np.int64)
         apply_tables(None, [t.children], flipped, lambda k, rows: pn, tri)
         ledges = np.empty((r * c, 3), dtype=np.int64)
-        apply_tables(None, [t.child_edges], flipped,
-                     lambda k, rows: self.edge_values(t, nodes, inner0), ledges, EDGE_SWAP)
-        first_kid = self.n_nodes
-        self._add_nodes(tri, ledges, np.repeat(nodes, c), np.repeat(self.level[nodes] + 1, c),
-                        np.repeat(self.root[nodes], c), (t, inner0))  # fmt: skip
-        self.kid0[nodes] = first_kid + c * np.arange(r)
+        vals = self.edge_values(t, nodes, inner0)
+        apply_tables(None, [t.child_edges], flipped, lambda k, rows: vals, ledges, EDGE_SWAP)
+        first = self._add_nodes(tri, ledges, np.repeat(nodes, c),
+                                np.repeat(self.level[nodes] + 1, c),
+                                np.repeat(self.root[nodes], c), own=False)  # fmt: skip
+        self.kid0[nodes] = first + c * np.arange(r)
+        # owners by the table, with no search: inner edge j of row i (edge inner0 + q i + j)
+        # has two children of row i; a segment of a parent edge has one child of each of
+        # the edge's two nodes, in the slot of its node
+        seg_kid, inner_kids = _edge_owners(t)
+        kid0 = first + c * np.arange(r)
+        self.eown[inner0 : inner0 + r * q] = (kid0[:, None, None] + inner_kids).reshape(-1, 2)
+        ce = take_rows(self.cedge, nodes)
+        slot = np.take(self.eown.reshape(-1), 2 * ce) != nodes[:, None]  # (r, 3): 0 or 1
+        n = self.n_div
+        at = 2 * vals[:, : 3 * n] + np.repeat(slot, n, axis=1)
+        self.eown.reshape(-1)[at.ravel()] = (kid0[:, None] + seg_kid).ravel()
