@@ -23,6 +23,7 @@ def assert_topology(mesh: TriMesh) -> None:
     ref = TriMesh(mesh.points, mesh.triangles, validate=False).edges  # by a sort
     assert np.array_equal(np.unique(edges, axis=0), ref)
     assert len(edges) == len(ref)  # each edge once, and all of them used
+    assert np.array_equal(np.unique(t), np.arange(mesh.n_points))  # every point used
 
 
 @pytest.mark.parametrize("family", ["trisect", "bisect"])

@@ -207,9 +207,11 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     which[partial] = np.arange(len(partial))
     f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
                         int(np.count_nonzero(cut)))  # fmt: skip
-    used = np.zeros(len(f.points), dtype=bool)
+    used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
     used[:n0] = True
-    used[tri.ravel()] = True
+    p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
+    for k in range(f.n_div - 1):
+        used[p0 + k] = True
     gid = np.flatnonzero(used)
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))

@@ -173,11 +173,12 @@ class Forest:
         z3 = np.zeros((0, 3), dtype=np.int64)
         self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
                             level=z, root=z, kid0=z)  # fmt: skip
-        # room to grow (memory is committed only when written): a first refinement of
-        # a good part of the mesh then appends without copying the input's arrays
-        self._nodes.reserve(2 * m + 16)
-        self._edges.reserve(2 * E + 16)
-        self._points.reserve(2 * len(pts) + 16)
+        # room to grow (memory is committed only when written): refining 10% of a mesh
+        # (and its closure) makes 1.6 (bisect) to 2 (trisect) times the nodes, 2 to 2.7
+        # times the edges, 2.1 to 3.2 times the points; so it appends without copying
+        self._nodes.reserve(3 * m + 16)
+        self._edges.reserve(3 * E + 16)
+        self._points.reserve(4 * len(pts) + 16)
         self._add_nodes(np.asarray(triangles, np.int64), np.asarray(tri_edges, np.int64),
                         np.full(m, -1), np.zeros(m, np.int64), np.arange(m))  # fmt: skip
 

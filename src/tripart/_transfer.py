@@ -72,8 +72,9 @@ def p1_transfer(forest: Forest, coarse: Leaves, fine: Leaves) -> sp.csr_matrix:
     cand = first[h][:, None] + np.arange(k)
     valid = np.arange(k) < count[h][:, None]
     cand = np.where(valid, cand, first[h][:, None])
-    verts = coarse.tri[cand]  # (p, k, 3)
-    lam = _barycentric(f.points[verts], f.points[new][:, None, :])
+    verts = np.take(coarse.tri, cand, axis=0)  # (p, k, 3); np.take: fast row gathers
+    pts = f.points
+    lam = _barycentric(np.take(pts, verts, axis=0), np.take(pts, new, axis=0)[:, None, :])
     score = np.where(valid, lam.min(axis=-1), -np.inf)
     best = np.argmax(score, axis=1)
     r = np.arange(len(new))
