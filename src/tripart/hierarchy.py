@@ -269,8 +269,11 @@ class AdaptiveMesh:
                 self._screened = np.concatenate([self._screened, pad])
             todo = nodes[np.take(self._screened, nodes) == 0]
             if todo.size:
-                pts = _columns(f.points)
-                ok = _safe_parents(pts, take_rows(f.tri, todo))
+                pts, tri = _columns(f.points), take_rows(f.tri, todo)
+                ok = np.empty(len(todo), dtype=bool)
+                step = 1 << 16  # blocks of rows small enough for the cache
+                for a in range(0, len(todo), step):
+                    ok[a : a + step] = _safe_parents(pts, tri[a : a + step])
                 self._screened[todo] = np.where(ok, 1, 2)
             nodes = nodes[np.take(self._screened, nodes) == 2]
         if nodes.size == 0:
