@@ -85,7 +85,10 @@ class AdaptiveMesh:
     data inherited from the input triangle, lines cut and merged back);
     :attr:`transfer` maps P1 values on the previous mesh to it; the arrays
     :attr:`level`, :attr:`parent`, :attr:`root`, :attr:`regular` describe its
-    triangles. Errors leave the hierarchy as it was.
+    triangles. A child that would be flat or inverted in exact arithmetic (an
+    input triangle too flat to refine at double precision) is refused with a
+    one-line ``ValueError`` naming the input triangle, as global and local
+    refinement refuse it. Errors leave the hierarchy as it was.
 
     >>> import numpy as np, tripart
     >>> sq = tripart.TriMesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2], [0, 2, 3]])
