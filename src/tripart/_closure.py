@@ -157,20 +157,13 @@ def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
-    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``.
-
-    Returns the expanded ids, each group's start, and each row's number in its
-    group (``-1`` for rows that were not expanded).
-    """
+    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``."""
     start = np.cumsum(counts) - counts
     out = np.repeat(order, counts)
-    number = np.full(len(out), -1, dtype=np.int64)
     for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
         rows = np.flatnonzero((kinds > 0) & (counts == c))
-        at = start[rows, None] + np.arange(c)
-        out[at] = first[rows, None] + np.arange(c)
-        number[at] = np.arange(c)
-    return out, start, number
+        out[start[rows, None] + np.arange(c)] = first[rows, None] + np.arange(c)
+    return out
 
 
 def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
@@ -183,7 +176,7 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
         r = st.refined[order]
         if not r.any():
             break
-        order, _, _ = _fill(order, np.where(r, c, 1), r, kid0[order])
+        order = _fill(order, np.where(r, c, 1), r, np.take(kid0, order))
     s = np.take(st.esplit, take_rows(f.cedge, order)).view(np.uint8)
     code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
     invalid = np.zeros(8, dtype=bool)

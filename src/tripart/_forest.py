@@ -298,35 +298,42 @@ class Forest:
         self.ekid0[e] = first + n * np.arange(len(e))
 
     # -- what the table nodes and child-edge codes are here --------------------------
-    def pattern_nodes(self, table: Table, nodes: np.ndarray) -> np.ndarray:
+    def corners(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``abc``, ``cedge`` and :func:`tripart.ids.forward` of ``nodes``, gathered once for
+        :meth:`pattern_nodes` and :meth:`edge_values`."""
+        abc = take_rows(self.abc, nodes)
+        return abc, take_rows(self.cedge, nodes), forward(abc)
+
+    def pattern_nodes(self, table: Table, nodes: np.ndarray, rows=None) -> np.ndarray:
         """Point ids ``(r, p)`` of the table's nodes on ``nodes`` (edges already split).
 
         Edge point ``k`` (from the lower vertex id) of edge ``e`` is ``epts[e] + k - 1``;
         a node ``step`` lattice steps from its edge's first corner is ``k = step`` when
-        the edge runs from its lower id, ``n_div - step`` when not.
+        the edge runs from its lower id, ``n_div - step`` when not. ``rows``:
+        :meth:`corners` of ``nodes``, when known.
         """
-        abc = take_rows(self.abc, nodes)
+        abc, ce, fwd = self.corners(nodes) if rows is None else rows
         out = np.empty((len(nodes), len(table.names)), dtype=np.int64)
         out[:, :3] = abc
         idx, edge, step = _edge_node_columns(table)
         if len(idx):
-            k = np.where(forward(abc)[:, edge], step, self.n_div - step)
-            out[:, idx] = np.take(self.epts, take_rows(self.cedge, nodes)[:, edge]) - 1 + k
+            k = np.where(fwd[:, edge], step, self.n_div - step)
+            out[:, idx] = np.take(self.epts, ce[:, edge]) - 1 + k
         return out
 
-    def edge_values(self, table: Table, nodes: np.ndarray, inner0: int) -> np.ndarray:
+    def edge_values(self, table: Table, nodes: np.ndarray, inner0: int, rows=None) -> np.ndarray:
         """Edge ids ``(r, 3 n_div + n_inner)`` in the columns :attr:`Table.child_edges` names.
 
         Segment ``s`` (from the first corner) of canonical edge ``e`` is child edge
         ``ekid0[e] + k`` with ``k`` from the lower vertex id (an edge the table does not
         split is its segment 0 itself); inner edge ``j`` of row ``i`` is
-        ``inner0 + n_inner i + j``.
+        ``inner0 + n_inner i + j``. ``rows``: :meth:`corners` of ``nodes``, when known.
         """
         n, q, r = self.n_div, table.n_inner, len(nodes)
+        _, ce, fwd = self.corners(nodes) if rows is None else rows
         out = np.empty((r, 3 * n + q), dtype=np.int64)
         s = np.arange(n)
-        seg = np.where(forward(take_rows(self.abc, nodes))[:, :, None], s, n - 1 - s)
-        ce = take_rows(self.cedge, nodes)
+        seg = np.where(fwd[:, :, None], s, n - 1 - s)
         out[:, : 3 * n] = (np.take(self.ekid0, ce)[:, :, None] + seg).reshape(r, 3 * n)
         for e, div in enumerate(table.edge_divisions):
             if div == 1:
@@ -351,15 +358,17 @@ class Forest:
         if nodes.size == 0:
             return
         t = self.regular
-        self.ensure_split(take_rows(self.cedge, nodes).ravel())
+        rows = self.corners(nodes)
+        ce = rows[1]
+        self.ensure_split(ce.ravel())
         r, c, q = len(nodes), t.n_children, t.n_inner
-        pn = self.pattern_nodes(t, nodes)
+        pn = self.pattern_nodes(t, nodes, rows)
         inner0 = self._add_edges(pn[:, t.inner_edges].reshape(-1, 2), np.full(r * q, -1))
         flipped = np.take(self.flipped, nodes)
         tri = np.empty((r * c, 3), dtype=np.int64)
         apply_tables(None, [t.children], flipped, lambda k, rows: pn, tri)
         ledges = np.empty((r * c, 3), dtype=np.int64)
-        vals = self.edge_values(t, nodes, inner0)
+        vals = self.edge_values(t, nodes, inner0, rows)
         apply_tables(None, [t.child_edges], flipped, lambda k, rows: vals, ledges, EDGE_SWAP)
         first = self._add_nodes(tri, ledges, np.repeat(nodes, c),
                                 np.repeat(self.level[nodes] + 1, c),
@@ -371,7 +380,6 @@ class Forest:
         seg_kid, inner_kids = _edge_owners(t)
         kid0 = first + c * np.arange(r)
         self.eown[inner0 : inner0 + r * q] = (kid0[:, None, None] + inner_kids).reshape(-1, 2)
-        ce = take_rows(self.cedge, nodes)
         slot = np.take(self.eown.reshape(-1), 2 * ce) != nodes[:, None]  # (r, 3): 0 or 1
         n = self.n_div
         at = 2 * vals[:, : 3 * n] + np.repeat(slot, n, axis=1)
