@@ -32,14 +32,15 @@ _EMPTY = np.zeros(0, dtype=np.int64)
 class State:
     """On/off flags over a forest; :meth:`grow` pads them when the forest grows.
 
-    ``kidsplit`` flags the edges with a split child edge (kept with ``esplit``
-    by :func:`close` and :func:`reset_split`, so the closure reads one flag).
+    ``eflag`` (uint8) is ``esplit`` in bit 0 and, in bit 1, whether a child edge
+    is split (kept with ``esplit`` by :func:`close` and :func:`reset_split`, so the
+    closure reads one byte per edge).
     """
 
     refined: np.ndarray
     active: np.ndarray
     esplit: np.ndarray
-    kidsplit: np.ndarray
+    eflag: np.ndarray
 
     @classmethod
     def initial(cls, forest: Forest, m: int) -> State:
@@ -47,11 +48,11 @@ class State:
         active = np.zeros(n, dtype=bool)
         active[:m] = True
         return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool),
-                   np.zeros(e, dtype=bool))  # fmt: skip
+                   np.zeros(e, dtype=np.uint8))  # fmt: skip
 
     def copy(self) -> State:
         return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
-                     self.kidsplit.copy())  # fmt: skip
+                     self.eflag.copy())  # fmt: skip
 
     def grow(self, forest: Forest) -> None:
         """Pad to the forest's capacity (so this reallocates only when the forest does)."""
@@ -63,7 +64,7 @@ class State:
         if len(self.esplit) < e:
             pad = np.zeros(e - len(self.esplit), dtype=bool)
             self.esplit = np.concatenate([self.esplit, pad])
-            self.kidsplit = np.concatenate([self.kidsplit, pad])
+            self.eflag = np.concatenate([self.eflag, pad.view(np.uint8)])
 
 
 def close(
@@ -98,9 +99,10 @@ def close(
             f.ensure_split(split)
             st.grow(f)
             st.esplit[split] = True
+            st.eflag[split] |= 1
         par = np.take(f.eparent, split)
         par = par[par >= 0]
-        st.kidsplit[par] = True
+        st.eflag[par] |= 2
         own = f.eown
         cand = np.concatenate([check, kids, take_rows(own, split).ravel(),
                                take_rows(own, par).ravel()])  # fmt: skip
@@ -108,12 +110,12 @@ def close(
         cand = cand[np.take(st.active, cand) & ~np.take(st.refined, cand)]
         ce = take_rows(f.cedge, cand)
         code = np.zeros(len(cand), dtype=np.uint8)
-        forced = np.zeros(len(cand), dtype=bool)
+        forced = np.zeros(len(cand), dtype=np.uint8)
         for col in range(3):  # column by column: no (m, 3) reductions
-            e = ce[:, col]
-            code |= np.take(st.esplit, e).view(np.uint8) << col
-            forced |= np.take(st.kidsplit, e)  # a neighbour two levels finer
-        full = (code == 7) | forced
+            flag = np.take(st.eflag, ce[:, col])
+            code |= (flag & 1) << col
+            forced |= flag  # bit 1: a neighbour two levels finer
+        full = (code == 7) | (forced >= 2)
         to_refine = cand[full]
         split = ce[~full & (code != 0) & (code % 2 == 0), 0]
         check = _EMPTY
@@ -123,7 +125,7 @@ def close(
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
     st.esplit[:] = False
-    st.kidsplit[:] = False
+    st.eflag[:] = 0
     return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
