@@ -192,16 +192,15 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     counts = np.take(n_kids, code)
     start = np.cumsum(counts) - counts
     node = np.repeat(order, counts)
-    cut = np.repeat(code != 0, counts)
-    green = np.where(cut, np.arange(len(node)) - np.repeat(start, counts), -1)
+    plain = np.flatnonzero(code == 0)  # regular leaves: one row each, green -1
+    green = np.arange(len(node)) - np.repeat(start + (code == 0), counts)
     tri = np.empty((len(node), 3), dtype=np.int64)
-    plain = np.flatnonzero(code == 0)
     _rows(tri)[start[plain]] = _rows(take_rows(f.tri, order[plain]))
     rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
     f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
-                        int(np.count_nonzero(cut)))  # fmt: skip
+                        len(node) - len(plain))  # fmt: skip
     used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
     used[:n0] = True
     p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
