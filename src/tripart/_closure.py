@@ -18,7 +18,7 @@ the result does not depend on the order of the waves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,7 +138,8 @@ class Leaves:
     number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
     the forest points in use (increasing; the input points always), ``local``
     their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
-    state's flags, for transfers later.
+    state's flags, for transfers later; ``cut``: the nodes cut by a partial
+    pattern, in leaf order.
     """
 
     node: np.ndarray
@@ -148,6 +149,7 @@ class Leaves:
     local: np.ndarray
     active: np.ndarray
     esplit: np.ndarray
+    cut: np.ndarray = field(default_factory=lambda: _EMPTY)
 
 
 def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -209,7 +211,7 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     gid = np.flatnonzero(used)
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))
-    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), order[rows])
 
 
 def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:

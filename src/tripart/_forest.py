@@ -275,14 +275,15 @@ class Forest:
         p0 = len(self.points)
         frac = np.arange(1, n) / n
         new = {}
-        chain_xyz = None
         for key in self._points._a:  # edge points: lo + k / n (hi - lo), data alike
             val = getattr(self._points, key)
             a, b = take_rows(val, lo), take_rows(val, hi)
             add = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
             new[key] = add.reshape((-1,) + a.shape[1:])
-            if key == "points":  # the coordinates along each edge: lo, its points, hi
-                chain_xyz = np.concatenate([a[:, None], add, b[:, None]], axis=1)
+            if key == "points":  # the segments along each edge: lo, its points, hi
+                d = np.empty((len(e), n) + a.shape[1:])
+                d[:, 0], d[:, -1] = add[:, 0] - a, b - add[:, -1]
+                d[:, 1:-1] = add[:, 1:] - add[:, :-1]
         self._points.append(**new)
         chain = np.empty((len(e), n + 1), dtype=np.int64)
         chain[:, 0], chain[:, -1] = lo, hi
@@ -292,7 +293,7 @@ class Forest:
         kids = np.empty((len(e), n, 2), dtype=np.int64)
         kids[:, :, 0], kids[:, :, 1] = chain[:, :-1], chain[:, 1:]
         kids[:, -1, 0], kids[:, -1, 1] = hi, chain[:, -2]
-        esq = squared_lengths(chain_xyz[:, 1:] - chain_xyz[:, :-1])  # same values as gathered
+        esq = squared_lengths(d)  # the values a gather of the two points gives
         first = self._add_edges(kids.reshape(-1, 2), np.repeat(e, n), esq.reshape(-1), True)
         self.epts[e] = p0 + (n - 1) * np.arange(len(e))
         self.ekid0[e] = first + n * np.arange(len(e))

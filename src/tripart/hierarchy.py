@@ -264,8 +264,7 @@ class AdaptiveMesh:
         k = min(len(old), n)
         fresh = st.refined[:n].copy()
         fresh[:k] &= ~old[:k]
-        cut = lv.node[lv.green == 0]  # one row per node cut by a partial pattern
-        nodes = np.concatenate([np.flatnonzero(fresh), cut])
+        nodes = np.concatenate([np.flatnonzero(fresh), lv.cut])
         if self.input.dim == 2:
             if len(self._screened) < n:
                 pad = np.zeros(max(n, 2 * len(self._screened)) - len(self._screened), np.int8)
