@@ -18,32 +18,41 @@ the result does not depend on the order of the waves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._forest import Forest, unique_ids
+from ._forest import Forest, take_rows, unique_ids
+from .kernel import EDGE_SWAP, apply_tables
 
 _EMPTY = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(eq=False)
 class State:
-    """On/off flags over a forest; :meth:`grow` pads them when the forest grows."""
+    """On/off flags over a forest; :meth:`grow` pads them when the forest grows.
+
+    ``eflag`` (uint8) is ``esplit`` in bit 0 and, in bit 1, whether a child edge
+    is split (kept with ``esplit`` by :func:`close` and :func:`reset_split`, so the
+    closure reads one byte per edge).
+    """
 
     refined: np.ndarray
     active: np.ndarray
     esplit: np.ndarray
+    eflag: np.ndarray
 
     @classmethod
     def initial(cls, forest: Forest, m: int) -> State:
         n, e = forest.node_capacity, forest.edge_capacity
         active = np.zeros(n, dtype=bool)
         active[:m] = True
-        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool))
+        return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool),
+                   np.zeros(e, dtype=np.uint8))  # fmt: skip
 
     def copy(self) -> State:
-        return State(self.refined.copy(), self.active.copy(), self.esplit.copy())
+        return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
+                     self.eflag.copy())  # fmt: skip
 
     def grow(self, forest: Forest) -> None:
         """Pad to the forest's capacity (so this reallocates only when the forest does)."""
@@ -53,7 +62,9 @@ class State:
             self.refined = np.concatenate([self.refined, pad])
             self.active = np.concatenate([self.active, pad])
         if len(self.esplit) < e:
-            self.esplit = np.concatenate([self.esplit, np.zeros(e - len(self.esplit), bool)])
+            pad = np.zeros(e - len(self.esplit), dtype=bool)
+            self.esplit = np.concatenate([self.esplit, pad])
+            self.eflag = np.concatenate([self.eflag, pad.view(np.uint8)])
 
 
 def close(
@@ -68,7 +79,7 @@ def close(
     ``check``: leaves to look at in the first wave (besides the neighbours of
     the split edges). Returns ``(waves, regular refinements made)``.
     """
-    f, n = forest, forest.n_div
+    f = forest
     c = f.regular.n_children
     waves = n_refined = 0
     while to_refine.size or split.size or check.size:
@@ -82,28 +93,29 @@ def close(
             n_refined += len(to_refine)
             kids = (f.kid0[to_refine][:, None] + np.arange(c)).ravel()
             st.active[kids] = True
-            split = np.concatenate([split, f.cedge[to_refine].ravel()])
+            split = np.concatenate([split, take_rows(f.cedge, to_refine).ravel()])
         if split.size:
-            split = unique_ids(split[~st.esplit[split]], f.n_edges)
+            split = unique_ids(split[~np.take(st.esplit, split)], f.n_edges)
             f.ensure_split(split)
             st.grow(f)
             st.esplit[split] = True
-        par = f.eparent[split]
-        cand = np.concatenate([check, kids, f.eown[split].ravel(), f.eown[par[par >= 0]].ravel()])
+            st.eflag[split] |= 1
+        par = np.take(f.eparent, split)
+        par = par[par >= 0]
+        st.eflag[par] |= 2
+        own = f.eown
+        cand = np.concatenate([check, kids, take_rows(own, split).ravel(),
+                               take_rows(own, par).ravel()])  # fmt: skip
         cand = unique_ids(cand[cand >= 0], f.n_nodes)
-        cand = cand[st.active[cand] & ~st.refined[cand]]
-        ce = f.cedge[cand]
-        code = np.zeros(len(cand), dtype=np.int64)
-        forced = np.zeros(len(cand), dtype=bool)
+        cand = cand[np.take(st.active, cand) & ~np.take(st.refined, cand)]
+        ce = take_rows(f.cedge, cand)
+        code = np.zeros(len(cand), dtype=np.uint8)
+        forced = np.zeros(len(cand), dtype=np.uint8)
         for col in range(3):  # column by column: no (m, 3) reductions
-            e = ce[:, col]
-            code |= st.esplit[e].astype(np.int64) << col
-            k0 = f.ekid0[e]
-            has = k0 >= 0
-            k0 = np.where(has, k0, 0)
-            for j in range(n):  # the child edges of each edge: is one of them split?
-                forced |= has & st.esplit[k0 + j]
-        full = (code == 7) | forced
+            flag = np.take(st.eflag, ce[:, col])
+            code |= (flag & 1) << col
+            forced |= flag  # bit 1: a neighbour two levels finer
+        full = (code == 7) | (forced >= 2)
         to_refine = cand[full]
         split = ce[~full & (code != 0) & (code % 2 == 0), 0]
         check = _EMPTY
@@ -113,6 +125,7 @@ def close(
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
     st.esplit[:] = False
+    st.eflag[:] = 0
     return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
@@ -125,7 +138,8 @@ class Leaves:
     number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
     the forest points in use (increasing; the input points always), ``local``
     their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
-    state's flags, for transfers later.
+    state's flags, for transfers later; ``cut``: the nodes cut by a partial
+    pattern, in leaf order.
     """
 
     node: np.ndarray
@@ -135,6 +149,7 @@ class Leaves:
     local: np.ndarray
     active: np.ndarray
     esplit: np.ndarray
+    cut: np.ndarray = field(default_factory=lambda: _EMPTY)
 
 
 def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -146,20 +161,13 @@ def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
-    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``.
-
-    Returns the expanded ids, each group's start, and each row's number in its
-    group (``-1`` for rows that were not expanded).
-    """
+    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``."""
     start = np.cumsum(counts) - counts
     out = np.repeat(order, counts)
-    number = np.full(len(out), -1, dtype=np.int64)
     for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
         rows = np.flatnonzero((kinds > 0) & (counts == c))
-        at = start[rows, None] + np.arange(c)
-        out[at] = first[rows, None] + np.arange(c)
-        number[at] = np.arange(c)
-    return out, start, number
+        out[start[rows, None] + np.arange(c)] = first[rows, None] + np.arange(c)
+    return out
 
 
 def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
@@ -172,35 +180,92 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
         r = st.refined[order]
         if not r.any():
             break
-        order, _, _ = _fill(order, np.where(r, c, 1), r, kid0[order])
-    s = st.esplit[f.cedge[order]]
-    code = s[:, 0] + 2 * s[:, 1].astype(np.int64) + 4 * s[:, 2].astype(np.int64)
-    if np.any((code % 2 == 0) & (code != 0)) or np.any(code == 7):  # pragma: no cover
+        order = _fill(order, np.where(r, c, 1), r, np.take(kid0, order))
+    s = np.take(st.esplit, take_rows(f.cedge, order)).view(np.uint8)
+    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    invalid = np.zeros(8, dtype=bool)
+    invalid[[2, 4, 6, 7]] = True  # AB not split, or all three (refined instead)
+    if np.take(invalid, code).any():  # pragma: no cover
         raise AssertionError("the closure left a leaf without a valid pattern")
     partial = sorted(k for k in f.patterns if k != 7)
     tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
     n_kids[partial] = [t.n_children for t in tables]
-    counts = n_kids[code]
+    counts = np.take(n_kids, code)
     start = np.cumsum(counts) - counts
     node = np.repeat(order, counts)
-    cut = np.repeat(code != 0, counts)
-    green = np.where(cut, np.arange(len(node)) - np.repeat(start, counts), -1)
+    plain = np.flatnonzero(code == 0)  # regular leaves: one row each, green -1
+    green = np.arange(len(node)) - np.repeat(start + (code == 0), counts)
     tri = np.empty((len(node), 3), dtype=np.int64)
-    plain = np.flatnonzero(code == 0)
-    tri[start[plain]] = f.tri[order[plain]]
+    _rows(tri)[start[plain]] = _rows(take_rows(f.tri, order[plain]))
     rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
-    f.children_vertices(tables, which[code[rows]], order[rows], tri, start[rows],
-                        int(np.count_nonzero(cut)))  # fmt: skip
-    used = np.zeros(len(f.points), dtype=bool)
+    f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
+                        len(node) - len(plain))  # fmt: skip
+    used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
     used[:n0] = True
-    used[tri.ravel()] = True
+    p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
+    for k in range(f.n_div - 1):
+        used[p0 + k] = True
     gid = np.flatnonzero(used)
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))
-    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy())
+    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), order[rows])
+
+
+def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
+    """The edges of a leaf mesh from the forest, with no sort: ``(edges (E, 2),
+    triangle_edges (m, 3))`` in the leaf mesh's point numbers (``lv.local``), lower
+    first; edge ``i`` of a triangle joins its vertices ``i`` and ``i + 1``.
+
+    A regular leaf has its forest node's edges (local edge ``i`` is the canonical
+    edge opposite vertex ``i + 2``); a closure triangle has the segments of its node's
+    edges and the partial pattern's inner edges, through the one kernel as the
+    forest's children are. The edges in use are then numbered in forest order.
+    """
+    f = forest
+    m = len(lv.node)
+    tri_e = np.empty((m, 3), dtype=np.int64)
+    reg = np.flatnonzero(lv.green < 0)
+    node = lv.node[reg]
+    abc, ce, tri = take_rows(f.abc, node), take_rows(f.cedge, node), lv.tri[reg]
+    for i in range(3):  # opposite C: AB (0), opposite A: BC (1), opposite B: CA (2)
+        v = tri[:, (i + 2) % 3]
+        col = np.where(v == abc[:, 2], 0, np.where(v == abc[:, 0], 1, 2))
+        tri_e[reg, i] = np.take(ce.reshape(-1), 3 * np.arange(len(reg)) + col)
+    first = np.flatnonzero(lv.green == 0)  # the first closure triangle of each cut node
+    cut = lv.node[first]
+    s = np.take(lv.esplit, take_rows(f.cedge, cut)).view(np.uint8)
+    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    partial = sorted(k for k in f.patterns if k != 7)
+    tables = [f.patterns[k] for k in partial]
+    which = np.zeros(8, dtype=np.int64)
+    which[partial] = np.arange(len(partial))
+    choice = np.take(which, code)
+    count = np.bincount(choice, minlength=len(tables))
+    q = np.array([t.n_inner for t in tables], dtype=np.int64)
+    base = f.n_edges + np.cumsum(q * count) - q * count  # each table's block of inner edges
+    pairs = np.empty((int((q * count).sum()), 2), dtype=np.int64)
+
+    def values(k: int, rows) -> np.ndarray:
+        t, nodes = tables[k], cut[rows]
+        pn = f.pattern_nodes(t, nodes)[:, t.inner_edges].reshape(-1, 2)
+        pairs[base[k] - f.n_edges : base[k] - f.n_edges + len(pn)] = pn
+        return f.edge_values(t, nodes, int(base[k]))
+
+    apply_tables(choice, [t.child_edges for t in tables], np.take(f.flipped, cut), values,
+                 tri_e, EDGE_SWAP, first, m - len(reg))  # fmt: skip
+    ev = np.concatenate([f.ev, np.sort(pairs, axis=1)])
+    used = unique_ids(tri_e.ravel(), len(ev))
+    number = np.full(len(ev), -1, dtype=np.int64)
+    number[used] = np.arange(len(used))
+    return np.take(lv.local, take_rows(ev, used)), np.take(number, tri_e)
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """Rows of a C-contiguous ``(m, k)`` integer array as ``m`` single items (fast row scatters)."""
+    return a.view(np.dtype((np.void, a.itemsize * a.shape[1]))).reshape(-1)
 
 
 def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np.ndarray):
