@@ -263,3 +263,78 @@ def test_the_2d_screen_passes_ordinary_meshes_and_not_nearly_flat_ones():
     assert _robust._safe_parents(pts, mesh.triangles).all()
     flat = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 2e-14]])
     assert not _robust._safe_parents(_robust._columns(flat), np.array([[0, 1, 2]])).any()
+
+
+def test_the_screen_for_several_levels_clears_only_sound_descendants():
+    """Triangles the 2-level screen on the input clears (some just above its bound) have,
+    after two levels, only children of exactly their orientation that pass validation and
+    the certified measure; nearly flat ones are not cleared."""
+    from tripart import _robust
+
+    rng = np.random.default_rng(21)
+    cleared = near = 0
+    for _ in range(400):
+        offset = rng.uniform(-1e4, 1e4, 2) * rng.choice([0.0, 1e-2, 1.0])
+        size = 10 ** rng.uniform(-3, 1)
+        d = rng.normal(size=2)
+        d /= np.linalg.norm(d)
+        ratio, t = 10 ** rng.uniform(-12, -9), rng.uniform(0, 1)
+        pts = np.array([offset, offset + size * d,
+                        offset + size * (t * d + 2 * ratio * np.array([-d[1], d[0]]))])  # fmt: skip
+        try:
+            mesh = TriMesh(pts, [[0, 1, 2]])
+        except ValueError:
+            continue
+        cols = _robust._columns(mesh.points)
+        if not _robust._safe_parents(cols, mesh.triangles, levels=2)[0]:
+            continue
+        cleared += 1
+        near += not _robust._safe_parents(cols, mesh.triangles, levels=3)[0]
+        for scheme in ("7t-le", "4t-le", "9t-similar", "hybrid-bisect"):
+            r = refine(mesh, scheme, levels=2)
+            assert_children_valid(mesh, r.mesh, r.parent)
+            got = _robust._measure(_robust._columns(r.mesh.points), r.mesh.triangles)
+            assert (got.sign == orientation(mesh.xyz)[0]).all() and not got.flat.any()
+    assert cleared > 20 and near > 5, (cleared, near)  # and some close to the bound
+    flat = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1e-12]])
+    cols = _robust._columns(flat)
+    assert _robust._safe_parents(cols, np.array([[0, 1, 2]]))[0]
+    assert not _robust._safe_parents(cols, np.array([[0, 1, 2]]), levels=2)[0]
+
+
+def test_the_check_measures_children_of_unscreened_input_triangles(monkeypatch):
+    """At level 2 the check clears by the input triangles' bound and measures the rest:
+    with a screen that clears nothing the result is the same, and with one that clears
+    all but the triangles on one vertex, their children are measured."""
+    from meshes import random_delaunay
+
+    from tripart import _robust
+
+    mesh = random_delaunay(4, n_inner=300)
+    calls = []
+    real = _robust._safe_parents
+
+    def none_safe(pts, tri, levels=1):
+        calls.append(levels)
+        return np.zeros(len(tri), dtype=bool)
+
+    monkeypatch.setattr(_robust, "_safe_parents", none_safe)
+    r = refine(mesh, "7t-le", levels=2)
+    assert calls and calls[-1] == 2
+    monkeypatch.setattr(_robust, "_safe_parents", real)
+    assert np.array_equal(refine(mesh, "7t-le", levels=2).mesh.triangles, r.mesh.triangles)
+
+    measured = []
+    real_rows = _robust._measure_rows
+
+    def spy(points, tri):
+        measured.append(len(tri))
+        return real_rows(points, tri)
+
+    monkeypatch.setattr(_robust, "_measure_rows", spy)
+    def all_but_one_vertex(pts, tri, levels=1):
+        return real(pts, tri, levels) & (tri[:, 0] != mesh.triangles[0, 0])
+
+    monkeypatch.setattr(_robust, "_safe_parents", all_but_one_vertex)
+    refine(mesh, "7t-le", levels=2)
+    assert sum(measured) > 0  # children of the triangles on that vertex were measured

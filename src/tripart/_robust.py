@@ -176,8 +176,9 @@ def _split(p: slice) -> list[slice]:
     return [slice(lo, min(lo + BLOCK, p.stop)) for lo in range(p.start, p.stop, BLOCK)]
 
 
-def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray) -> np.ndarray:
-    """2-D: triangles whose children cannot fail the check, ``(r,)`` bool.
+def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray, levels: int = 1) -> np.ndarray:
+    """2-D: triangles whose descendants ``levels`` levels down cannot fail the check, ``(r,)``
+    bool.
 
     Every child of every scheme has at least 1/9 of its parent's exact area and
     no edge longer than the parent's longest ``l``; its vertices are affine
@@ -188,6 +189,16 @@ def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray) -> np.ndarray:
     M^2`` has children of certified orientation (its own sign), and one whose
     area is over ``18e-14 l^2`` has children of area over ``1e-14`` times their
     longest edge squared: both with a margin of about 1.5.
+
+    ``levels = L > 1``: the same argument for the descendants after ``L``
+    levels, measured against the ideal ones (exact affine combinations of this
+    triangle's float vertices): each has at least ``9^-L`` of its exact area and
+    no edge longer than ``l``, and each level's points are convex combinations of
+    the previous level's, so coordinate errors add up to at most ``L delta``. Both
+    bounds then scale: ``D > 2 * 9^(L-1) (300 eps (L M l + l^2) + 1200 L^2 eps^2
+    M^2)`` and area over ``2 * 9^(L-1) * 18e-14 l^2``, with an extra factor 2 so
+    that the two margins hold together (the float descendant keeps at least 0.6 of
+    its ideal doubled area, so it is over ``2.5e-14`` times its longest edge squared).
     """
     t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
     (ax, bx, cx), (ay, by, cy) = [[np.take(col, t) for t in (t0, t1, t2)] for col in pts]
@@ -197,8 +208,34 @@ def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray) -> np.ndarray:
                     (ax - bx) ** 2 + (ay - by) ** 2)  # fmt: skip
     big = np.maximum.reduce([np.abs(v) for v in (ax, bx, cx, ay, by, cy)])
     length = np.sqrt(sq)
-    need = 300 * _EPS * (big * length + sq) + 1200 * _EPS * _EPS * big * big
-    return (det > need) & (0.5 * det > 18 * ZERO_AREA_RTOL * sq)
+    lv = int(levels)
+    if lv < 1:
+        raise ValueError(f"levels must be at least 1, got {levels}")
+    scale = 1.0 if lv == 1 else 2.0 * 9.0 ** (lv - 1)
+    need = 300 * _EPS * (lv * big * length + sq) + 1200 * _EPS * _EPS * (lv * big) ** 2
+    need *= scale
+    return (det > need) & (0.5 * det > scale * 18 * ZERO_AREA_RTOL * sq)
+
+
+def _screen(mesh: object, levels: int = 1) -> np.ndarray:
+    """2-D: ``(m,)`` bool, the triangles of ``mesh`` whose descendants ``levels`` levels
+    down must be measured (not cleared by :func:`_safe_parents`)."""
+    pts, tri = _columns(mesh.points), mesh.triangles  # type: ignore[attr-defined]
+    unsafe = np.empty(len(tri), dtype=bool)
+
+    def screen(rows: slice) -> None:
+        np.logical_not(_safe_parents(pts, tri[rows], levels), out=unsafe[rows])
+
+    _blocks(screen, len(tri))
+    return unsafe
+
+
+def _measure_rows(points: np.ndarray, tri: np.ndarray) -> _Measure:
+    """:func:`_measure` of a few triangles ``tri (r, 3)``: their corners gathered first
+    (the same floating-point expressions on the same coordinates)."""
+    xyz = np.take(points, tri.ravel(), axis=0)
+    local = np.arange(3 * len(tri), dtype=np.int64).reshape(-1, 3)
+    return _measure(_columns(xyz), local)
 
 
 def check_refined(
@@ -222,48 +259,71 @@ def check_refined(
     (through ``root``) instead of their immediate parent: in 3-D, normals then
     cannot turn over gradually, level after level.
 
-    Raises ``ValueError`` naming the first input triangle with such a child.
-    Works in blocks of ``BLOCK`` children on threads: little extra memory.
+    In 2-D every child is either cleared by a rounding bound on the triangle it
+    comes from (:func:`_safe_parents`; with ``source``, ``root`` and ``level``
+    the bound is taken on the input triangle, for ``level`` levels of global
+    refinement, so a level costs a pass over the input, not over ``before``) or
+    measured. Raises ``ValueError`` naming the first input triangle with such a
+    child. Works in blocks of ``BLOCK`` children on threads: little extra memory.
     """
-    pts, tri = _columns(after.points), after.triangles  # type: ignore[attr-defined]
-    ref = before if source is None else source
-    ppts, ptri = _columns(ref.points), ref.triangles  # type: ignore[attr-defined]
     parent = np.asarray(parent)
+    ref = before if source is None else source
+    if after.points.shape[1] == 3:  # type: ignore[attr-defined]
+        _check_3d(before, after, parent, changed, root, level, ref, source is None)
+        return
+    tri = after.triangles  # type: ignore[attr-defined]
+    if source is not None and root is not None and level is not None and level > 1:
+        unsafe = np.take(_screen(source, level), root)  # per triangle of ``before``
+    else:
+        unsafe = _screen(before)
+    if changed is not None:
+        unsafe &= np.asarray(changed)
+    if not unsafe.any():  # every child cleared by the bound on its parent (or input)
+        return
+    rows = np.flatnonzero(np.take(unsafe, parent))
+    ref_of = parent[rows] if source is None else np.take(root, parent[rows])
+    psign = np.zeros(len(ref.triangles), dtype=np.int8)  # type: ignore[attr-defined]
+    need = np.unique(ref_of)
+    psign[need] = _measure_rows(ref.points, ref.triangles[need]).sign  # type: ignore[attr-defined]
+    bad = np.full(len(rows), False)
+
+    def children(part: slice) -> None:
+        got = _measure_rows(after.points, tri[rows[part]])  # type: ignore[attr-defined]
+        ok = got.sign == np.take(psign, ref_of[part])
+        ok &= got.sign != 0
+        np.logical_or(got.flat, ~ok, out=bad[part])
+
+    _blocks(children, len(rows))
+    if bad.any():
+        j = int(rows[int(np.flatnonzero(bad)[0])])
+        t = int(parent[j])
+        _refuse(before, after, t, j, int(root[t]) if root is not None else t, level)
+
+
+def _check_3d(before, after, parent, changed, root, level, ref, immediate: bool) -> None:
+    """:func:`check_refined` in 3-D: every child (of a changed parent) measured against
+    the normal of its parent, or of its input triangle."""
+    pts, tri = _columns(after.points), after.triangles
+    ppts, ptri = _columns(ref.points), ref.triangles
     psign = np.empty(len(ptri), dtype=np.int8)
-    three = len(pts) == 3
-    pnormal = np.empty((3, len(ptri))) if three else None
-    perror = np.empty((3, len(ptri))) if three else None
+    pnormal, perror = np.empty((3, len(ptri))), np.empty((3, len(ptri)))
 
     def parents(rows: slice) -> None:
         got = _measure(ppts, ptri[rows])
         psign[rows] = got.sign
-        if three:
-            pnormal[:, rows], perror[:, rows] = got.normal, got.error
+        pnormal[:, rows], perror[:, rows] = got.normal, got.error
 
     _blocks(parents, len(ptri))
-    if not three:  # children of clearly sound parents need no check (2-D)
-        bpts, btri = _columns(before.points), before.triangles  # type: ignore[attr-defined]
-        unsafe = np.empty(len(btri), dtype=bool)
-
-        def screen(rows: slice) -> None:
-            np.logical_not(_safe_parents(bpts, btri[rows]), out=unsafe[rows])
-
-        _blocks(screen, len(btri))
-        changed = unsafe if changed is None else unsafe & np.asarray(changed)
     rows = np.flatnonzero(np.asarray(changed)[parent]) if changed is not None else None
     n = len(tri) if rows is None else len(rows)
     bad = np.full(n, False)
 
     def children(part: slice) -> None:
         sel = part if rows is None else rows[part]
-        par = parent[sel] if source is None else np.take(root, parent[sel])
+        par = parent[sel] if immediate else np.take(root, parent[sel])
         got = _measure(pts, tri[sel])
-        if three:
-            ok = _same_side(got, np.take(pnormal, par, axis=1), np.take(perror, par, axis=1))
-            ok &= np.take(psign, par) != 0
-        else:
-            ok = got.sign == np.take(psign, par)
-            ok &= got.sign != 0
+        ok = _same_side(got, np.take(pnormal, par, axis=1), np.take(perror, par, axis=1))
+        ok &= np.take(psign, par) != 0
         np.logical_or(got.flat, ~ok, out=bad[part])
 
     _blocks(children, n)
