@@ -204,8 +204,9 @@ def refine_once(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     m, n = mesh.n_triangles, mesh.n_points
     n_workers = check_workers(workers, m)
-    lab = label(mesh, workers=n_workers)  # numbers the input's edges first, if not known
-    choice = s.select(lab.sq) if len(s.tables) > 1 else None
+    several = len(s.tables) > 1  # the table is chosen from the lengths
+    lab = label(mesh, workers=n_workers, lengths=several)  # numbers the input's edges first
+    choice = s.select(lab.sq) if several else None
     lab = Labelling(lab.abc, lab.edges, None, lab.flipped)  # kept for the topology: no lengths
     plan = _Plan(s, soup, choice, mesh)
     parts = blocks(m, n_workers)

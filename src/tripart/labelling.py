@@ -48,7 +48,22 @@ _VERTEX_CASES = _cases((0, 1, 2), (1, 0, 2))  # local vertices of A, B, C
 _EDGE_CASES = _cases((0, 1, 2), (0, 2, 1))  # local edges AB, BC, CA
 
 
-def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelling:
+def _code_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The case of each of the 8 outcomes of the three comparisons (code ``b01 + 2 b12 +
+    4 b20``), by :func:`canonical_from_comparisons` itself: vertex and edge columns of
+    ``A, B, C`` and ``flipped`` for every code."""
+    bits = (np.arange(8)[:, None] >> np.arange(3)) & 1
+    longest, keep = canonical_from_comparisons(bits.astype(bool))
+    case = 2 * longest + keep
+    return _VERTEX_CASES[case], _EDGE_CASES[case], ~keep
+
+
+_CODE_VERTICES, _CODE_EDGES, _CODE_FLIPPED = _code_tables()
+
+
+def label(
+    mesh: TriMesh, rows: slice = slice(None), workers: int = 1, lengths: bool = True
+) -> Labelling:
     """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
 
     The squared length of each *edge* is computed once and shared by the
@@ -57,26 +72,28 @@ def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelli
     neighbours always agree which of their edges is longest. ``rows`` labels
     a slice of the triangles only; ``workers > 1`` labels blocks of it on threads.
     Big blocks are labelled piece by piece (``PIECE`` triangles), so that the
-    temporaries of a piece stay in cache.
+    temporaries of a piece stay in cache. ``lengths=False`` leaves ``sq`` out
+    (``None``), for callers that only need the labels.
     """
     start, stop, _ = rows.indices(mesh.n_triangles)
     m = stop - start
-    if workers > 1 or m > 2 * PIECE:
-        _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before the threads
-        out = Labelling(
-            np.empty((m, 3), np.int64), np.empty((m, 3), np.int64), np.empty((m, 3)),
-            np.empty(m, bool),
-        )  # fmt: skip
+    _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before any thread
+    out = Labelling(
+        np.empty((m, 3), np.int64), np.empty((m, 3), np.int64),
+        np.empty((m, 3)) if lengths else None, np.empty(m, bool),
+    )  # fmt: skip
 
-        def part(block: slice) -> None:
-            for a in range(block.start, block.stop, PIECE):  # a loop over pieces
-                b = slice(a, min(a + PIECE, block.stop))
-                lab = label(mesh, slice(start + b.start, start + b.stop))
-                for name in ("abc", "edges", "sq", "flipped"):
-                    getattr(out, name)[b] = getattr(lab, name)
+    def part(block: slice) -> None:
+        for a in range(block.start, block.stop, PIECE):  # a loop over pieces
+            _piece(mesh, start, slice(a, min(a + PIECE, block.stop)), out)
 
-        run(part, blocks(m, workers), workers)
-        return out
+    run(part, blocks(m, workers) if workers > 1 else [slice(0, m)], workers)
+    return out
+
+
+def _piece(mesh: TriMesh, start: int, b: slice, out: Labelling) -> None:
+    """Label triangles ``start + b`` into rows ``b`` of ``out``."""
+    rows = slice(start + b.start, start + b.stop)
     tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
     sq = np.take(mesh.edge_squared_lengths, tri_edges)
     edges = mesh.edges
@@ -85,14 +102,20 @@ def label(mesh: TriMesh, rows: slice = slice(None), workers: int = 1) -> Labelli
         e = edges[tri_edges[rows]]
         return e[..., 0] * np.int64(mesh.n_points) + e[..., 1]
 
-    longest, keep = canonical_from_comparisons(pairwise_longer(sq, edge_keys))
+    longer = pairwise_longer(sq, edge_keys).view(np.uint8)
+    # the case of each triangle from its three comparisons, through two small tables:
     # (A, B, C) = (v[L], v[L+1], v[L+2]) when keep, else (v[L+1], v[L], v[L+2]);
     # canonical edges AB, BC, CA are local edges L, L+1, L+2 (keep) or L, L+2, L+1.
-    # Six cases, so two small tables give the flat indices into the (m, 3) arrays.
-    case = 2 * longest + keep
-    base = 3 * np.arange(len(tri))[:, None]
-    abc = np.take(tri, base + np.take(_VERTEX_CASES, case, axis=0))
-    eflat = base + np.take(_EDGE_CASES, case, axis=0)
-    cedges = np.take(tri_edges, eflat)
-    csq = np.take(sq, eflat)
-    return Labelling(abc, cedges, csq, ~keep)
+    code = longer[:, 2] << 2
+    code |= longer[:, 1] << 1
+    code |= longer[:, 0]
+    base = np.arange(0, 3 * len(tri), 3, dtype=np.int64)[:, None]
+    flat = np.take(_CODE_VERTICES, code, axis=0)
+    flat += base
+    np.take(tri, flat, out=out.abc[b])
+    np.take(_CODE_EDGES, code, axis=0, out=flat)
+    flat += base
+    np.take(tri_edges, flat, out=out.edges[b])
+    if out.sq is not None:
+        np.take(sq, flat, out=out.sq[b])
+    np.take(_CODE_FLIPPED, code, out=out.flipped[b])

@@ -12,6 +12,7 @@ import numpy as np
 
 from ._edges import unique_edges
 from ._robust import check_magnitude, unsound
+from ._threads import blocks, check_workers, run
 from .geometry import areas
 
 
@@ -194,9 +195,18 @@ class TriMesh:
     @cached_property
     def edge_squared_lengths(self) -> np.ndarray:
         """Squared length of every unique edge, ``(E,)``: neighbours see the same number."""
-        d = np.take(self.points, self.edges[:, 1], axis=0)
-        d -= np.take(self.points, self.edges[:, 0], axis=0)
-        return _frozen(np.einsum("ij,ij->i", d, d))
+        edges, out = self.edges, np.empty(len(self.edges))
+
+        def part(rows: slice) -> None:  # blocks of edges on threads
+            for a in range(rows.start, rows.stop, 1 << 16):  # pieces that stay in cache
+                e = edges[a : min(a + (1 << 16), rows.stop)]
+                d = np.take(self.points, e[:, 1], axis=0)
+                d -= np.take(self.points, e[:, 0], axis=0)
+                np.einsum("ij,ij->i", d, d, out=out[a : a + len(e)])
+
+        workers = check_workers(None, len(edges))
+        run(part, blocks(len(edges), workers), workers)
+        return _frozen(out)
 
     @cached_property
     def areas(self) -> np.ndarray:
