@@ -68,11 +68,22 @@ def node_ids(
     if len(idx):
         base = blocks * (n_div - 1)  # the edge's point k from the lower id: base + k
         base += first - 1
+        shifted: dict[int, np.ndarray] = {}  # base + (n_div - s), one array per offset
         for node, edge, s in zip(idx.tolist(), e.tolist(), step.tolist(), strict=True):
-            col = out[:, node]  # k = s walked forwards, n_div - s backwards
-            np.copyto(col, n_div - s)
-            np.copyto(col, s, where=fwd[:, edge])
-            col += base[:, edge]
+            col = out[:, node]  # k = s walked forwards, n_div - s backwards:
+            turn = 2 * s - n_div  # k = (n_div - s) + turn * fwd
+            if turn in (-1, 0, 1):  # halves and thirds: one pass per node
+                if n_div - s not in shifted:
+                    shifted[n_div - s] = base + (n_div - s)
+                low = shifted[n_div - s][:, edge]
+                if turn == 0:
+                    np.copyto(col, low)
+                else:
+                    (np.add if turn > 0 else np.subtract)(low, fwd[:, edge], out=col)
+            else:
+                np.copyto(col, n_div - s)
+                np.copyto(col, s, where=fwd[:, edge])
+                col += base[:, edge]
     if table.interior_nodes:
         out[:, list(table.interior_nodes)] = own[:, None] + np.arange(len(table.interior_nodes))
     return out
