@@ -24,7 +24,7 @@ import numpy as np
 
 from ._checks import check_count
 from ._robust import check_refined
-from ._threads import blocks, check_workers
+from ._threads import blocks, check_workers, run
 from .ids import assemble, edge_ids, forward, node_ids, segment_edges, split_lines
 from .interpolation import Interpolation
 from .kernel import EDGE_SWAP, VERTEX_SWAP, apply_tables, groups
@@ -92,6 +92,8 @@ class _Plan:
 
 #: triangles per piece of a block: node ids and children of a piece stay in cache
 PIECE = 1 << 15
+#: parts of the triangles per thread, so that the threads finish together
+BALANCE = 4
 
 
 def _block(
@@ -209,7 +211,8 @@ def refine_once(
     choice = s.select(lab.sq) if several else None
     lab = Labelling(lab.abc, lab.edges, None, lab.flipped)  # kept for the topology: no lengths
     plan = _Plan(s, soup, choice, mesh)
-    parts = blocks(m, n_workers)
+    # more parts than threads: the pool balances them with the interpolation of the points
+    parts = blocks(m, n_workers * BALANCE if n_workers > 1 else 1)
     interp = Interpolation(n)
     if not soup:
         interp.add_edges(mesh.edges, s.edge_division)
@@ -315,14 +318,25 @@ def refine_levels(
     for level in range(levels):
         step = refine_once(mesh, s, soup=soup, workers=workers, topology=level < levels - 1)
         check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1, source=source)
-        mesh, parent = step.mesh, step.parent if level == 0 else _compose(parent, step.parent)
+        mesh, parent = step.mesh, (
+            step.parent if level == 0 else _compose(parent, step.parent, workers=workers)
+        )
         yield RefineResult(mesh, parent, s.name, level + 1)
 
 
-def _compose(parent: np.ndarray, step: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:
-    """``parent[step]``, written over ``step`` a chunk at a time (no second full array)."""
-    for a in range(0, len(step), chunk):
-        np.take(parent, step[a : a + chunk], out=step[a : a + chunk], mode="clip")
+def _compose(
+    parent: np.ndarray, step: np.ndarray, chunk: int = 1 << 20, workers: int | None = None
+) -> np.ndarray:
+    """``parent[step]``, written over ``step`` a chunk at a time (no second full array),
+    the chunks on ``workers`` threads."""
+
+    def part(rows: slice) -> None:
+        for a in range(rows.start, rows.stop, chunk):
+            b = min(a + chunk, rows.stop)
+            np.take(parent, step[a:b], out=step[a:b], mode="clip")
+
+    n_workers = check_workers(workers, len(step))
+    run(part, blocks(len(step), n_workers), n_workers)
     return step
 
 
