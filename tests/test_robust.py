@@ -265,9 +265,10 @@ def test_the_2d_screen_passes_ordinary_meshes_and_not_nearly_flat_ones():
     assert not _robust._safe_parents(_robust._columns(flat), np.array([[0, 1, 2]])).any()
 
 
-def test_the_screen_for_several_levels_clears_only_sound_descendants():
-    """Triangles the 2-level screen on the input clears (some just above its bound) have,
-    after two levels, only children of exactly their orientation that pass validation and
+@pytest.mark.parametrize("levels", [1, 2])
+def test_the_screen_for_several_levels_clears_only_sound_descendants(levels):
+    """Triangles the L-level screen on the input clears (some just above its bound) have,
+    after L levels, only children of exactly their orientation that pass validation and
     the certified measure; nearly flat ones are not cleared."""
     from tripart import _robust
 
@@ -286,12 +287,12 @@ def test_the_screen_for_several_levels_clears_only_sound_descendants():
         except ValueError:
             continue
         cols = _robust._columns(mesh.points)
-        if not _robust._safe_parents(cols, mesh.triangles, levels=2)[0]:
+        if not _robust._safe_parents(cols, mesh.triangles, levels=levels)[0]:
             continue
         cleared += 1
-        near += not _robust._safe_parents(cols, mesh.triangles, levels=3)[0]
+        near += not _robust._safe_parents(cols, mesh.triangles, levels=levels + 1)[0]
         for scheme in ("7t-le", "4t-le", "9t-similar", "hybrid-bisect"):
-            r = refine(mesh, scheme, levels=2)
+            r = refine(mesh, scheme, levels=levels)
             assert_children_valid(mesh, r.mesh, r.parent)
             got = _robust._measure(_robust._columns(r.mesh.points), r.mesh.triangles)
             assert (got.sign == orientation(mesh.xyz)[0]).all() and not got.flat.any()

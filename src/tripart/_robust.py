@@ -184,21 +184,23 @@ def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray, levels: int = 1)
     no edge longer than the parent's longest ``l``; its vertices are affine
     combinations of the parent's, each coordinate off by at most
     ``delta = 4 eps M`` (``M`` the largest coordinate magnitude). That moves
-    twice its area by at most ``6 delta l + 8 delta^2``. So a parent whose
-    doubled area ``D`` (as computed) exceeds ``300 eps (M l + l^2) + 1200 eps^2
-    M^2`` has children of certified orientation (its own sign), and one whose
-    area is over ``18e-14 l^2`` has children of area over ``1e-14`` times their
-    longest edge squared: both with a margin of about 1.5.
+    twice its area by at most ``6 delta l + 8 delta^2``. After ``L`` levels
+    (measured against the ideal descendants, exact affine combinations of this
+    triangle's float vertices) each descendant has at least ``9^-L`` of its
+    exact area and no edge longer than ``l``, and each level's points are convex
+    combinations of the previous level's, so coordinate errors add up to at most
+    ``L delta``.
 
-    ``levels = L > 1``: the same argument for the descendants after ``L``
-    levels, measured against the ideal ones (exact affine combinations of this
-    triangle's float vertices): each has at least ``9^-L`` of its exact area and
-    no edge longer than ``l``, and each level's points are convex combinations of
-    the previous level's, so coordinate errors add up to at most ``L delta``. Both
-    bounds then scale: ``D > 2 * 9^(L-1) (300 eps (L M l + l^2) + 1200 L^2 eps^2
-    M^2)`` and area over ``2 * 9^(L-1) * 18e-14 l^2``, with an extra factor 2 so
-    that the two margins hold together (the float descendant keeps at least 0.6 of
-    its ideal doubled area, so it is over ``2.5e-14`` times its longest edge squared).
+    The screen asks ``D > 2 * 9^(L-1) (300 eps (L M l + l^2) + 1200 L^2 eps^2 M^2)``
+    of the doubled area ``D`` (as computed) and an area over ``2 * 9^(L-1) * 18e-14
+    l^2``. The first makes the error in a descendant's doubled area at most about
+    0.36 of its ideal value, so the float descendant keeps at least 0.64 of it: its
+    orientation is its parent's (certified), and with the second its area is over
+    ``2.5e-14`` times its longest edge squared, clear of the ``1e-14`` rule. The
+    factor 2 is there at every level, one level included: without it the two
+    margins, each about 1.4 alone, do not hold together when both conditions are
+    nearly tight (the error could take 0.72 of the ideal area, leaving a child
+    under the rule).
     """
     t0, t1, t2 = tri[:, 0], tri[:, 1], tri[:, 2]
     (ax, bx, cx), (ay, by, cy) = [[np.take(col, t) for t in (t0, t1, t2)] for col in pts]
@@ -211,7 +213,7 @@ def _safe_parents(pts: tuple[np.ndarray, ...], tri: np.ndarray, levels: int = 1)
     lv = int(levels)
     if lv < 1:
         raise ValueError(f"levels must be at least 1, got {levels}")
-    scale = 1.0 if lv == 1 else 2.0 * 9.0 ** (lv - 1)
+    scale = 2.0 * 9.0 ** (lv - 1)
     need = 300 * _EPS * (lv * big * length + sq) + 1200 * _EPS * _EPS * (lv * big) ** 2
     need *= scale
     return (det > need) & (0.5 * det > scale * 18 * ZERO_AREA_RTOL * sq)
