@@ -164,21 +164,12 @@ def test_an_ignored_signal_stays_ignored():
         signal.signal(signal.SIGUSR1, old)
 
 
-def test_xdmf_on_a_full_disk_is_one_line_and_exit_1(tmp_path, capsys):
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    if os.geteuid() != 0 or subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)], capture_output=True
-    ).returncode:
-        pytest.skip("cannot mount a small tmpfs here")
-    try:
-        for name in ("o.xdmf", "o.vtu", "o.msh"):
-            code, _, err = run(capsys, "refine", "--example", "disk", "-l", "3", "-o",
-                               disk / name)  # fmt: skip
-            assert_one_line_error(err, code, 1, "No space left on device", str(disk / name))
-            assert list(disk.iterdir()) == []
-    finally:
-        subprocess.run(["umount", str(disk)], check=False)
+def test_xdmf_on_a_full_disk_is_one_line_and_exit_1(full_disk, capsys):
+    for name in ("o.xdmf", "o.vtu", "o.msh"):
+        code, _, err = run(capsys, "refine", "--example", "disk", "-l", "3", "-o",
+                           full_disk / name)  # fmt: skip
+        assert_one_line_error(err, code, 1, "No space left on device", str(full_disk / name))
+        assert list(full_disk.iterdir()) == []
 
 
 # -- command-line consistency --------------------------------------------------------------

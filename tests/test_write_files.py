@@ -253,19 +253,6 @@ def test_an_existing_h5_is_kept_when_the_xdmf_rename_fails(tmp_path, monkeypatch
     assert leftovers(tmp_path) == []
 
 
-@pytest.fixture
-def full_disk(tmp_path):
-    """A 1 MiB tmpfs (root only), with a small mesh already written on it."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    if os.geteuid() != 0 or subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)], capture_output=True
-    ).returncode:
-        pytest.skip("cannot mount a small tmpfs here")
-    yield disk
-    subprocess.run(["umount", str(disk)], check=False)
-
-
 def test_xdmf_on_a_full_disk_raises_and_keeps_the_old_files(full_disk):
     import tripart
 
