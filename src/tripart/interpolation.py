@@ -46,17 +46,23 @@ class Interpolation:
         values = np.asarray(values)
         out = np.empty((self.n_old + self.n_new,) + values.shape[1:], np.result_type(values, 0.0))
         out[: self.n_old] = values
+        width = int(np.prod(values.shape[1:], dtype=np.int64))  # one column per component
+        flat = out.reshape(len(out), width)
+        cols = [np.ascontiguousarray(c) for c in values.reshape(len(values), width).T]
         for start, all_edges, n_div in self._edge_blocks:
             for a in range(0, len(all_edges), PIECE):  # pieces that stay in cache
-                edges = all_edges[a : a + PIECE]
-                lo = np.take(values, edges[:, 0], axis=0)
-                d = np.take(values, edges[:, 1], axis=0) - lo
+                lo_id, hi_id = all_edges[a : a + PIECE, 0], all_edges[a : a + PIECE, 1]
                 at = start + a * (n_div - 1)
-                block = out[at : at + len(edges) * (n_div - 1)]
-                block = block.reshape((len(edges), n_div - 1) + values.shape[1:])
-                for k in range(1, n_div):
-                    np.multiply(d, k / n_div, out=block[:, k - 1])
-                    block[:, k - 1] += lo
+                block = flat[at : at + len(lo_id) * (n_div - 1)]
+                block = block.reshape(len(lo_id), n_div - 1, width)
+                for c, col in enumerate(cols):  # gathers of single values, not of rows
+                    lo = np.take(col, lo_id)
+                    d = np.take(col, hi_id)
+                    d -= lo
+                    for k in range(1, n_div):  # lo + (k / n) d, as a whole row would be
+                        val = d * (k / n_div)
+                        val += lo
+                        block[:, k - 1, c] = val
         for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
