@@ -24,7 +24,7 @@ from meshes import (
     with_boundary_lines,
 )
 
-from tripart import CONFORMING, SCHEMES, TriMesh, refine
+from tripart import CONFORMING, SCHEMES, TriMesh, global_refinement, refine
 from tripart.geometry import areas
 from tripart.global_refinement import predicted_triangles
 
@@ -292,6 +292,30 @@ def test_threads_do_not_change_the_result(scheme: str, soup: bool) -> None:
         np.testing.assert_array_equal(many.parent, one.parent)
         for key in one.mesh.point_data:
             np.testing.assert_array_equal(many.mesh.point_data[key], one.mesh.point_data[key])
+
+
+@pytest.mark.filterwarnings("ignore:soup mode does not share edge points")
+@pytest.mark.parametrize("soup", [False, True])
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_int32_indices_are_the_int64_ones(scheme: str, soup: bool, monkeypatch) -> None:
+    """Index arrays are int32 when every id fits, and hold what the int64 path gives (the
+    int64 path forced by a tiny limit), at every level, topology included."""
+    if not soup and not SCHEMES[scheme].conforming:
+        pytest.skip("soup only")
+    m = decorated("delaunay0")
+    small = refine(m, scheme, levels=2, soup=soup)
+    assert small.mesh.triangles.dtype == np.int32 and small.parent.dtype == np.int32
+    monkeypatch.setattr(global_refinement, "INT32_MAX", 1)
+    wide = refine(m, scheme, levels=2, soup=soup)
+    assert wide.mesh.triangles.dtype == np.int64 and wide.parent.dtype == np.int64
+    np.testing.assert_array_equal(wide.mesh.triangles, small.mesh.triangles)
+    np.testing.assert_array_equal(wide.parent, small.parent)
+    assert wide.mesh.points.tobytes() == small.mesh.points.tobytes()
+    np.testing.assert_array_equal(wide.mesh.edges, small.mesh.edges)
+    np.testing.assert_array_equal(wide.mesh.triangle_edges, small.mesh.triangle_edges)
+    np.testing.assert_array_equal(wide.mesh.lines, small.mesh.lines)
+    for key in small.mesh.point_data:
+        assert wide.mesh.point_data[key].tobytes() == small.mesh.point_data[key].tobytes()
 
 
 def test_workers_must_be_positive() -> None:

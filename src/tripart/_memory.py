@@ -166,12 +166,22 @@ def _row_values(data: Mapping[str, np.ndarray]) -> int:
     return sum(int(np.prod(a.shape[1:], dtype=np.int64)) for a in data.values())
 
 
-def mesh_bytes(mesh: TriMesh, counts: Counts | None = None) -> int:
-    """Bytes of the arrays of ``mesh``, or of a mesh like it with ``counts``' sizes."""
+def index_bytes(counts: Counts) -> int:
+    """Bytes per index of a refined mesh of ``counts`` (triangles, parent map): 4 when
+    its ids fit int32 with a margin of 2 over these bounds (the engine's own test,
+    ``tripart.global_refinement.index_dtype``, bounds them from the level before), else 8."""
+    largest = max(counts.points, counts.triangles, counts.edges)
+    return 4 if 2 * largest < np.iinfo(np.int32).max else 8
+
+
+def mesh_bytes(mesh: TriMesh, counts: Counts | None = None, index: int | None = None) -> int:
+    """Bytes of the arrays of ``mesh``, or of a mesh like it with ``counts``' sizes and
+    ``index`` bytes per vertex index (default: as ``mesh``'s triangles)."""
     c = counts or Counts(mesh.n_points, mesh.n_triangles, len(mesh.lines), 0)
+    per_index = mesh.triangles.dtype.itemsize if index is None else index
     return (
         c.points * (8 * mesh.dim + _row_bytes(mesh.point_data, floats_only=True))
-        + c.triangles * (24 + _row_bytes(mesh.cell_data))
+        + c.triangles * (3 * per_index + _row_bytes(mesh.cell_data))
         + c.lines * (16 + _row_bytes(mesh.line_data))
     )
 
@@ -197,12 +207,13 @@ def predict_refine(
 ) -> Prediction:
     """Peak bytes of refining ``mesh`` globally and writing the result as ``file_format``."""
     out = predict_counts(mesh, scheme, levels, soup)
-    out_bytes = mesh_bytes(mesh, out)
+    idx = index_bytes(out) if levels >= 1 else mesh.triangles.dtype.itemsize
+    out_bytes = mesh_bytes(mesh, out, idx)
     prev = predict_counts(mesh, scheme, levels - 1, soup) if levels >= 2 else None
-    prev_bytes = mesh_bytes(mesh, prev) if prev else 0
+    prev_bytes = mesh_bytes(mesh, prev, index_bytes(prev)) if prev else 0
     per, const = REFINE_BYTES[mesh.dim]
     refine = out_bytes + prev_bytes + int(per * out.triangles + const) + _check(mesh.dim, out)
-    write = out_bytes + 8 * out.triangles + _after(mesh, out, file_format)
+    write = out_bytes + idx * out.triangles + _after(mesh, out, file_format)  # + parent map
     return Prediction(max(refine, write), refine, write, out)
 
 

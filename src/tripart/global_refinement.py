@@ -158,13 +158,13 @@ def _piece(
             edges[(at[:, None] + np.arange(t.n_inner)).ravel()] = pairs.reshape(-1, 2)
 
 
-def _topology_arrays(mesh_edges: np.ndarray, plan: _Plan, n_points: int) -> dict:
+def _topology_arrays(mesh_edges: np.ndarray, plan: _Plan, n_points: int, dtype) -> dict:
     """The refined mesh's ``edges`` (segments filled in, by formula) and ``triangle_edges``,
     for :func:`_block` to complete."""
     n_seg = plan.first_inner
-    edges = np.empty((n_seg + plan.total["inner"], 2), dtype=np.int64)
-    edges[:n_seg] = segment_edges(mesh_edges, n_points, plan.n_div)
-    tri_edges = np.empty((plan.total["kids"], 3), dtype=np.int64)
+    edges = np.empty((n_seg + plan.total["inner"], 2), dtype=dtype)
+    segment_edges(mesh_edges, n_points, plan.n_div, out=edges[:n_seg])
+    tri_edges = np.empty((plan.total["kids"], 3), dtype=dtype)
     return {"edges": edges, "triangle_edges": tri_edges}
 
 
@@ -173,19 +173,27 @@ def _topology(
     pool: ThreadPoolExecutor | None,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The refined mesh's ``edges`` and ``triangle_edges``, by formula and one gather."""
-    topo = _topology_arrays(mesh_edges, plan, n_points)
+    topo = _topology_arrays(mesh_edges, plan, n_points, lab.abc.dtype)
     work = (lambda r: _block(r, lab, plan, n_points, topo))
     list(pool.map(work, parts) if pool is not None else map(work, parts))
     return topo["edges"], topo["triangle_edges"]
 
 
-def _kept(lab: Labelling, plan: _Plan) -> Labelling:
-    """The labelling the pending topology needs, as int32 when every id it leads to fits
-    (checked against the refined mesh's point and edge counts, so nothing can overflow)."""
-    n_ids = max(plan.first_own + plan.total["own"], plan.first_inner + plan.total["inner"])
-    if n_ids >= np.iinfo(np.int32).max:
-        return lab
-    return Labelling(lab.abc.astype(np.int32), lab.edges.astype(np.int32), None, lab.flipped)
+#: largest id an int32 index array holds
+INT32_MAX = np.iinfo(np.int32).max
+
+
+def index_dtype(mesh: TriMesh, s: Scheme, soup: bool) -> type:
+    """``np.int32`` for the index arrays of ``mesh`` refined by ``s`` when every id they
+    hold fits it (bounded by the largest table: the refined mesh's point and edge counts,
+    before the tables are chosen), else ``np.int64``: nothing can overflow."""
+    n_div = 1 if soup else s.edge_division
+    n_edges, m = (0 if soup else len(mesh.edges)), mesh.n_triangles
+    own = max(len(t.names) - 3 if soup else len(t.interior_nodes) for t in s.tables)
+    inner = max(t.n_inner for t in s.tables)
+    points = mesh.n_points + (n_div - 1) * n_edges + m * own
+    edges = n_div * n_edges + m * inner
+    return np.int32 if max(points, edges, mesh.n_points, m) < INT32_MAX else np.int64
 
 
 def refine_once(
@@ -207,7 +215,8 @@ def refine_once(
     m, n = mesh.n_triangles, mesh.n_points
     n_workers = check_workers(workers, m)
     several = len(s.tables) > 1  # the table is chosen from the lengths
-    lab = label(mesh, workers=n_workers, lengths=several)  # numbers the input's edges first
+    idx = index_dtype(mesh, s, soup)  # numbers the input's edges first
+    lab = label(mesh, workers=n_workers, lengths=several, dtype=idx)
     choice = s.select(lab.sq) if several else None
     lab = Labelling(lab.abc, lab.edges, None, lab.flipped)  # kept for the topology: no lengths
     plan = _Plan(s, soup, choice, mesh)
@@ -225,11 +234,11 @@ def refine_once(
             abc = lab.abc[rows]
             for j, node in enumerate(own_nodes):
                 interp.add_at(first + j, abc, t.weights[node][None, :])
-    out = {"triangles": np.empty((plan.total["kids"], 3), dtype=np.int64),
-           "parent": np.empty(plan.total["kids"], dtype=np.int64)}  # fmt: skip
+    out = {"triangles": np.empty((plan.total["kids"], 3), dtype=idx),
+           "parent": np.empty(plan.total["kids"], dtype=idx)}  # fmt: skip
     eager = topology and not soup  # children and their edges in the same pass
     if eager:
-        out.update(_topology_arrays(mesh.edges, plan, n))
+        out.update(_topology_arrays(mesh.edges, plan, n, idx))
     with ThreadPoolExecutor(n_workers) if n_workers > 1 else nullcontext() as pool:
         points = pool.submit(interp, mesh.points) if pool is not None else None
         work = (lambda r: _block(r, lab, plan, n, out))
@@ -249,12 +258,11 @@ def refine_once(
         n_edges = len(mesh.edges)
         lines, src, line_edges = split_lines(mesh, np.arange(n_edges), n, s.edge_division)
         if topo is None:
-            edges, w, kept = mesh.edges, n_workers, _kept(lab, plan)
-            del lab
+            edges, w = mesh.edges, n_workers
 
             def topo() -> tuple[np.ndarray, np.ndarray]:  # on first use of the mesh's edges
                 with ThreadPoolExecutor(w) if w > 1 else nullcontext() as pool:
-                    return _topology(edges, kept, plan, n, parts, pool)
+                    return _topology(edges, lab, plan, n, parts, pool)
 
     result = assemble(mesh, interp, out["triangles"], out["parent"], lines, src, points,
                       topology=topo, line_edges=line_edges)  # fmt: skip

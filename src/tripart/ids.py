@@ -57,9 +57,10 @@ def node_ids(
     ``blocks (r, 3)``: the edge-point block of each canonical edge (its edge
     id in global refinement); ``fwd`` from :func:`forward`; ``own (r,)``: the
     first id of each triangle's own points (interior points; in ``soup`` mode
-    every node but the corners, and then no node is shared).
+    every node but the corners, and then no node is shared). The ids have the
+    dtype of ``abc`` (the caller checks that every id fits it).
     """
-    out = np.empty((len(abc), len(table.names)), dtype=np.int64)
+    out = np.empty((len(abc), len(table.names)), dtype=abc.dtype)
     out[:, :3] = abc
     if soup:
         out[:, 3:] = own[:, None] + np.arange(len(table.names) - 3)
@@ -95,8 +96,8 @@ def edge_ids(
     """Child edge ids ``(r, 3 n_div + n_inner)`` of ``table``, in the columns that
     :attr:`Table.child_edges` names: segment ``s`` (from the first corner) of canonical
     edge ``e`` is edge ``n_div * cedges[:, e] + k`` with ``k`` counted from the lower
-    vertex id, inner edge ``j`` is ``inner + j``."""
-    out = np.empty((len(cedges), 3 * n_div + table.n_inner), dtype=np.int64)
+    vertex id, inner edge ``j`` is ``inner + j``; of the dtype of ``cedges``."""
+    out = np.empty((len(cedges), 3 * n_div + table.n_inner), dtype=cedges.dtype)
     seg = out[:, : 3 * n_div].reshape(len(cedges), 3, n_div)
     s = np.arange(n_div)
     np.copyto(seg, (n_div * cedges)[:, :, None] + np.where(fwd[:, :, None], s, n_div - 1 - s))
@@ -104,11 +105,14 @@ def edge_ids(
     return out
 
 
-def segment_edges(edges: np.ndarray, first: int, n_div: int) -> np.ndarray:
+def segment_edges(
+    edges: np.ndarray, first: int, n_div: int, out: np.ndarray | None = None
+) -> np.ndarray:
     """The ``n_div`` segments of every edge ``(E, 2)`` as child edges ``(n_div E, 2)``,
-    segment ``k`` of edge ``e`` at row ``n_div e + k``, lower vertex id first."""
+    segment ``k`` of edge ``e`` at row ``n_div e + k``, lower vertex id first; written
+    into ``out`` when given (of any integer dtype that holds the ids)."""
     e = len(edges)
-    out = np.empty((e, n_div, 2), dtype=np.int64)
+    out = np.empty((e, n_div, 2), dtype=np.int64) if out is None else out.reshape(e, n_div, 2)
     pts = first + (n_div - 1) * np.arange(e, dtype=np.int64)[:, None] + np.arange(n_div - 1)
     out[:, 0, 0] = edges[:, 0]  # (lo, first point), (point, next point), ..., (hi, last point)
     out[:, 1:-1, 0] = pts[:, :-1]

@@ -62,7 +62,11 @@ _CODE_VERTICES, _CODE_EDGES, _CODE_FLIPPED = _code_tables()
 
 
 def label(
-    mesh: TriMesh, rows: slice = slice(None), workers: int = 1, lengths: bool = True
+    mesh: TriMesh,
+    rows: slice = slice(None),
+    workers: int = 1,
+    lengths: bool = True,
+    dtype: type = np.int64,
 ) -> Labelling:
     """Canonical labelling from edge lengths, ties broken by the edges' vertex ids.
 
@@ -73,13 +77,14 @@ def label(
     a slice of the triangles only; ``workers > 1`` labels blocks of it on threads.
     Big blocks are labelled piece by piece (``PIECE`` triangles), so that the
     temporaries of a piece stay in cache. ``lengths=False`` leaves ``sq`` out
-    (``None``), for callers that only need the labels.
+    (``None``), for callers that only need the labels. ``dtype``: of ``abc`` and
+    ``edges`` (``np.int32`` only when every vertex and edge id fits it).
     """
     start, stop, _ = rows.indices(mesh.n_triangles)
     m = stop - start
     _ = mesh.triangle_edges, mesh.edge_squared_lengths  # computed once, before any thread
     out = Labelling(
-        np.empty((m, 3), np.int64), np.empty((m, 3), np.int64),
+        np.empty((m, 3), dtype), np.empty((m, 3), dtype),
         np.empty((m, 3)) if lengths else None, np.empty(m, bool),
     )  # fmt: skip
 
@@ -96,6 +101,8 @@ def _piece(mesh: TriMesh, start: int, b: slice, out: Labelling) -> None:
     rows = slice(start + b.start, start + b.stop)
     tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
     sq = np.take(mesh.edge_squared_lengths, tri_edges)
+    dtype = out.abc.dtype  # np.take writes its own dtype only: a piece's copy in cache
+    tri, tri_edges = tri.astype(dtype, copy=False), tri_edges.astype(dtype, copy=False)
     edges = mesh.edges
 
     def edge_keys(rows: np.ndarray) -> np.ndarray:

@@ -52,7 +52,9 @@ class TriMesh:
     a triangle, zero-area triangles (area at most ``ZERO_AREA_RTOL`` times the
     longest edge squared). Unused points are allowed. Input arrays are copied;
     ``validate=False`` is for tripart's own results, which are valid by
-    construction: no checks, no copies.
+    construction: no checks, no copies. Triangles given are stored as int64;
+    a refined mesh's index arrays (triangles, edges) are int32 when its point
+    and edge counts fit (see :func:`tripart.global_refinement.index_dtype`).
     """
 
     points: np.ndarray
@@ -71,7 +73,8 @@ class TriMesh:
         if self.validate:
             _check_arrays(pts, tri, lines)
         pts = pts.astype(np.float64, copy=False)
-        tri = tri.astype(np.int64, copy=False)
+        if self.validate or tri.dtype not in (np.int32, np.int64):
+            tri = tri.astype(np.int64, copy=False)  # tripart's own int32 indices are kept
         lines = lines.astype(np.int64, copy=False).reshape(-1, 2)
         if self.validate:
             _check_triangles(pts, tri)
