@@ -46,23 +46,24 @@ class Interpolation:
         values = np.asarray(values)
         out = np.empty((self.n_old + self.n_new,) + values.shape[1:], np.result_type(values, 0.0))
         out[: self.n_old] = values
-        width = int(np.prod(values.shape[1:], dtype=np.int64))  # one column per component
+        width = int(np.prod(values.shape[1:], dtype=np.int64))  # components of a value
         flat = out.reshape(len(out), width)
-        cols = [np.ascontiguousarray(c) for c in values.reshape(len(values), width).T]
-        for start, all_edges, n_div in self._edge_blocks:
+        vals = np.ascontiguousarray(values.reshape(len(values), width))
+        # each row as one item: a gather of single items, much faster than one of rows
+        rows = vals.view(np.dtype((np.void, vals.itemsize * width))).ravel() if width else None
+        for start, all_edges, n_div in self._edge_blocks if width else ():
             for a in range(0, len(all_edges), PIECE):  # pieces that stay in cache
                 lo_id, hi_id = all_edges[a : a + PIECE, 0], all_edges[a : a + PIECE, 1]
                 at = start + a * (n_div - 1)
                 block = flat[at : at + len(lo_id) * (n_div - 1)]
                 block = block.reshape(len(lo_id), n_div - 1, width)
-                for c, col in enumerate(cols):  # gathers of single values, not of rows
-                    lo = np.take(col, lo_id)
-                    d = np.take(col, hi_id)
-                    d -= lo
-                    for k in range(1, n_div):  # lo + (k / n) d, as a whole row would be
-                        val = d * (k / n_div)
-                        val += lo
-                        block[:, k - 1, c] = val
+                lo = np.take(rows, lo_id).view(vals.dtype).reshape(-1, width)
+                d = np.take(rows, hi_id).view(vals.dtype).reshape(-1, width)
+                d -= lo
+                for k in range(1, n_div):  # lo + (k / n) d
+                    val = d * (k / n_div)
+                    val += lo
+                    block[:, k - 1] = val
         for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
