@@ -333,3 +333,21 @@ def test_labelling_on_threads_is_the_same() -> None:
         for name in ("abc", "edges", "sq", "flipped"):
             np.testing.assert_array_equal(getattr(many, name), getattr(ref, name))
     np.testing.assert_array_equal(label(m, workers=2).abc, one.abc)
+
+
+@pytest.mark.parametrize("name", ["delaunay0", "fan"])
+def test_labelling_codes_expand_to_the_labelling(name: str) -> None:
+    """One case byte per triangle (kept by global refinement of one-table schemes)
+    expands to the labelling itself, for any block of rows, on any threads."""
+    from tripart.labelling import Codes, label
+
+    m = MESHES[name]
+    ref = label(m)
+    for workers, dtype in ((1, np.int64), (3, np.int32)):
+        codes = Codes(m, workers=workers, dtype=dtype)
+        for rows in (slice(0, m.n_triangles), slice(1, max(m.n_triangles - 1, 1))):
+            abc, edges, flipped = codes.rows(rows)
+            assert abc.dtype == dtype and edges.dtype == dtype
+            np.testing.assert_array_equal(abc, ref.abc[rows])
+            np.testing.assert_array_equal(edges, ref.edges[rows])
+            np.testing.assert_array_equal(flipped, ref.flipped[rows])

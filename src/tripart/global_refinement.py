@@ -28,7 +28,7 @@ from ._threads import blocks, check_workers, run
 from .ids import assemble, edge_ids, forward, node_ids, segment_edges, split_lines
 from .interpolation import Interpolation
 from .kernel import EDGE_SWAP, VERTEX_SWAP, apply_tables, groups
-from .labelling import Labelling, label
+from .labelling import Codes, Labelling, label
 from .mesh import TriMesh
 from .partitions import Scheme, get_scheme
 
@@ -96,8 +96,15 @@ PIECE = 1 << 15
 BALANCE = 4
 
 
+def _rows(lab: Labelling | Codes, rows: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``abc``, ``edges`` and ``flipped`` of triangles ``rows``."""
+    if isinstance(lab, Codes):
+        return lab.rows(rows)
+    return lab.abc[rows], lab.edges[rows], lab.flipped[rows]
+
+
 def _block(
-    rows: slice, lab: Labelling, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
+    rows: slice, lab: Labelling | Codes, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
 ) -> None:
     """Write the children (or only their edges) of a block of triangles into ``out``,
     piece by piece (a loop over pieces of ``PIECE`` triangles, not over triangles)."""
@@ -106,10 +113,10 @@ def _block(
 
 
 def _piece(
-    rows: slice, lab: Labelling, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
+    rows: slice, lab: Labelling | Codes, plan: _Plan, n_points: int, out: dict[str, np.ndarray]
 ) -> None:
     """Write the children (or only their edges) of a piece of triangles into ``out``."""
-    abc, cedges, flipped = lab.abc[rows], lab.edges[rows], lab.flipped[rows]
+    abc, cedges, flipped = _rows(lab, rows)
     choice = None if plan.choice is None else plan.choice[rows]
     fwd = forward(abc)
     n_div, tables = plan.n_div, plan.tables
@@ -169,11 +176,11 @@ def _topology_arrays(mesh_edges: np.ndarray, plan: _Plan, n_points: int, dtype) 
 
 
 def _topology(
-    mesh_edges: np.ndarray, lab: Labelling, plan: _Plan, n_points: int, parts: list[slice],
-    pool: ThreadPoolExecutor | None,
+    mesh_edges: np.ndarray, lab: Labelling | Codes, plan: _Plan, n_points: int, parts: list[slice],
+    pool: ThreadPoolExecutor | None, dtype: type,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The refined mesh's ``edges`` and ``triangle_edges``, by formula and one gather."""
-    topo = _topology_arrays(mesh_edges, plan, n_points, lab.abc.dtype)
+    topo = _topology_arrays(mesh_edges, plan, n_points, dtype)
     work = (lambda r: _block(r, lab, plan, n_points, topo))
     list(pool.map(work, parts) if pool is not None else map(work, parts))
     return topo["edges"], topo["triangle_edges"]
@@ -214,11 +221,14 @@ def refine_once(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     m, n = mesh.n_triangles, mesh.n_points
     n_workers = check_workers(workers, m)
-    several = len(s.tables) > 1  # the table is chosen from the lengths
+    several = len(s.tables) > 1
     idx = index_dtype(mesh, s, soup)  # numbers the input's edges first
-    lab = label(mesh, workers=n_workers, lengths=several, dtype=idx)
-    choice = s.select(lab.sq) if several else None
-    lab = Labelling(lab.abc, lab.edges, None, lab.flipped)  # kept for the topology: no lengths
+    if several:  # the table is chosen from the lengths
+        lab = label(mesh, workers=n_workers, dtype=idx)
+        choice = s.select(lab.sq)
+        lab = Labelling(lab.abc, lab.edges, None, lab.flipped)  # kept for the topology
+    else:  # a byte per triangle, expanded piece by piece where it is used
+        lab, choice = Codes(mesh, workers=n_workers, dtype=idx), None
     plan = _Plan(s, soup, choice, mesh)
     # more parts than threads: the pool balances them with the interpolation of the points
     parts = blocks(m, n_workers * BALANCE if n_workers > 1 else 1)
@@ -231,7 +241,7 @@ def refine_once(
         own_nodes = list(range(3, len(t.names))) if soup else list(t.interior_nodes)
         if own_nodes:
             first = plan.first("own", slice(0, m), rows) + plan.first_own
-            abc = lab.abc[rows]
+            abc = _rows(lab, slice(0, m))[0][rows]
             for j, node in enumerate(own_nodes):
                 interp.add_at(first + j, abc, t.weights[node][None, :])
     out = {"triangles": np.empty((plan.total["kids"], 3), dtype=idx),
@@ -262,7 +272,7 @@ def refine_once(
 
             def topo() -> tuple[np.ndarray, np.ndarray]:  # on first use of the mesh's edges
                 with ThreadPoolExecutor(w) if w > 1 else nullcontext() as pool:
-                    return _topology(edges, lab, plan, n, parts, pool)
+                    return _topology(edges, lab, plan, n, parts, pool, idx)
 
     result = assemble(mesh, interp, out["triangles"], out["parent"], lines, src, points,
                       topology=topo, line_edges=line_edges)  # fmt: skip

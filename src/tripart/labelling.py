@@ -96,33 +96,80 @@ def label(
     return out
 
 
-def _piece(mesh: TriMesh, start: int, b: slice, out: Labelling) -> None:
-    """Label triangles ``start + b`` into rows ``b`` of ``out``."""
-    rows = slice(start + b.start, start + b.stop)
-    tri, tri_edges = mesh.triangles[rows], mesh.triangle_edges[rows]
+def _piece_code(mesh: TriMesh, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The case code (``b01 + 2 b12 + 4 b20``, uint8) of triangles ``rows`` and the
+    squared lengths of their local edges."""
+    tri_edges = mesh.triangle_edges[rows]
     sq = np.take(mesh.edge_squared_lengths, tri_edges)
-    dtype = out.abc.dtype  # np.take writes its own dtype only: a piece's copy in cache
-    tri, tri_edges = tri.astype(dtype, copy=False), tri_edges.astype(dtype, copy=False)
     edges = mesh.edges
 
-    def edge_keys(rows: np.ndarray) -> np.ndarray:
-        e = edges[tri_edges[rows]]
+    def edge_keys(sel: np.ndarray) -> np.ndarray:
+        e = edges[tri_edges[sel]]
         return e[..., 0] * np.int64(mesh.n_points) + e[..., 1]
 
     longer = pairwise_longer(sq, edge_keys).view(np.uint8)
-    # the case of each triangle from its three comparisons, through two small tables:
-    # (A, B, C) = (v[L], v[L+1], v[L+2]) when keep, else (v[L+1], v[L], v[L+2]);
-    # canonical edges AB, BC, CA are local edges L, L+1, L+2 (keep) or L, L+2, L+1.
     code = longer[:, 2] << 2
     code |= longer[:, 1] << 1
     code |= longer[:, 0]
+    return code, sq
+
+
+def _expand(
+    tri: np.ndarray, tri_edges: np.ndarray, code: np.ndarray, abc: np.ndarray, edges: np.ndarray,
+    flipped: np.ndarray, sq: np.ndarray | None = None, sq_out: np.ndarray | None = None,
+) -> None:  # fmt: skip
+    """The labelling of triangles ``tri``, ``tri_edges`` (rows of a mesh's arrays) from
+    their case codes, into the given arrays.
+
+    Through two small tables: ``(A, B, C) = (v[L], v[L+1], v[L+2])`` when keep, else
+    ``(v[L+1], v[L], v[L+2])``; canonical edges ``AB, BC, CA`` are local edges
+    ``L, L+1, L+2`` (keep) or ``L, L+2, L+1``.
+    """
+    dtype = abc.dtype  # np.take writes its own dtype only: a piece's copy in cache
+    tri, tri_edges = tri.astype(dtype, copy=False), tri_edges.astype(dtype, copy=False)
     base = np.arange(0, 3 * len(tri), 3, dtype=np.int64)[:, None]
     flat = np.take(_CODE_VERTICES, code, axis=0)
     flat += base
-    np.take(tri, flat, out=out.abc[b])
+    np.take(tri, flat, out=abc)
     np.take(_CODE_EDGES, code, axis=0, out=flat)
     flat += base
-    np.take(tri_edges, flat, out=out.edges[b])
-    if out.sq is not None:
-        np.take(sq, flat, out=out.sq[b])
-    np.take(_CODE_FLIPPED, code, out=out.flipped[b])
+    np.take(tri_edges, flat, out=edges)
+    if sq_out is not None:
+        np.take(sq, flat, out=sq_out)
+    np.take(_CODE_FLIPPED, code, out=flipped)
+
+
+def _piece(mesh: TriMesh, start: int, b: slice, out: Labelling) -> None:
+    """Label triangles ``start + b`` into rows ``b`` of ``out``."""
+    rows = slice(start + b.start, start + b.stop)
+    code, sq = _piece_code(mesh, rows)
+    _expand(mesh.triangles[rows], mesh.triangle_edges[rows], code, out.abc[b], out.edges[b],
+            out.flipped[b], sq, None if out.sq is None else out.sq[b])  # fmt: skip
+
+
+class Codes:
+    """The canonical labelling of every triangle of a mesh kept as one case code per
+    triangle (a byte, not two ``(m, 3)`` id arrays): each block of rows is expanded
+    to ``abc``, ``edges`` and ``flipped`` where it is used (:meth:`rows`), from the
+    mesh's triangles and triangle edges (the only arrays of the mesh it keeps)."""
+
+    def __init__(self, mesh: TriMesh, workers: int = 1, dtype: type = np.int64):
+        m = mesh.n_triangles
+        self.tri, self.tri_edges, self.dtype = mesh.triangles, mesh.triangle_edges, dtype
+        self.code = np.empty(m, np.uint8)
+        _ = mesh.edge_squared_lengths  # computed once, before any thread
+
+        def part(block: slice) -> None:
+            for a in range(block.start, block.stop, PIECE):  # a loop over pieces
+                rows = slice(a, min(a + PIECE, block.stop))
+                self.code[rows] = _piece_code(mesh, rows)[0]
+
+        run(part, blocks(m, workers) if workers > 1 else [slice(0, m)], workers)
+
+    def rows(self, rows: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``abc``, ``edges`` (of ``dtype``) and ``flipped`` of triangles ``rows``."""
+        r = len(range(*rows.indices(len(self.code))))
+        abc, edges = np.empty((r, 3), self.dtype), np.empty((r, 3), self.dtype)
+        flipped = np.empty(r, bool)
+        _expand(self.tri[rows], self.tri_edges[rows], self.code[rows], abc, edges, flipped)
+        return abc, edges, flipped
