@@ -157,7 +157,9 @@ def _piece(
         if t.n_inner == 0:
             continue
         pairs = np.take(nodes(k, sub), t.inner_edges.ravel(), axis=1).reshape(-1, t.n_inner, 2)
-        pairs.sort(axis=2)
+        lo = np.minimum(pairs[..., 0], pairs[..., 1])  # lower id first, by min and max
+        np.maximum(pairs[..., 0], pairs[..., 1], out=pairs[..., 1])  # (a sort along an
+        pairs[..., 0] = lo  # axis of two costs a call per pair)
         at = plan.first("inner", rows, sub) + plan.first_inner
         if choice is None:
             edges[at[0] : at[0] + pairs.shape[0] * t.n_inner] = pairs.reshape(-1, 2)

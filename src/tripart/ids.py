@@ -99,7 +99,7 @@ def edge_ids(
     vertex id, inner edge ``j`` is ``inner + j``; of the dtype of ``cedges``."""
     out = np.empty((len(cedges), 3 * n_div + table.n_inner), dtype=cedges.dtype)
     seg = out[:, : 3 * n_div].reshape(len(cedges), 3, n_div)
-    s = np.arange(n_div)
+    s = np.arange(n_div, dtype=cedges.dtype)  # in the ids' dtype: no wider temporaries
     np.copyto(seg, (n_div * cedges)[:, :, None] + np.where(fwd[:, :, None], s, n_div - 1 - s))
     out[:, 3 * n_div :] = inner[:, None] + np.arange(table.n_inner)
     return out
