@@ -21,8 +21,8 @@ VERTEX_SWAP = (1, 2)
 EDGE_SWAP = (0, 2)
 
 
-#: rows per chunk when flipped and kept rows are merged (small enough to stay in cache)
-CHUNK = 16384
+#: rows per chunk of the gather of flipped and kept rows together (its index stays in cache)
+CHUNK = 4096
 
 
 def gather(
@@ -37,12 +37,13 @@ def gather(
 
     ``nodes (r, p, ...)``: the value of every table node on each of ``r``
     triangles; ``columns (c, 3)``: node numbers (children, or edge codes).
-    Each chunk of rows is gathered with one ``np.take`` through the table and
-    once through the table with the ``swap`` columns exchanged, and the flipped
-    rows are taken from the second: much faster than swapping strided columns.
+    When some rows are flipped and some not, each chunk of rows is gathered
+    with one ``np.take`` from the flattened nodes, through an index that picks
+    each row's table (as it is, or with the ``swap`` columns exchanged) from a
+    two-row table: one pass, instead of a gather through each table and a merge.
     ``out``, when given, is ``(r, c * 3, ...)`` or any array of that size and layout.
     """
-    r, tail = len(nodes), nodes.shape[2:]
+    r, p, tail = len(nodes), nodes.shape[1], nodes.shape[2:]
     c = len(columns)
     shape = (r, 3 * c) + tail
     out = np.empty(shape, nodes.dtype) if out is None else out.reshape(shape)
@@ -56,13 +57,19 @@ def gather(
     if n_flip == 0 or n_flip == r:  # mode="clip": the indices are valid, and "raise"
         np.take(nodes, cols if n_flip == 0 else mcols, axis=1, out=out, mode="clip")  # buffers
         return out.reshape((r, c, 3) + tail)
-    tmp = np.empty((min(CHUNK, r), 3 * c) + tail, nodes.dtype)
+    both = np.stack([cols, mcols]).astype(np.intp)  # row 0 kept, row 1 flipped
+    flat = nodes.reshape((r * p,) + tail)
+    n = min(CHUNK, r)
+    base = np.arange(0, n * p, p, dtype=np.intp)[:, None]
+    index = np.empty((n, 3 * c), np.intp)
     for a in range(0, r, CHUNK):  # a loop over chunks of rows, not over triangles
         b = min(a + CHUNK, r)
-        o, t = out[a:b], tmp[: b - a]
-        np.take(nodes[a:b], cols, axis=1, out=o, mode="clip")
-        np.take(nodes[a:b], mcols, axis=1, out=t, mode="clip")
-        np.copyto(o, t, where=flipped[a:b].reshape((b - a, 1) + (1,) * len(tail)))
+        at = index[: b - a]
+        pick = np.asarray(flipped[a:b], dtype=bool).view(np.uint8)
+        np.take(both, pick, axis=0, out=at, mode="clip")
+        at += base[: b - a]
+        at += a * p  # flat index of each value: the row's first node, plus the column
+        np.take(flat, at, axis=0, out=out[a:b], mode="clip")
     return out.reshape((r, c, 3) + tail)
 
 
