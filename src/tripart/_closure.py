@@ -134,12 +134,13 @@ class Leaves:
     """The leaf mesh of a closed state.
 
     ``node (m,)``: the forest node of each leaf (for closure triangles, the
-    node they cut); ``green (m,)``: ``-1`` for regular leaves, else the child
-    number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
-    the forest points in use (increasing; the input points always), ``local``
-    their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
-    state's flags, for transfers later; ``cut``: the nodes cut by a partial
-    pattern, in leaf order.
+    node they cut); ``green (m,)`` (int8): ``-1`` for regular leaves, else the
+    child number in the partial pattern; ``tri (m, 3)`` the leaf mesh's
+    triangles (int64, in its point numbers: the :class:`TriMesh` array itself);
+    ``gid (n,)`` the forest points in use (increasing; the input points always),
+    ``local`` their number in the leaf mesh (``-1`` elsewhere), so a triangle's
+    forest points are ``gid[tri]``; ``active``: a copy of the state's flags, for
+    transfers later; ``cut``: the nodes cut by a partial pattern, in leaf order.
     """
 
     node: np.ndarray
@@ -151,6 +152,11 @@ class Leaves:
     esplit: np.ndarray
     cut: np.ndarray = field(default_factory=lambda: _EMPTY)
 
+    @property
+    def order(self) -> np.ndarray:
+        """The regular leaves in depth-first order (each cut node once)."""
+        return self.node[self.green < 1]
+
 
 def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Repeat ``order`` by ``counts``; also each copy's number and each group's start."""
@@ -160,29 +166,88 @@ def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return rep, offs, start
 
 
-def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
-    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``."""
-    start = np.cumsum(counts) - counts
-    out = np.repeat(order, counts)
-    for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
-        rows = np.flatnonzero((kinds > 0) & (counts == c))
-        out[start[rows, None] + np.arange(c)] = first[rows, None] + np.arange(c)
+def _subtrees(f: Forest, st: State, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The regular leaves below each of ``nodes`` in depth-first order, concatenated, and
+    how many each has: one pass per level, over these subtrees only."""
+    c = f.regular.n_children
+    order, group = nodes, np.arange(len(nodes))
+    while True:
+        r = np.take(st.refined, order)
+        if not r.any():
+            return order, np.bincount(group, minlength=len(nodes))
+        counts = np.where(r, c, 1)
+        out = np.repeat(order, counts)
+        start = np.cumsum(counts) - counts
+        rows = np.flatnonzero(r)
+        out[start[rows, None] + np.arange(c)] = np.take(f.kid0, order[rows])[:, None] + np.arange(c)
+        order, group = out, np.repeat(group, counts)
+
+
+def _regular_leaves(f: Forest, st: State, order: np.ndarray, shrank: bool) -> np.ndarray:
+    """The regular leaves of ``st`` in depth-first order, from ``order``, those of a state
+    that ``st`` refines (coarsens, when ``shrank``) further: leaves that lost their
+    parent's refinement are replaced by the ancestor that is a leaf now (the descendants of
+    a node are contiguous, so their copies are too), refined leaves by their subtrees."""
+    if shrank:
+        x = order.copy()
+        p = np.take(f.parent, x)
+        move = np.flatnonzero(p >= 0)
+        move = move[~np.take(st.refined, p[move])]
+        while move.size:  # one step up per level at most
+            x[move] = p[move]
+            q = np.take(f.parent, x[move])
+            up = q >= 0
+            up[up] = ~np.take(st.refined, q[up])
+            move = move[up]
+            p[move] = q[up]
+        keep = np.ones(len(x), dtype=bool)
+        np.not_equal(x[1:], x[:-1], out=keep[1:])
+        order = x[keep]
+    rows = np.flatnonzero(np.take(st.refined, order))
+    if rows.size == 0:
+        return order
+    sub, n_sub = _subtrees(f, st, order[rows])
+    extra = n_sub - 1
+    at = rows + (np.cumsum(extra) - extra)  # where each subtree starts
+    pos = np.repeat(at - (np.cumsum(n_sub) - n_sub), n_sub) + np.arange(len(sub))
+    out = np.empty(len(order) + len(sub) - len(rows), dtype=order.dtype)
+    slot = np.ones(len(out), dtype=bool)
+    slot[pos] = False
+    keep = np.ones(len(order), dtype=bool)
+    keep[rows] = False
+    out[slot] = order[keep]
+    out[pos] = sub
     return out
 
 
-def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
-    """Leaves in depth-first order: the descendants of each node contiguous, roots in order."""
+#: leaves per block when their triangles are gathered and renumbered (cache-sized work
+#: arrays, which the allocator hands out again instead of fresh memory)
+_BLOCK = 1 << 15
+
+
+def leaves(forest: Forest, st: State, m0: int, n0: int,
+           prev: tuple[Leaves, State] | None = None) -> Leaves:  # fmt: skip
+    """Leaves in depth-first order: the descendants of each node contiguous, roots in order.
+
+    ``prev``: the leaves of a state that ``st`` only refines or only coarsens, and that
+    state; the walk then starts from its leaves (work near the changes only), else from
+    the roots.
+    """
     f = forest
-    c = f.regular.n_children
-    order = np.arange(m0)
-    kid0 = f.kid0
-    while True:  # one pass per level
-        r = st.refined[order]
-        if not r.any():
-            break
-        order = _fill(order, np.where(r, c, 1), r, np.take(kid0, order))
-    s = np.take(st.esplit, take_rows(f.cedge, order)).view(np.uint8)
-    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    if prev is None:
+        order = _regular_leaves(f, st, np.arange(m0, dtype=f.tri.dtype), False)
+    else:
+        before, old = prev
+        k = min(len(old.refined), len(st.refined))
+        shrank = bool(np.any(old.refined[:k] & ~st.refined[:k]))
+        order = _regular_leaves(f, st, before.order, shrank)
+    flags = st.esplit.view(np.uint8)
+    code = np.empty(len(order), dtype=np.uint8)  # split edges AB, BC, CA as bits 0, 1, 2
+    for a in range(0, len(order), _BLOCK):
+        s = np.take(flags, take_rows(f.cedge, order[a : a + _BLOCK]))
+        s[:, 1] <<= 1
+        s[:, 2] <<= 2
+        np.bitwise_or.reduce(s, axis=1, out=code[a : a + _BLOCK])
     invalid = np.zeros(8, dtype=bool)
     invalid[[2, 4, 6, 7]] = True  # AB not split, or all three (refined instead)
     if np.take(invalid, code).any():  # pragma: no cover
@@ -191,27 +256,43 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
     n_kids[partial] = [t.n_children for t in tables]
-    counts = np.take(n_kids, code)
-    start = np.cumsum(counts) - counts
-    node = np.repeat(order, counts)
-    plain = np.flatnonzero(code == 0)  # regular leaves: one row each, green -1
-    green = np.arange(len(node)) - np.repeat(start + (code == 0), counts)
-    tri = np.empty((len(node), 3), dtype=np.int64)
-    _rows(tri)[start[plain]] = _rows(take_rows(f.tri, order[plain]))
-    rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
-    f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
-                        len(node) - len(plain))  # fmt: skip
+    m = int(np.take(n_kids, code).sum()) if len(code) else 0
     used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
     used[:n0] = True
     p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
     for k in range(f.n_div - 1):
         used[p0 + k] = True
+    del p0
     gid = np.flatnonzero(used)
+    del used
     local = np.full(len(f.points), -1, dtype=np.int64)
     local[gid] = np.arange(len(gid))
-    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), order[rows])
+    node = np.empty(m, dtype=order.dtype)
+    green = np.full(m, -1, dtype=np.int8)  # regular leaves -1, else the child number
+    tri = np.empty((m, 3), dtype=np.int64)  # the leaf mesh's triangles, in its numbers
+    rows_of = _rows(tri)
+    first = 0
+    for a in range(0, len(order), _BLOCK):  # blocks of leaves: small work arrays
+        o, c = order[a : a + _BLOCK], code[a : a + _BLOCK]
+        counts = np.take(n_kids, c)
+        start = np.cumsum(counts)
+        start -= counts - first
+        first = int(start[-1] + counts[-1])
+        plain = np.flatnonzero(c == 0)  # regular leaves: one row each
+        node[start[plain]] = o[plain]
+        rows_of[start[plain]] = _rows(np.take(local, take_rows(f.tri, o[plain])))
+        cut = np.flatnonzero(c)  # the green triangles: their pattern, by the one kernel
+        for n in np.unique(counts[cut]).tolist():  # a few distinct child counts
+            r = cut[counts[cut] == n]
+            at = start[r, None] + np.arange(n)
+            node[at] = o[r, None]
+            green[at] = np.arange(n, dtype=np.int8)
+        f.children_vertices(tables, np.take(which, c[cut]), o[cut], tri, start[cut],
+                            int(counts[cut].sum()), ids=local)  # fmt: skip
+    cut = order[code != 0]
+    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), cut)
 
 
 def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
@@ -229,7 +310,8 @@ def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
     tri_e = np.empty((m, 3), dtype=np.int64)
     reg = np.flatnonzero(lv.green < 0)
     node = lv.node[reg]
-    abc, ce, tri = take_rows(f.abc, node), take_rows(f.cedge, node), lv.tri[reg]
+    abc, ce = np.take(lv.local, take_rows(f.abc, node)), take_rows(f.cedge, node)
+    tri = lv.tri[reg]
     for i in range(3):  # opposite C: AB (0), opposite A: BC (1), opposite B: CA (2)
         v = tri[:, (i + 2) % 3]
         col = np.where(v == abc[:, 2], 0, np.where(v == abc[:, 0], 1, 2))
@@ -252,7 +334,7 @@ def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
         t, nodes = tables[k], cut[rows]
         pn = f.pattern_nodes(t, nodes)[:, t.inner_edges].reshape(-1, 2)
         pairs[base[k] - f.n_edges : base[k] - f.n_edges + len(pn)] = pn
-        return f.edge_values(t, nodes, int(base[k]))
+        return f.edge_values(t, nodes, int(base[k])).astype(np.int64)
 
     apply_tables(choice, [t.child_edges for t in tables], np.take(f.flipped, cut), values,
                  tri_e, EDGE_SWAP, first, m - len(reg))  # fmt: skip

@@ -36,6 +36,16 @@ FAMILIES: dict[str, tuple[int, dict[int, str]]] = {
 
 _BIG = np.int64(1) << 31  # tie-break key lo * _BIG + hi (point ids stay below 2^31)
 
+#: the dtype of node, edge and point ids in the forest (half the bytes of int64: a
+#: refinement writes mostly ids, and fresh memory is what it costs); no store grows
+#: past ``MAX_ROWS`` rows, so every id fits
+ID = np.int32
+MAX_ROWS = int(np.iinfo(ID).max)
+
+#: flat offsets from a node's longest local edge ``L`` to edges ``L + 1`` and ``L + 2``
+_TO_NEXT = np.array([1, 1, -2])
+_TO_PREV = np.array([2, -1, -1])
+
 
 def take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """``a[idx]`` for a 2-D ``a``: ``np.take`` along axis 0 is several times faster."""
@@ -105,7 +115,7 @@ class Store:
     """Arrays of equal length that grow at the end, with doubling capacity.
 
     ``store.name`` is a view of the first ``n`` rows (writes go through);
-    views taken before an :meth:`append` may be stale after it.
+    views taken before an :meth:`extend` may be stale after it.
     """
 
     def __init__(self, **arrays: np.ndarray):
@@ -123,21 +133,26 @@ class Store:
             raise AttributeError(name) from None
 
     def reserve(self, capacity: int) -> None:
-        """Room for ``capacity`` rows (never shrinks): appends up to it copy nothing."""
+        """Room for ``capacity`` rows (never shrinks; at most :data:`MAX_ROWS`): appends
+        up to it copy nothing."""
+        capacity = min(capacity, MAX_ROWS)
         if capacity > self.capacity:
             for name, a in self._a.items():
                 grown = np.empty((capacity,) + a.shape[1:], dtype=a.dtype)
                 grown[: self.n] = a[: self.n]
                 self._a[name] = grown
 
-    def append(self, **blocks) -> int:
-        """Append rows (every array gets ``k`` rows); returns the first new row."""
-        k = len(next(iter(blocks.values())))
+    def extend(self, k: int) -> int:
+        """``k`` more rows in use, not yet written (the caller writes them through the
+        views, with no block to copy); returns the first new row."""
         first = self.n
+        if first + k > MAX_ROWS:
+            raise ValueError(
+                f"the refinement forest would need {first + k} rows, more than its ids "
+                f"can number ({MAX_ROWS})"
+            )
         if first + k > self.capacity:
             self.reserve(max(2 * self.capacity, (3 * (first + k)) // 2, 16))
-        for name, a in self._a.items():
-            a[first : first + k] = blocks[name]
         self.n = first + k
         return first
 
@@ -150,6 +165,7 @@ class Forest:
     ``level``, ``root``, ``kid0`` (first child or ``-1``). Edge arrays:
     ``ev (E, 2)`` (lower id first), ``esq``, ``eparent``, ``ekid0``, ``epts``
     (first edge point or ``-1``), ``eown (E, 2)`` the nodes that have the edge.
+    Ids are :data:`ID` (``int32``), levels ``int16``.
     """
 
     def __init__(self, points: np.ndarray, triangles: np.ndarray, edges: np.ndarray,
@@ -158,29 +174,37 @@ class Forest:
         self.regular = self.patterns[0b111]
         m = len(triangles)
         pts = np.asarray(points, dtype=np.float64)
+        if len(pts) > MAX_ROWS or len(edges) > MAX_ROWS or m > MAX_ROWS:
+            raise ValueError(f"a refinement forest numbers at most {MAX_ROWS} points, edges "
+                             "and triangles")  # fmt: skip
         self._data_keys = list(point_data)
         self._points = Store(points=pts, **{f"d{i}": np.asarray(point_data[k])
                                             for i, k in enumerate(self._data_keys)})  # fmt: skip
-        ev = np.asarray(edges, dtype=np.int64)
+        ev = np.asarray(edges, dtype=ID)
         E = len(ev)
         d = take_rows(pts, ev[:, 1]) - take_rows(pts, ev[:, 0])
-        full = np.full(E, -1, dtype=np.int64)
+        full = np.full(E, -1, dtype=ID)
         self._edges = Store(
             ev=ev, esq=squared_lengths(d), eparent=full, ekid0=full.copy(),
-            epts=full.copy(), eown=np.full((E, 2), -1),
+            epts=full.copy(), eown=np.full((E, 2), -1, dtype=ID),
         )  # fmt: skip
-        z = np.zeros(0, dtype=np.int64)
-        z3 = np.zeros((0, 3), dtype=np.int64)
+        z = np.zeros(0, dtype=ID)
+        z3 = np.zeros((0, 3), dtype=ID)
         self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
-                            level=z, root=z, kid0=z)  # fmt: skip
+                            level=np.zeros(0, np.int16), root=z, kid0=z)  # fmt: skip
         # room to grow (memory is committed only when written): refining 10% of a mesh
         # (and its closure) makes 1.6 (bisect) to 2 (trisect) times the nodes, 2 to 2.7
         # times the edges, 2.1 to 3.2 times the points; so it appends without copying
         self._nodes.reserve(3 * m + 16)
         self._edges.reserve(3 * E + 16)
         self._points.reserve(4 * len(pts) + 16)
-        self._add_nodes(np.asarray(triangles, np.int64), np.asarray(tri_edges, np.int64),
-                        np.full(m, -1), np.zeros(m, np.int64), np.arange(m))  # fmt: skip
+        first = self._nodes.extend(m)
+        self.tri[first:] = triangles
+        self.parent[first:] = -1
+        self.level[first:] = 0
+        self.root[first:] = np.arange(m)
+        self.kid0[first:] = -1
+        self._label(first, np.asarray(tri_edges, ID))
 
     def __getattr__(self, name: str) -> np.ndarray:
         for store in ("_nodes", "_edges"):
@@ -214,89 +238,100 @@ class Forest:
         return self._edges.capacity
 
     # -- growth ----------------------------------------------------------------------
-    def _add_nodes(self, tri, local_edges, parent, level, root, own: bool = True) -> int:
-        """Append nodes with oriented vertices ``tri`` and local edges (``i -> i+1``);
-        returns the first new node. ``own=False``: the caller records the edges' owners."""
+    def _label(self, first: int, local_edges: np.ndarray, own: bool = True) -> None:
+        """Canonical corners ``abc``, edges ``cedge`` and ``flipped`` of the nodes from
+        ``first`` on, whose ``tri`` is written, from their local edges (``i -> i+1``);
+        written in place. ``own=False``: the caller records the edges' owners."""
+        k = len(local_edges)
         sq = np.take(self.esq, local_edges)
         ev = self.ev
 
         def keys(rows: np.ndarray) -> np.ndarray:
-            e = take_rows(ev, local_edges[rows])
+            e = take_rows(ev, local_edges[rows]).astype(np.int64)
             return e[..., 0] * _BIG + e[..., 1]
 
         longest, keep = canonical_from_comparisons(pairwise_longer(sq, keys))
-        r3 = 3 * np.arange(len(tri))  # flat positions: no (r, 3) fancy indexing
-        at_l = r3 + longest
-        at_n = r3 + (longest + 1) % 3
-        at_p = r3 + (longest + 2) % 3
-        tf, ef = tri.reshape(-1), local_edges.reshape(-1)
+        del sq
+        at_l = np.arange(0, 3 * k, 3)  # flat positions: no (r, 3) fancy indexing
+        at_l += longest
+        at_n = at_l + np.take(_TO_NEXT, longest)
+        at_p = at_l + np.take(_TO_PREV, longest)
+        del longest
+        tf, ef = self.tri[first:].reshape(-1), local_edges.reshape(-1)
+        abc, cedge = self.abc[first:], self.cedge[first:]
         t_l, t_n = np.take(tf, at_l), np.take(tf, at_n)
+        abc[:, 0] = np.where(keep, t_l, t_n)
+        abc[:, 1] = np.where(keep, t_n, t_l)
+        abc[:, 2] = np.take(tf, at_p)
+        del t_l, t_n
         e_n, e_p = np.take(ef, at_n), np.take(ef, at_p)
-        abc = np.stack([np.where(keep, t_l, t_n), np.where(keep, t_n, t_l), np.take(tf, at_p)],
-                       axis=1)  # fmt: skip
-        cedge = np.stack([np.take(ef, at_l), np.where(keep, e_n, e_p), np.where(keep, e_p, e_n)],
-                         axis=1)  # fmt: skip
-        first = self._nodes.append(tri=tri, abc=abc, cedge=cedge, flipped=~keep, parent=parent,
-                                   level=level, root=root, kid0=np.int64(-1))
+        cedge[:, 0] = np.take(ef, at_l)
+        cedge[:, 1] = np.where(keep, e_n, e_p)
+        cedge[:, 2] = np.where(keep, e_p, e_n)
+        np.logical_not(keep, out=self.flipped[first:])
         if own:
-            self._own(ef, np.repeat(np.arange(first, first + len(tri)), 3))
-        return first
+            self._own(ef, np.repeat(np.arange(first, first + k), 3))
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
         flat = self.eown.reshape(-1)  # (E, 2) row-major: owner 0 of e at 2e, owner 1 at 2e+1
-        at0 = 2 * e
+        at0 = 2 * e.astype(np.int64)
         free = np.take(flat, at0) < 0
         flat[at0[free]] = t[free]
         lost = np.take(flat, at0) != t
         flat[at0[lost] + 1] = t[lost]
 
-    def _add_edges(self, ev: np.ndarray, parent: np.ndarray, esq: np.ndarray | None = None,
-                   ordered: bool = False) -> int:  # fmt: skip
-        """Append edges ``ev (k, 2)`` (``ordered``: lower id first already); ``esq``, their
-        squared lengths, is computed from the points when not given."""
-        if not ordered:
-            a, b = ev[:, 0], ev[:, 1]
-            ev = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
-        if esq is None:
-            pts = self.points
-            esq = squared_lengths(take_rows(pts, ev[:, 1]) - take_rows(pts, ev[:, 0]))
-        return self._edges.append(ev=ev, esq=esq, eparent=parent, ekid0=np.int64(-1),
-                                  epts=np.int64(-1), eown=np.int64(-1))  # fmt: skip
+    def _add_edges(self, ev: np.ndarray, parent: np.ndarray | int) -> int:
+        """Append edges ``ev (k, 2)`` (either end first) with parent edges ``parent``;
+        their squared lengths are computed from the points. Returns the first new edge."""
+        first = self._edges.extend(len(ev))
+        out = self.ev[first:]
+        np.minimum(ev[:, 0], ev[:, 1], out=out[:, 0])
+        np.maximum(ev[:, 0], ev[:, 1], out=out[:, 1])
+        pts = self.points
+        self.esq[first:] = squared_lengths(take_rows(pts, out[:, 1]) - take_rows(pts, out[:, 0]))
+        self.eparent[first:] = parent
+        for name in ("ekid0", "epts", "eown"):
+            getattr(self, name)[first:] = -1
+        return first
 
     def ensure_split(self, edges: np.ndarray) -> None:
         """Give edges that never were split their points and child edges."""
         e = unique_ids(edges[np.take(self.ekid0, edges) < 0], self.n_edges)
         if e.size == 0:
             return
-        n = self.n_div
+        n, k = self.n_div, len(e)
         evf = self.ev.reshape(-1)
         lo, hi = np.take(evf, 2 * e), np.take(evf, 2 * e + 1)
-        p0 = len(self.points)
+        p0 = self._points.extend((n - 1) * k)
         frac = np.arange(1, n) / n
-        new = {}
         for key in self._points._a:  # edge points: lo + k / n (hi - lo), data alike
             val = getattr(self._points, key)
             a, b = take_rows(val, lo), take_rows(val, hi)
-            add = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
-            new[key] = add.reshape((-1,) + a.shape[1:])
+            add = val[p0:].reshape((k, n - 1) + a.shape[1:])
+            add[:] = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
             if key == "points":  # the segments along each edge: lo, its points, hi
-                d = np.empty((len(e), n) + a.shape[1:])
+                d = np.empty((k, n) + a.shape[1:])
                 d[:, 0], d[:, -1] = add[:, 0] - a, b - add[:, -1]
                 d[:, 1:-1] = add[:, 1:] - add[:, :-1]
-        self._points.append(**new)
-        chain = np.empty((len(e), n + 1), dtype=np.int64)
-        chain[:, 0], chain[:, -1] = lo, hi
-        chain[:, 1:-1] = p0 + (n - 1) * np.arange(len(e))[:, None] + np.arange(n - 1)
-        # segment k joins chain[k] and chain[k + 1]; all but the last run from the lower id
-        # (new points have the highest ids, and lo < hi), the last from new point to hi
-        kids = np.empty((len(e), n, 2), dtype=np.int64)
-        kids[:, :, 0], kids[:, :, 1] = chain[:, :-1], chain[:, 1:]
-        kids[:, -1, 0], kids[:, -1, 1] = hi, chain[:, -2]
-        esq = squared_lengths(d)  # the values a gather of the two points gives
-        first = self._add_edges(kids.reshape(-1, 2), np.repeat(e, n), esq.reshape(-1), True)
-        self.epts[e] = p0 + (n - 1) * np.arange(len(e))
-        self.ekid0[e] = first + n * np.arange(len(e))
+            del a, b
+        # segment j joins point j and j + 1 of the chain lo, the edge's points, hi; all but
+        # the last run from the lower id (new points have the highest ids, and lo < hi),
+        # the last from hi to its new point
+        first = self._edges.extend(n * k)
+        kids = self.ev[first:].reshape(k, n, 2)
+        new = p0 + (n - 1) * np.arange(k)
+        kids[:, 0, 0] = lo
+        kids[:, 1:, 0] = new[:, None] + np.arange(n - 1)  # segment j >= 1 from point j - 1
+        kids[:, n - 1, 0] = hi
+        kids[:, : n - 1, 1] = new[:, None] + np.arange(n - 1)
+        kids[:, n - 1, 1] = new + (n - 2)
+        self.esq[first:] = squared_lengths(d).reshape(-1)  # what a gather of the ends gives
+        self.eparent[first:].reshape(k, n)[:] = e[:, None]
+        for name in ("ekid0", "epts", "eown"):
+            getattr(self, name)[first:] = -1
+        self.epts[e] = new
+        self.ekid0[e] = first + n * np.arange(k)
 
     # -- what the table nodes and child-edge codes are here --------------------------
     def corners(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -314,12 +349,13 @@ class Forest:
         :meth:`corners` of ``nodes``, when known.
         """
         abc, ce, fwd = self.corners(nodes) if rows is None else rows
-        out = np.empty((len(nodes), len(table.names)), dtype=np.int64)
+        out = np.empty((len(nodes), len(table.names)), dtype=ID)
         out[:, :3] = abc
         idx, edge, step = _edge_node_columns(table)
         if len(idx):
             k = np.where(fwd[:, edge], step, self.n_div - step)
-            out[:, idx] = np.take(self.epts, ce[:, edge]) - 1 + k
+            k += np.take(self.epts, ce[:, edge]) - 1
+            out[:, idx] = k
         return out
 
     def edge_values(self, table: Table, nodes: np.ndarray, inner0: int, rows=None) -> np.ndarray:
@@ -332,10 +368,11 @@ class Forest:
         """
         n, q, r = self.n_div, table.n_inner, len(nodes)
         _, ce, fwd = self.corners(nodes) if rows is None else rows
-        out = np.empty((r, 3 * n + q), dtype=np.int64)
-        s = np.arange(n)
+        out = np.empty((r, 3 * n + q), dtype=ID)
+        s = np.arange(n, dtype=ID)
         seg = np.where(fwd[:, :, None], s, n - 1 - s)
-        out[:, : 3 * n] = (np.take(self.ekid0, ce)[:, :, None] + seg).reshape(r, 3 * n)
+        seg += np.take(self.ekid0, ce)[:, :, None]
+        out[:, : 3 * n] = seg.reshape(r, 3 * n)
         for e, div in enumerate(table.edge_divisions):
             if div == 1:
                 out[:, e * n] = ce[:, e]
@@ -345,13 +382,18 @@ class Forest:
     # -- children, through the one kernel ----------------------------------------------
     def children_vertices(self, tables: list[Table], choice: np.ndarray | None,
                           nodes: np.ndarray, out: np.ndarray, start: np.ndarray | None = None,
-                          expected: int | None = None) -> int:  # fmt: skip
+                          expected: int | None = None, ids: np.ndarray | None = None) -> int:
         """Write the children of ``nodes`` as point ids into ``out (N, 3)``, oriented like
         each node: :func:`tripart.kernel.apply_tables` with table ``tables[choice[i]]``
         for node ``i`` (``choice=None``: ``tables[0]`` for all), ``start`` and
-        ``expected`` as there. Returns the rows written."""
-        return apply_tables(choice, [t.children for t in tables], self.flipped[nodes],
-                            lambda k, rows: self.pattern_nodes(tables[k], nodes[rows]),
+        ``expected`` as there. ``ids``: the point ids are ``ids[forest point]``. Returns
+        the rows written."""
+
+        def values(k: int, rows) -> np.ndarray:
+            pn = self.pattern_nodes(tables[k], nodes[rows])
+            return (pn if ids is None else np.take(ids, pn)).astype(out.dtype, copy=False)
+
+        return apply_tables(choice, [t.children for t in tables], self.flipped[nodes], values,
                             out, VERTEX_SWAP, start, expected)  # fmt: skip
 
     def make_children(self, nodes: np.ndarray) -> None:
@@ -364,24 +406,28 @@ class Forest:
         self.ensure_split(ce.ravel())
         r, c, q = len(nodes), t.n_children, t.n_inner
         pn = self.pattern_nodes(t, nodes, rows)
-        inner0 = self._add_edges(pn[:, t.inner_edges].reshape(-1, 2), np.full(r * q, -1))
+        inner0 = self._add_edges(pn[:, t.inner_edges].reshape(-1, 2), -1)
         flipped = np.take(self.flipped, nodes)
-        tri = np.empty((r * c, 3), dtype=np.int64)
-        apply_tables(None, [t.children], flipped, lambda k, rows: pn, tri)
-        ledges = np.empty((r * c, 3), dtype=np.int64)
+        first = self._nodes.extend(r * c)  # the children's rows, written in place
+        apply_tables(None, [t.children], flipped, lambda k, rows: pn, self.tri[first:])
+        del pn
+        ledges = np.empty((r * c, 3), dtype=ID)
         vals = self.edge_values(t, nodes, inner0, rows)
         apply_tables(None, [t.child_edges], flipped, lambda k, rows: vals, ledges, EDGE_SWAP)
-        first = self._add_nodes(tri, ledges, np.repeat(nodes, c),
-                                np.repeat(self.level[nodes] + 1, c),
-                                np.repeat(self.root[nodes], c), own=False)  # fmt: skip
-        self.kid0[nodes] = first + c * np.arange(r)
+        for name, val in (("parent", nodes), ("level", np.take(self.level, nodes) + 1),
+                          ("root", np.take(self.root, nodes))):  # fmt: skip
+            getattr(self, name)[first:].reshape(r, c)[:] = val[:, None]
+        self.kid0[first:] = -1
+        self._label(first, ledges, own=False)
+        del ledges
+        kid0 = first + c * np.arange(r)
+        self.kid0[nodes] = kid0
         # owners by the table, with no search: inner edge j of row i (edge inner0 + q i + j)
         # has two children of row i; a segment of a parent edge has one child of each of
         # the edge's two nodes, in the slot of its node
         seg_kid, inner_kids = _edge_owners(t)
-        kid0 = first + c * np.arange(r)
         self.eown[inner0 : inner0 + r * q] = (kid0[:, None, None] + inner_kids).reshape(-1, 2)
-        slot = np.take(self.eown.reshape(-1), 2 * ce) != nodes[:, None]  # (r, 3): 0 or 1
+        slot = np.take(self.eown.reshape(-1), 2 * ce.astype(np.int64)) != nodes[:, None]
         n = self.n_div
-        at = 2 * vals[:, : 3 * n] + np.repeat(slot, n, axis=1)
+        at = 2 * vals[:, : 3 * n].astype(np.int64) + np.repeat(slot, n, axis=1)
         self.eown.reshape(-1)[at.ravel()] = (kid0[:, None] + seg_kid).ravel()

@@ -55,9 +55,9 @@ def p1_transfer(forest: Forest, coarse: Leaves, fine: Leaves) -> sp.csr_matrix:
             (np.ones(len(rows_k)), (rows_k, cols_k)), shape=(n_f, n_c)
         )  # fmt: skip
     # a fine leaf having each new point, and its host in the coarse state
-    holder = np.full(len(f.points), -1, dtype=np.int64)
+    holder = np.full(n_f, -1, dtype=np.int64)
     holder[fine.tri.ravel()] = np.repeat(np.arange(len(fine.node)), 3)
-    h = fine.node[holder[new]]
+    h = fine.node[holder[fine.local[new]]].astype(np.int64)
     active = _active(coarse, f.n_nodes)
     while True:  # one step up per level at most
         up = ~active[h]
@@ -72,16 +72,17 @@ def p1_transfer(forest: Forest, coarse: Leaves, fine: Leaves) -> sp.csr_matrix:
     cand = first[h][:, None] + np.arange(k)
     valid = np.arange(k) < count[h][:, None]
     cand = np.where(valid, cand, first[h][:, None])
-    verts = np.take(coarse.tri, cand, axis=0)  # (p, k, 3); np.take: fast row gathers
+    verts = np.take(coarse.tri, cand, axis=0)  # (p, k, 3) coarse numbers; fast row gathers
     pts = f.points
-    lam = _barycentric(np.take(pts, verts, axis=0), np.take(pts, new, axis=0)[:, None, :])
+    lam = _barycentric(np.take(pts, np.take(coarse.gid, verts), axis=0),
+                       np.take(pts, new, axis=0)[:, None, :])  # fmt: skip
     score = np.where(valid, lam.min(axis=-1), -np.inf)
     best = np.argmax(score, axis=1)
     r = np.arange(len(new))
     w = lam[r, best]
     w[np.abs(w) < SNAP] = 0.0
     w /= w.sum(axis=1, keepdims=True)
-    cols = coarse.local[verts[r, best]]
+    cols = verts[r, best]
     rows_n = fine.local[new]
     keep = w != 0
     rows = np.concatenate([rows_k, np.repeat(rows_n, 3)[keep.ravel()]])

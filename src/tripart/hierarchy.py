@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._closure import Leaves, State, close, expand_lines, leaf_topology, leaves, reset_split
-from ._forest import Forest, family_patterns, take_rows, unique_ids
+from ._forest import ID, Forest, family_patterns, take_rows, unique_ids
 from ._robust import _columns, _safe_parents, check_refined
 from .adaptive import marked_mask
 from .mesh import TriMesh
@@ -131,7 +131,7 @@ class AdaptiveMesh:
         self._lines = self._line_edges(mesh)
         m0, n0 = self._m0, self._n0  # the input itself: every triangle a regular leaf
         self._leaves = Leaves(
-            np.arange(m0), np.full(m0, -1), np.asarray(mesh.triangles, np.int64), np.arange(n0),
+            np.arange(m0, dtype=ID), np.full(m0, -1, np.int8), mesh.triangles, np.arange(n0),
             np.arange(n0), self._state.active.copy(), self._state.esplit.copy(),
         )  # fmt: skip
         self._prev = self._leaves
@@ -155,7 +155,8 @@ class AdaptiveMesh:
     @property
     def level(self) -> np.ndarray:
         """Refinements between each leaf and its input triangle (closure triangles count one)."""
-        return self._forest.level[self._leaves.node] + (self._leaves.green >= 0)
+        lv = self._leaves
+        return np.take(self._forest.level, lv.node).astype(np.int64) + (lv.green >= 0)
 
     @property
     def parent(self) -> np.ndarray:
@@ -164,17 +165,19 @@ class AdaptiveMesh:
         Input triangle ``i`` is node ``i``; closure triangles name the node they cut.
         """
         lv = self._leaves
-        return np.where(lv.green >= 0, lv.node, self._forest.parent[lv.node])
+        return np.where(lv.green >= 0, lv.node, np.take(self._forest.parent, lv.node)).astype(
+            np.int64
+        )
 
     @property
     def node(self) -> np.ndarray:
         """Forest node of each leaf (for closure triangles: the node they cut)."""
-        return self._leaves.node.copy()
+        return self._leaves.node.astype(np.int64)
 
     @property
     def root(self) -> np.ndarray:
         """Input triangle that each leaf lies in."""
-        return self._forest.root[self._leaves.node]
+        return np.take(self._forest.root, self._leaves.node).astype(np.int64)
 
     @property
     def regular(self) -> np.ndarray:
@@ -241,7 +244,7 @@ class AdaptiveMesh:
     def _commit(self, kind, st, n_marked, n_reg, n_closure, waves) -> StepStats:
         before = self._leaves
         n_pts_before = len(before.gid)
-        lv = leaves(self._forest, st, self._m0, self._n0)
+        lv = leaves(self._forest, st, self._m0, self._n0, prev=(before, self._state))
         self._check_children(st, lv)  # raises before anything changes
         self._state, self._prev, self._leaves = st, before, lv
         self._mesh = self._transfer = None
@@ -270,13 +273,13 @@ class AdaptiveMesh:
                 pad = np.zeros(max(n, 2 * len(self._screened)) - len(self._screened), np.int8)
                 self._screened = np.concatenate([self._screened, pad])
             todo = nodes[np.take(self._screened, nodes) == 0]
-            if todo.size:
-                pts, tri = _columns(f.points), take_rows(f.tri, todo)
-                ok = np.empty(len(todo), dtype=bool)
-                step = 1 << 16  # blocks of rows small enough for the cache
-                for a in range(0, len(todo), step):
-                    ok[a : a + step] = _safe_parents(pts, tri[a : a + step])
-                self._screened[todo] = np.where(ok, 1, 2)
+            ok = np.empty(len(todo), dtype=bool)
+            step = 1 << 15  # blocks of rows small enough for the cache
+            for a in range(0, len(todo), step):  # each block's corners as columns of its own
+                xyz = np.take(f.points, take_rows(f.tri, todo[a : a + step]), axis=0)
+                pts = _columns(xyz.reshape(-1, 2))
+                ok[a : a + step] = _safe_parents(pts, np.arange(len(pts[0])).reshape(-1, 3))
+            self._screened[todo] = np.where(ok, 1, 2)
             nodes = nodes[np.take(self._screened, nodes) == 2]
         if nodes.size == 0:
             return
@@ -286,7 +289,7 @@ class AdaptiveMesh:
         pos = np.full(n, -1, dtype=np.int64)
         pos[nodes] = np.arange(len(nodes))
         green = np.flatnonzero((lv.green >= 0) & (np.take(pos, lv.node) >= 0))
-        after = np.concatenate([take_rows(f.tri, kids), take_rows(lv.tri, green)])
+        after = np.concatenate([take_rows(f.tri, kids), np.take(lv.gid, take_rows(lv.tri, green))])
         parent = np.concatenate([np.repeat(pos[reg], c), np.take(pos, lv.node[green])])
         before = SimpleNamespace(points=f.points, triangles=take_rows(f.tri, nodes))
         check_refined(before, SimpleNamespace(points=f.points, triangles=after), parent,
@@ -348,7 +351,7 @@ class AdaptiveMesh:
     def _leaf_mesh(self, lv: Leaves, esplit: np.ndarray) -> TriMesh:
         f = self._forest
         m = self.input
-        root = f.root[lv.node]
+        root = np.take(f.root, lv.node) if m.cell_data else None
         edge, start = self._lines
         lines, line_data = m.lines, dict(m.line_data)
         if len(edge):
@@ -360,7 +363,7 @@ class AdaptiveMesh:
             lines = lv.local[seg]
             line_data = {k: np.take(v, src, axis=0) for k, v in m.line_data.items()}
         return TriMesh._trusted(
-            take_rows(f.points, lv.gid), np.take(lv.local, lv.tri),
+            take_rows(f.points, lv.gid), lv.tri,  # the leaves' own array: no copy
             {k: take_rows(v, lv.gid) for k, v in f.point_data.items()},
             {k: np.take(v, root, axis=0) for k, v in m.cell_data.items()},
             lines, line_data, m.field_data,
