@@ -260,21 +260,24 @@ def local_child(argv: list[str]) -> None:
         tracemalloc.reset_peak()
         if h is None:
             h = AdaptiveMesh(mesh, family)
+            build = tracemalloc.get_traced_memory()[0] - held  # the forest's room, mostly
         h.refine(mask)
         leaf = h.mesh
         cur, pk = tracemalloc.get_traced_memory()
         res.append({"round": r, "roots": mesh.n_triangles, "triangles": out.triangles,
                     "actual": leaf.n_triangles, "points": out.points, "nodes": h._forest.n_nodes,
                     "bound": _memory.forest_nodes(mesh.n_triangles, out.triangles, family),
-                    "peak": pk - held, "kept": cur - held,
+                    "peak": pk - held, "kept": cur - held, "build": build,
                     "point_bytes": _memory.forest_point_bytes(mesh, out)})  # fmt: skip
         del leaf
     print(json.dumps(res))
 
 
 def local(tmp: Path) -> None:
-    """Print HIERARCHY_BYTES: per family, the largest peak bytes per forest node (the
-    bound of :func:`tripart._memory.forest_nodes`) over first and later rounds."""
+    """Print HIERARCHY_BYTES: per family and dimension, the largest bytes the making of
+    the hierarchy holds per input triangle (the forest's room), and the largest peak
+    bytes per forest node (the bound of :func:`tripart._memory.forest_nodes`) beyond it
+    over first and later rounds (3-D checks every new child, 2-D screens most out)."""
     cases = [("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
              ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2)]  # fmt: skip
     for family in ("trisect", "bisect"):
@@ -287,13 +290,20 @@ def local(tmp: Path) -> None:
             out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
             rows += [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
         const = 2e6
-        per_peak = max((r["peak"] - r["point_bytes"] - const) / r["bound"] for r in rows)
+        table = {}
+        for d in (2, 3):
+            of_d = [r for r in rows if r["case"].startswith(f"{d}d")]
+            room = max(r["build"] / r["roots"] for r in of_d)  # bytes per input triangle
+            per = max((r["peak"] - r["point_bytes"] - const - room * r["roots"]) / r["bound"]
+                      for r in of_d)  # fmt: skip
+            table[d] = f"({per * 1.1:.1f}, {room * 1.1:.1f}, {const:.3g})"  # 10 %: a CLI
+            # round holds a little more (its file's reader), and the fit has two terms
         for r in rows:
             print(f"# {family} {r['case']} round {r['round']}: {r['actual']:,} triangles "
                   f"(estimated {r['triangles']:,}), {r['nodes']:,} nodes (bound {r['bound']:,}), "
                   f"peak {r['peak'] / 2**20:.1f} MiB, kept {r['kept'] / 2**20:.1f} MiB, "
                   f"{(r['peak'] - r['point_bytes']) / r['bound']:.0f} B per node")  # fmt: skip
-        print(f'    "{family}": ({per_peak * 1.03:.1f}, {const:.3g}),')
+        print(f'    "{family}": {{2: {table[2]}, 3: {table[3]}}},')
 
 
 def study_child(argv: list[str]) -> None:

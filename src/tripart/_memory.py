@@ -18,7 +18,7 @@ mesh's actual arrays, every point, cell and line data array with its dtype
 A round of ``tripart refine --local`` runs on :class:`tripart.AdaptiveMesh`, whose
 forest keeps every node ever made: :func:`predict_local` bounds its nodes from the
 round's output size (:func:`forest_nodes`) and charges :data:`HIERARCHY_BYTES` per
-node, plus the forest's points.
+node and per input triangle (the forest's room to grow), plus the forest's points.
 
 The factors are measured, not guessed: ``benchmarks/memory_factors.py`` measures
 the peak of live memory (tracemalloc, which numpy reports its arrays to) per phase,
@@ -257,16 +257,20 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 
 
 #: one round of :class:`tripart.AdaptiveMesh` (what ``tripart refine --local`` runs), by
-#: family: (bytes per forest node, constant bytes), measured by ``benchmarks/
-#: memory_factors.py --local``: the peak of making the hierarchy (first round) or not
-#: (later rounds), refining, and building the leaf mesh, less the forest's points
-#: (:func:`forest_point_bytes`), over the bound :func:`forest_nodes`. The forest keeps,
-#: per node, its vertices, canonical corners, edges, parent, level, root, first child
-#: (105 bytes) and about 1.5 edges of 64 bytes (ends, squared length, parent, children,
-#: points, owners), in arrays that grow by doubling; the round adds its on/off flags,
-#: the leaves and the closure's work arrays.
-HIERARCHY_BYTES = {"trisect": (552.9, 2e6), "bisect": (572.1, 2e6)}  # measured 536 to 563
-#: on first rounds (60k to 1M triangles, 2-D and 3-D), 180 to 490 on later ones
+#: family and dimension: (bytes per forest node, bytes per input triangle, constant
+#: bytes), measured by ``benchmarks/memory_factors.py --local`` (largest measured, plus
+#: 10 %): what making the hierarchy holds per input triangle (mostly the forest's room
+#: to grow, made for the input), and the peak of making it (first round) or not (later
+#: rounds), refining, and building the leaf mesh, less the forest's points
+#: (:func:`forest_point_bytes`) and that room, over the bound :func:`forest_nodes`.
+#: The forest keeps, per node, its vertices, canonical corners, edges, parent, level,
+#: root, first child (50 bytes: int32 ids) and about 1.5 edges of 36 bytes (ends,
+#: squared length, parent, children, points, owners); the round adds its on/off flags,
+#: the leaves and the closure's work arrays; in 3-D the check of every new child.
+HIERARCHY_BYTES = {
+    "trisect": {2: (224.1, 538.1, 2e6), 3: (450.4, 550.4, 2e6)},
+    "bisect": {2: (237.5, 538.1, 2e6), 3: (393.7, 550.4, 2e6)},
+}
 
 
 def forest_nodes(roots: int, triangles: int, family: str) -> int:
@@ -298,9 +302,9 @@ def predict_local(
     (default: ``mesh``'s, a first round, which also makes the hierarchy). Later rounds
     are predicted as if the forest were made in them: a bound."""
     roots = mesh.n_triangles if roots is None else int(roots)
-    per, const = HIERARCHY_BYTES[family]
+    per, room, const = HIERARCHY_BYTES[family][mesh.dim]
     nodes = forest_nodes(roots, out.triangles, family)
-    refine = int(per * nodes + forest_point_bytes(mesh, out) + const)
+    refine = int(per * nodes + room * roots + forest_point_bytes(mesh, out) + const)
     write = 0
     if file_format is not None:
         write = mesh_bytes(mesh, out) + _after(mesh, out, file_format)
