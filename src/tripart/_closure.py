@@ -139,8 +139,10 @@ class Leaves:
     triangles (int64, in its point numbers: the :class:`TriMesh` array itself);
     ``gid (n,)`` the forest points in use (increasing; the input points always),
     ``local`` their number in the leaf mesh (``-1`` elsewhere), so a triangle's
-    forest points are ``gid[tri]``; ``active``: a copy of the state's flags, for
-    transfers later; ``cut``: the nodes cut by a partial pattern, in leaf order.
+    forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
+    transfers later (its arrays: a state is never changed once its leaves are made,
+    the next step works on a copy); ``cut``: the nodes cut by a partial pattern, in leaf
+    order.
     """
 
     node: np.ndarray
@@ -245,9 +247,10 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
     code = np.empty(len(order), dtype=np.uint8)  # split edges AB, BC, CA as bits 0, 1, 2
     for a in range(0, len(order), _BLOCK):
         s = np.take(flags, take_rows(f.cedge, order[a : a + _BLOCK]))
-        s[:, 1] <<= 1
-        s[:, 2] <<= 2
-        np.bitwise_or.reduce(s, axis=1, out=code[a : a + _BLOCK])
+        out = code[a : a + _BLOCK]
+        np.left_shift(s[:, 2], 2, out=out)
+        out |= s[:, 0]
+        out |= s[:, 1] << 1
     invalid = np.zeros(8, dtype=bool)
     invalid[[2, 4, 6, 7]] = True  # AB not split, or all three (refined instead)
     if np.take(invalid, code).any():  # pragma: no cover
@@ -292,7 +295,7 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
         f.children_vertices(tables, np.take(which, c[cut]), o[cut], tri, start[cut],
                             int(counts[cut].sum()), ids=local)  # fmt: skip
     cut = order[code != 0]
-    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), cut)
+    return Leaves(node, green, tri, gid, local, st.active, st.esplit, cut)
 
 
 def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:

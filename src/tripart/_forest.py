@@ -42,6 +42,10 @@ _BIG = np.int64(1) << 31  # tie-break key lo * _BIG + hi (point ids stay below 2
 ID = np.int32
 MAX_ROWS = int(np.iinfo(ID).max)
 
+#: rows per block when nodes are made and labelled: work arrays small enough for the
+#: cache, which the allocator hands out again instead of fresh memory
+BLOCK = 1 << 15
+
 #: flat offsets from a node's longest local edge ``L`` to edges ``L + 1`` and ``L + 2``
 _TO_NEXT = np.array([1, 1, -2])
 _TO_PREV = np.array([2, -1, -1])
@@ -163,9 +167,11 @@ class Forest:
     Node arrays: ``tri (N, 3)`` oriented vertices, ``abc (N, 3)`` canonical
     corners, ``cedge (N, 3)`` edges ``AB, BC, CA``, ``flipped``, ``parent``,
     ``level``, ``root``, ``kid0`` (first child or ``-1``). Edge arrays:
-    ``ev (E, 2)`` (lower id first), ``esq``, ``eparent``, ``ekid0``, ``epts``
-    (first edge point or ``-1``), ``eown (E, 2)`` the nodes that have the edge.
-    Ids are :data:`ID` (``int32``), levels ``int16``.
+    ``ev (E, 2)`` (lower id first), ``eparent``, ``ekid0``, ``epts`` (first edge
+    point or ``-1``), ``eown (E, 2)`` the nodes that have the edge. Ids are
+    :data:`ID` (``int32``), levels ``int16``. An edge's squared length is not kept:
+    it is computed from its two points, one formula wherever it is needed, so equal
+    edges compare equal.
     """
 
     def __init__(self, points: np.ndarray, triangles: np.ndarray, edges: np.ndarray,
@@ -182,12 +188,9 @@ class Forest:
                                             for i, k in enumerate(self._data_keys)})  # fmt: skip
         ev = np.asarray(edges, dtype=ID)
         E = len(ev)
-        d = take_rows(pts, ev[:, 1]) - take_rows(pts, ev[:, 0])
         full = np.full(E, -1, dtype=ID)
-        self._edges = Store(
-            ev=ev, esq=squared_lengths(d), eparent=full, ekid0=full.copy(),
-            epts=full.copy(), eown=np.full((E, 2), -1, dtype=ID),
-        )  # fmt: skip
+        self._edges = Store(ev=ev, eparent=full, ekid0=full.copy(), epts=full.copy(),
+                            eown=np.full((E, 2), -1, dtype=ID))  # fmt: skip
         z = np.zeros(0, dtype=ID)
         z3 = np.zeros((0, 3), dtype=ID)
         self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
@@ -241,9 +244,20 @@ class Forest:
     def _label(self, first: int, local_edges: np.ndarray, own: bool = True) -> None:
         """Canonical corners ``abc``, edges ``cedge`` and ``flipped`` of the nodes from
         ``first`` on, whose ``tri`` is written, from their local edges (``i -> i+1``);
-        written in place. ``own=False``: the caller records the edges' owners."""
+        written in place, in blocks of :data:`BLOCK` nodes. ``own=False``: the caller
+        records the edges' owners."""
+        for a in range(0, len(local_edges), BLOCK):
+            self._label_block(first + a, local_edges[a : a + BLOCK])
+        if own:
+            k = len(local_edges)
+            self._own(local_edges.reshape(-1), np.repeat(np.arange(first, first + k), 3))
+
+    def _label_block(self, first: int, local_edges: np.ndarray) -> None:
         k = len(local_edges)
-        sq = np.take(self.esq, local_edges)
+        tri = self.tri[first : first + k]
+        xyz = np.take(self.points, tri, axis=0)  # local edge i: vertex i to vertex i + 1
+        sq = squared_lengths(np.take(xyz, [1, 2, 0], axis=1) - xyz)
+        del xyz
         ev = self.ev
 
         def keys(rows: np.ndarray) -> np.ndarray:
@@ -256,21 +270,17 @@ class Forest:
         at_l += longest
         at_n = at_l + np.take(_TO_NEXT, longest)
         at_p = at_l + np.take(_TO_PREV, longest)
-        del longest
-        tf, ef = self.tri[first:].reshape(-1), local_edges.reshape(-1)
-        abc, cedge = self.abc[first:], self.cedge[first:]
+        tf, ef = tri.reshape(-1), local_edges.reshape(-1)
+        abc, cedge = self.abc[first : first + k], self.cedge[first : first + k]
         t_l, t_n = np.take(tf, at_l), np.take(tf, at_n)
         abc[:, 0] = np.where(keep, t_l, t_n)
         abc[:, 1] = np.where(keep, t_n, t_l)
         abc[:, 2] = np.take(tf, at_p)
-        del t_l, t_n
         e_n, e_p = np.take(ef, at_n), np.take(ef, at_p)
         cedge[:, 0] = np.take(ef, at_l)
         cedge[:, 1] = np.where(keep, e_n, e_p)
         cedge[:, 2] = np.where(keep, e_p, e_n)
-        np.logical_not(keep, out=self.flipped[first:])
-        if own:
-            self._own(ef, np.repeat(np.arange(first, first + k), 3))
+        np.logical_not(keep, out=self.flipped[first : first + k])
 
     def _own(self, e: np.ndarray, t: np.ndarray) -> None:
         """Record node ``t`` as having edge ``e`` (at most two nodes per edge)."""
@@ -283,13 +293,11 @@ class Forest:
 
     def _add_edges(self, ev: np.ndarray, parent: np.ndarray | int) -> int:
         """Append edges ``ev (k, 2)`` (either end first) with parent edges ``parent``;
-        their squared lengths are computed from the points. Returns the first new edge."""
+        returns the first new edge."""
         first = self._edges.extend(len(ev))
         out = self.ev[first:]
         np.minimum(ev[:, 0], ev[:, 1], out=out[:, 0])
         np.maximum(ev[:, 0], ev[:, 1], out=out[:, 1])
-        pts = self.points
-        self.esq[first:] = squared_lengths(take_rows(pts, out[:, 1]) - take_rows(pts, out[:, 0]))
         self.eparent[first:] = parent
         for name in ("ekid0", "epts", "eown"):
             getattr(self, name)[first:] = -1
@@ -298,8 +306,10 @@ class Forest:
     def ensure_split(self, edges: np.ndarray) -> None:
         """Give edges that never were split their points and child edges."""
         e = unique_ids(edges[np.take(self.ekid0, edges) < 0], self.n_edges)
-        if e.size == 0:
-            return
+        for a in range(0, len(e), BLOCK):
+            self._split(e[a : a + BLOCK])
+
+    def _split(self, e: np.ndarray) -> None:
         n, k = self.n_div, len(e)
         evf = self.ev.reshape(-1)
         lo, hi = np.take(evf, 2 * e), np.take(evf, 2 * e + 1)
@@ -310,10 +320,6 @@ class Forest:
             a, b = take_rows(val, lo), take_rows(val, hi)
             add = val[p0:].reshape((k, n - 1) + a.shape[1:])
             add[:] = a[:, None] + frac.reshape((1, -1) + (1,) * (a.ndim - 1)) * (b - a)[:, None]
-            if key == "points":  # the segments along each edge: lo, its points, hi
-                d = np.empty((k, n) + a.shape[1:])
-                d[:, 0], d[:, -1] = add[:, 0] - a, b - add[:, -1]
-                d[:, 1:-1] = add[:, 1:] - add[:, :-1]
             del a, b
         # segment j joins point j and j + 1 of the chain lo, the edge's points, hi; all but
         # the last run from the lower id (new points have the highest ids, and lo < hi),
@@ -326,7 +332,6 @@ class Forest:
         kids[:, n - 1, 0] = hi
         kids[:, : n - 1, 1] = new[:, None] + np.arange(n - 1)
         kids[:, n - 1, 1] = new + (n - 2)
-        self.esq[first:] = squared_lengths(d).reshape(-1)  # what a gather of the ends gives
         self.eparent[first:].reshape(k, n)[:] = e[:, None]
         for name in ("ekid0", "epts", "eown"):
             getattr(self, name)[first:] = -1
@@ -397,9 +402,13 @@ class Forest:
                             out, VERTEX_SWAP, start, expected)  # fmt: skip
 
     def make_children(self, nodes: np.ndarray) -> None:
-        """Create the regular children of ``nodes`` (which have none yet)."""
-        if nodes.size == 0:
-            return
+        """Create the regular children of ``nodes`` (which have none yet), in blocks of
+        about :data:`BLOCK` children."""
+        step = max(1, BLOCK // self.regular.n_children)
+        for a in range(0, len(nodes), step):
+            self._make_children(nodes[a : a + step])
+
+    def _make_children(self, nodes: np.ndarray) -> None:
         t = self.regular
         rows = self.corners(nodes)
         ce = rows[1]
