@@ -19,6 +19,7 @@ the result does not depend on the order of the waves.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -137,9 +138,9 @@ class Leaves:
     node they cut); ``green (m,)`` (int8): ``-1`` for regular leaves, else the
     child number in the partial pattern; ``tri (m, 3)`` the leaf mesh's
     triangles (int64, in its point numbers: the :class:`TriMesh` array itself);
-    ``gid (n,)`` the forest points in use (increasing; the input points always),
-    ``local`` their number in the leaf mesh (``-1`` elsewhere), so a triangle's
-    forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
+    ``gid (n,)`` the forest points in use (increasing; the input points always) of
+    the forest's first ``n_points``, :attr:`local` their number in the leaf mesh
+    (``-1`` elsewhere), so a triangle's forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
     transfers later (its arrays: a state is never changed once its leaves are made,
     the next step works on a copy); ``cut``: the nodes cut by a partial pattern, in leaf
     order.
@@ -149,10 +150,25 @@ class Leaves:
     green: np.ndarray
     tri: np.ndarray
     gid: np.ndarray
-    local: np.ndarray
+    n_points: int
     active: np.ndarray
     esplit: np.ndarray
     cut: np.ndarray = field(default_factory=lambda: _EMPTY)
+
+    @property
+    def every_point(self) -> bool:
+        """Whether every forest point (of the first ``n_points``) is in the leaf mesh, in
+        the same numbers (as after refinements only)."""
+        return len(self.gid) == self.n_points
+
+    @cached_property
+    def local(self) -> np.ndarray:
+        """The number of each forest point in the leaf mesh (``-1`` where not used)."""
+        if self.every_point:
+            return np.arange(self.n_points)
+        local = np.full(self.n_points, -1, dtype=np.int64)
+        local[self.gid] = np.arange(len(self.gid))
+        return local
 
     @property
     def order(self) -> np.ndarray:
@@ -259,6 +275,7 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
     tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
     n_kids[partial] = [t.n_children for t in tables]
+    sizes = sorted({t.n_children for t in tables})
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
     m = int(np.take(n_kids, code).sum()) if len(code) else 0
@@ -270,8 +287,12 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
     del p0
     gid = np.flatnonzero(used)
     del used
-    local = np.full(len(f.points), -1, dtype=np.int64)
-    local[gid] = np.arange(len(gid))
+    n_pts = len(f.points)
+    if len(gid) == n_pts:  # every point, as after refinements only: the same numbers
+        local = None
+    else:
+        local = np.full(n_pts, -1, dtype=np.int64)
+        local[gid] = np.arange(len(gid))
     node = np.empty(m, dtype=order.dtype)
     green = np.full(m, -1, dtype=np.int8)  # regular leaves -1, else the child number
     tri = np.empty((m, 3), dtype=np.int64)  # the leaf mesh's triangles, in its numbers
@@ -285,17 +306,27 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
         first = int(start[-1] + counts[-1])
         plain = np.flatnonzero(c == 0)  # regular leaves: one row each
         node[start[plain]] = o[plain]
-        rows_of[start[plain]] = _rows(np.take(local, take_rows(f.tri, o[plain])))
+        plain_tri = take_rows(f.tri, o[plain])
+        if local is None:
+            rows_of[start[plain]] = _rows(plain_tri.astype(np.int64))
+        else:
+            rows_of[start[plain]] = _rows(np.take(local, plain_tri))
         cut = np.flatnonzero(c)  # the green triangles: their pattern, by the one kernel
-        for n in np.unique(counts[cut]).tolist():  # a few distinct child counts
-            r = cut[counts[cut] == n]
+        cc = counts[cut]
+        for n in sizes:  # the partial patterns' child counts
+            r = cut[cc == n]
+            if r.size == 0:
+                continue
             at = start[r, None] + np.arange(n)
             node[at] = o[r, None]
             green[at] = np.arange(n, dtype=np.int8)
         f.children_vertices(tables, np.take(which, c[cut]), o[cut], tri, start[cut],
                             int(counts[cut].sum()), ids=local)  # fmt: skip
     cut = order[code != 0]
-    return Leaves(node, green, tri, gid, local, st.active, st.esplit, cut)
+    lv = Leaves(node, green, tri, gid, n_pts, st.active, st.esplit, cut)
+    if local is not None:
+        lv.__dict__["local"] = local  # made already: the cached property's value
+    return lv
 
 
 def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:

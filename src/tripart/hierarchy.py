@@ -132,7 +132,7 @@ class AdaptiveMesh:
         m0, n0 = self._m0, self._n0  # the input itself: every triangle a regular leaf
         self._leaves = Leaves(
             np.arange(m0, dtype=ID), np.full(m0, -1, np.int8), mesh.triangles, np.arange(n0),
-            np.arange(n0), self._state.active.copy(), self._state.esplit.copy(),
+            n0, self._state.active.copy(), self._state.esplit.copy(),
         )  # fmt: skip
         self._prev = self._leaves
         self._mesh: TriMesh | None = mesh
@@ -362,9 +362,18 @@ class AdaptiveMesh:
             seg = np.where(on[:, None], np.stack([a, b], axis=1), m.lines[src])
             lines = lv.local[seg]
             line_data = {k: np.take(v, src, axis=0) for k, v in m.line_data.items()}
+        if lv.every_point:  # the forest's first rows, never written again: no copy
+
+            def pick(v: np.ndarray) -> np.ndarray:
+                return v[: lv.n_points]
+        else:
+
+            def pick(v: np.ndarray) -> np.ndarray:
+                return take_rows(v, lv.gid)
+
         return TriMesh._trusted(
-            take_rows(f.points, lv.gid), lv.tri,  # the leaves' own array: no copy
-            {k: take_rows(v, lv.gid) for k, v in f.point_data.items()},
+            pick(f.points), lv.tri,  # the leaves' own array: no copy
+            {k: pick(v) for k, v in f.point_data.items()},
             {k: np.take(v, root, axis=0) for k, v in m.cell_data.items()},
             lines, line_data, m.field_data,
             topology=lambda: leaf_topology(f, lv),  # carried from the forest: no sort
