@@ -264,12 +264,12 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 #: rounds), refining, and building the leaf mesh, less the forest's points
 #: (:func:`forest_point_bytes`) and that room, over the bound :func:`forest_nodes`.
 #: The forest keeps, per node, its vertices, canonical corners, edges, parent, level,
-#: root, first child (50 bytes: int32 ids) and about 1.5 edges of 36 bytes (ends,
-#: squared length, parent, children, points, owners); the round adds its on/off flags,
+#: root, first child (50 bytes: int32 ids) and about 1.5 edges of 28 bytes (ends,
+#: parent, children, points, owners); the round adds its on/off flags,
 #: the leaves and the closure's work arrays; in 3-D the check of every new child.
 HIERARCHY_BYTES = {
-    "trisect": {2: (224.1, 538.1, 2e6), 3: (450.4, 550.4, 2e6)},
-    "bisect": {2: (237.5, 538.1, 2e6), 3: (393.7, 550.4, 2e6)},
+    "trisect": {2: (203.0, 493.6, 2e6), 3: (435.6, 506.4, 2e6)},
+    "bisect": {2: (183.9, 493.6, 2e6), 3: (341.8, 506.4, 2e6)},
 }
 
 
