@@ -51,9 +51,21 @@ class State:
         return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool),
                    np.zeros(e, dtype=np.uint8))  # fmt: skip
 
-    def copy(self) -> State:
-        return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
-                     self.eflag.copy())  # fmt: skip
+    def copy(self, forest: Forest | None = None) -> State:
+        """A copy; with ``forest``, only its nodes' and edges' flags are copied (the room
+        beyond is zeros, in memory that is committed only when written)."""
+        if forest is None:
+            return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
+                         self.eflag.copy())  # fmt: skip
+
+        def part(a: np.ndarray, k: int) -> np.ndarray:
+            out = np.zeros(a.shape, a.dtype)
+            out[:k] = a[:k]
+            return out
+
+        n, e = forest.n_nodes, forest.n_edges
+        return State(part(self.refined, n), part(self.active, n), part(self.esplit, e),
+                     part(self.eflag, e))  # fmt: skip
 
     def grow(self, forest: Forest) -> None:
         """Pad to the forest's capacity (so this reallocates only when the forest does)."""
@@ -125,8 +137,8 @@ def close(
 
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
-    st.esplit[:] = False
-    st.eflag[:] = 0
+    st.esplit[: forest.n_edges] = False  # none is set beyond the forest's edges
+    st.eflag[: forest.n_edges] = 0
     return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
@@ -138,9 +150,10 @@ class Leaves:
     node they cut); ``green (m,)`` (int8): ``-1`` for regular leaves, else the
     child number in the partial pattern; ``tri (m, 3)`` the leaf mesh's
     triangles (int64, in its point numbers: the :class:`TriMesh` array itself);
-    ``gid (n,)`` the forest points in use (increasing; the input points always) of
-    the forest's first ``n_points``, :attr:`local` their number in the leaf mesh
-    (``-1`` elsewhere), so a triangle's forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
+    :attr:`gid` the forest points in use (increasing; the input points always) of
+    the forest's first ``n_points`` (``used``: those points, ``None`` for all of
+    them), :attr:`local` their number in the leaf mesh (``-1`` elsewhere), so a
+    triangle's forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
     transfers later (its arrays: a state is never changed once its leaves are made,
     the next step works on a copy); ``cut``: the nodes cut by a partial pattern, in leaf
     order.
@@ -149,7 +162,7 @@ class Leaves:
     node: np.ndarray
     green: np.ndarray
     tri: np.ndarray
-    gid: np.ndarray
+    used: np.ndarray | None
     n_points: int
     active: np.ndarray
     esplit: np.ndarray
@@ -159,7 +172,17 @@ class Leaves:
     def every_point(self) -> bool:
         """Whether every forest point (of the first ``n_points``) is in the leaf mesh, in
         the same numbers (as after refinements only)."""
-        return len(self.gid) == self.n_points
+        return self.used is None
+
+    @property
+    def n_used(self) -> int:
+        """Points of the leaf mesh."""
+        return self.n_points if self.used is None else len(self.used)
+
+    @cached_property
+    def gid(self) -> np.ndarray:
+        """The forest id of each point of the leaf mesh."""
+        return np.arange(self.n_points) if self.used is None else self.used
 
     @cached_property
     def local(self) -> np.ndarray:
@@ -256,7 +279,7 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
         order = _regular_leaves(f, st, np.arange(m0, dtype=f.tri.dtype), False)
     else:
         before, old = prev
-        k = min(len(old.refined), len(st.refined))
+        k = min(len(old.refined), len(st.refined), f.n_nodes)
         shrank = bool(np.any(old.refined[:k] & ~st.refined[:k]))
         order = _regular_leaves(f, st, before.order, shrank)
     flags = st.esplit.view(np.uint8)
@@ -279,20 +302,20 @@ def leaves(forest: Forest, st: State, m0: int, n0: int,
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
     m = int(np.take(n_kids, code).sum()) if len(code) else 0
-    used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
-    used[:n0] = True
+    n_pts = len(f.points)  # in use: the input's points and those of split edges
     p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
-    for k in range(f.n_div - 1):
-        used[p0 + k] = True
-    del p0
-    gid = np.flatnonzero(used)
-    del used
-    n_pts = len(f.points)
-    if len(gid) == n_pts:  # every point, as after refinements only: the same numbers
-        local = None
+    if n0 + (f.n_div - 1) * len(p0) == n_pts:  # every point (as after refinements only):
+        gid = local = None  # the same numbers
     else:
+        used = np.zeros(n_pts, dtype=bool)
+        used[:n0] = True
+        for k in range(f.n_div - 1):
+            used[p0 + k] = True
+        gid = np.flatnonzero(used)
+        del used
         local = np.full(n_pts, -1, dtype=np.int64)
         local[gid] = np.arange(len(gid))
+    del p0
     node = np.empty(m, dtype=order.dtype)
     green = np.full(m, -1, dtype=np.int8)  # regular leaves -1, else the child number
     tri = np.empty((m, 3), dtype=np.int64)  # the leaf mesh's triangles, in its numbers

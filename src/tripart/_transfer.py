@@ -44,7 +44,7 @@ def _active(leaves: Leaves, n: int) -> np.ndarray:
 def p1_transfer(forest: Forest, coarse: Leaves, fine: Leaves) -> sp.csr_matrix:
     """``(n_fine, n_coarse)`` matrix taking P1 nodal values on ``coarse`` to ``fine``."""
     f = forest
-    n_c, n_f = len(coarse.gid), len(fine.gid)
+    n_c, n_f = coarse.n_used, fine.n_used
     known = np.zeros(len(f.points), dtype=bool)
     known[coarse.gid] = True
     rows_k = np.flatnonzero(known[fine.gid])

@@ -131,8 +131,8 @@ class AdaptiveMesh:
         self._lines = self._line_edges(mesh)
         m0, n0 = self._m0, self._n0  # the input itself: every triangle a regular leaf
         self._leaves = Leaves(
-            np.arange(m0, dtype=ID), np.full(m0, -1, np.int8), mesh.triangles, np.arange(n0),
-            n0, self._state.active.copy(), self._state.esplit.copy(),
+            np.arange(m0, dtype=ID), np.full(m0, -1, np.int8), mesh.triangles, None, n0,
+            self._state.active.copy(), self._state.esplit.copy(),
         )  # fmt: skip
         self._prev = self._leaves
         self._mesh: TriMesh | None = mesh
@@ -209,7 +209,7 @@ class AdaptiveMesh:
         regularly instead (the red-green rule).
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
-        st = self._state.copy()
+        st = self._state.copy(self._forest)
         hosts = unique_ids(self._leaves.node[mask], self._forest.n_nodes)
         waves, n_reg = close(self._forest, st, to_refine=hosts)
         return self._commit("refine", st, int(mask.sum()), n_reg, n_reg - len(hosts), waves)
@@ -223,7 +223,7 @@ class AdaptiveMesh:
         Coarsening everything again and again gives back the input mesh exactly.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
-        f, st = self._forest, self._state.copy()
+        f, st = self._forest, self._state.copy(self._forest)
         lv = self._leaves
         par = f.parent[lv.node]
         inside = par >= 0
@@ -243,14 +243,14 @@ class AdaptiveMesh:
 
     def _commit(self, kind, st, n_marked, n_reg, n_closure, waves) -> StepStats:
         before = self._leaves
-        n_pts_before = len(before.gid)
+        n_pts_before = before.n_used
         lv = leaves(self._forest, st, self._m0, self._n0, prev=(before, self._state))
         self._check_children(st, lv)  # raises before anything changes
         self._state, self._prev, self._leaves = st, before, lv
         self._mesh = self._transfer = None
         stats = StepStats(
             kind, n_marked, n_reg, n_closure, int(np.count_nonzero(self._leaves.green >= 0)),
-            len(before.node), len(self._leaves.node), n_pts_before, len(self._leaves.gid), waves,
+            len(before.node), len(self._leaves.node), n_pts_before, self._leaves.n_used, waves,
         )  # fmt: skip
         self.history.append(stats)
         return stats
@@ -301,7 +301,7 @@ class AdaptiveMesh:
             raise ValueError(f"a level must be a whole number >= 0, got {k!r}")
         if k > self.max_level:
             return self._leaves
-        f, st = self._forest, self._state.copy()
+        f, st = self._forest, self._state.copy(self._forest)
         n = f.n_nodes
         st.refined[:n][f.level >= k] = False
         st.active[:n][f.level > k] = False
