@@ -268,8 +268,8 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 #: parent, children, points, owners); the round adds its on/off flags,
 #: the leaves and the closure's work arrays; in 3-D the check of every new child.
 HIERARCHY_BYTES = {
-    "trisect": {2: (203.0, 493.6, 2e6), 3: (435.6, 506.4, 2e6)},
-    "bisect": {2: (183.9, 493.6, 2e6), 3: (341.8, 506.4, 2e6)},
+    "trisect": {2: (199.9, 489.1, 2e6), 3: (435.6, 502.0, 2e6)},
+    "bisect": {2: (180.7, 489.1, 2e6), 3: (341.8, 502.0, 2e6)},
 }
 
 
