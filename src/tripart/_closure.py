@@ -367,7 +367,7 @@ def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
     tri_e = np.empty((m, 3), dtype=np.int64)
     reg = np.flatnonzero(lv.green < 0)
     node = lv.node[reg]
-    abc, ce = np.take(lv.local, take_rows(f.abc, node)), take_rows(f.cedge, node)
+    abc, ce = np.take(lv.local, f.canonical(node)), take_rows(f.cedge, node)
     tri = lv.tri[reg]
     for i in range(3):  # opposite C: AB (0), opposite A: BC (1), opposite B: CA (2)
         v = tri[:, (i + 2) % 3]

@@ -164,9 +164,10 @@ class Store:
 class Forest:
     """Nodes, edges and points of a refinement forest (structure only, no on/off state).
 
-    Node arrays: ``tri (N, 3)`` oriented vertices, ``abc (N, 3)`` canonical
-    corners, ``cedge (N, 3)`` edges ``AB, BC, CA``, ``flipped``, ``parent``,
-    ``level``, ``root``, ``kid0`` (first child or ``-1``). Edge arrays:
+    Node arrays: ``tri (N, 3)`` oriented vertices, ``longest`` the local number of
+    the longest edge (so the canonical corners are :meth:`canonical`), ``cedge (N, 3)``
+    edges ``AB, BC, CA``, ``flipped``, ``parent``, ``level``, ``root``, ``kid0``
+    (first child or ``-1``). Edge arrays:
     ``ev (E, 2)`` (lower id first), ``eparent``, ``ekid0``, ``epts`` (first edge
     point or ``-1``), ``eown (E, 2)`` the nodes that have the edge. Ids are
     :data:`ID` (``int32``), levels ``int16``. An edge's squared length is not kept:
@@ -193,8 +194,9 @@ class Forest:
                             eown=np.full((E, 2), -1, dtype=ID))  # fmt: skip
         z = np.zeros(0, dtype=ID)
         z3 = np.zeros((0, 3), dtype=ID)
-        self._nodes = Store(tri=z3, abc=z3, cedge=z3, flipped=np.zeros(0, bool), parent=z,
-                            level=np.zeros(0, np.int16), root=z, kid0=z)  # fmt: skip
+        self._nodes = Store(tri=z3, longest=np.zeros(0, np.uint8), cedge=z3,
+                            flipped=np.zeros(0, bool), parent=z, level=np.zeros(0, np.int16),
+                            root=z, kid0=z)  # fmt: skip
         # room to grow (memory is committed only when written): refining 10% of a mesh
         # (and its closure) makes 1.6 (bisect) to 2 (trisect) times the nodes, 2 to 2.7
         # times the edges, 2.1 to 3.2 times the points; so it appends without copying
@@ -242,10 +244,10 @@ class Forest:
 
     # -- growth ----------------------------------------------------------------------
     def _label(self, first: int, local_edges: np.ndarray, own: bool = True) -> None:
-        """Canonical corners ``abc``, edges ``cedge`` and ``flipped`` of the nodes from
-        ``first`` on, whose ``tri`` is written, from their local edges (``i -> i+1``);
-        written in place, in blocks of :data:`BLOCK` nodes. ``own=False``: the caller
-        records the edges' owners."""
+        """Longest local edge ``longest``, canonical edges ``cedge`` and ``flipped`` of the
+        nodes from ``first`` on, whose ``tri`` is written, from their local edges (``i ->
+        i+1``); written in place, in blocks of :data:`BLOCK` nodes. ``own=False``: the
+        caller records the edges' owners."""
         for a in range(0, len(local_edges), BLOCK):
             self._label_block(first + a, local_edges[a : a + BLOCK])
         if own:
@@ -266,16 +268,13 @@ class Forest:
 
         longest, keep = canonical_from_comparisons(pairwise_longer(sq, keys))
         del sq
+        self.longest[first : first + k] = longest
         at_l = np.arange(0, 3 * k, 3)  # flat positions: no (r, 3) fancy indexing
         at_l += longest
         at_n = at_l + np.take(_TO_NEXT, longest)
         at_p = at_l + np.take(_TO_PREV, longest)
-        tf, ef = tri.reshape(-1), local_edges.reshape(-1)
-        abc, cedge = self.abc[first : first + k], self.cedge[first : first + k]
-        t_l, t_n = np.take(tf, at_l), np.take(tf, at_n)
-        abc[:, 0] = np.where(keep, t_l, t_n)
-        abc[:, 1] = np.where(keep, t_n, t_l)
-        abc[:, 2] = np.take(tf, at_p)
+        ef = local_edges.reshape(-1)
+        cedge = self.cedge[first : first + k]
         e_n, e_p = np.take(ef, at_n), np.take(ef, at_p)
         cedge[:, 0] = np.take(ef, at_l)
         cedge[:, 1] = np.where(keep, e_n, e_p)
@@ -339,10 +338,32 @@ class Forest:
         self.ekid0[e] = first + n * np.arange(k)
 
     # -- what the table nodes and child-edge codes are here --------------------------
+    def canonical(self, nodes: np.ndarray) -> np.ndarray:
+        """Canonical corners ``(A, B, C)`` of ``nodes``, ``(r, 3)``: ``AB`` the longest
+        edge ``L``, ``(A, B, C) = (v[L], v[L+1], v[L+2])`` where not ``flipped``, else
+        ``(v[L+1], v[L], v[L+2])``."""
+        lng = np.take(self.longest, nodes).astype(np.intp)
+        at_l = 3 * np.asarray(nodes, dtype=np.intp)
+        at_l += lng
+        at_n = at_l + np.take(_TO_NEXT, lng)
+        tf = self.tri.reshape(-1)
+        t_l, t_n = np.take(tf, at_l), np.take(tf, at_n)
+        flip = np.take(self.flipped, nodes)
+        out = np.empty((len(at_l), 3), dtype=ID)
+        out[:, 0] = np.where(flip, t_n, t_l)
+        out[:, 1] = np.where(flip, t_l, t_n)
+        out[:, 2] = np.take(tf, at_l + np.take(_TO_PREV, lng))
+        return out
+
+    @property
+    def abc(self) -> np.ndarray:
+        """Canonical corners of every node ``(N, 3)`` (made from ``tri``, not kept)."""
+        return self.canonical(np.arange(self.n_nodes))
+
     def corners(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``abc``, ``cedge`` and :func:`tripart.ids.forward` of ``nodes``, gathered once for
-        :meth:`pattern_nodes` and :meth:`edge_values`."""
-        abc = take_rows(self.abc, nodes)
+        """:meth:`canonical`, ``cedge`` and :func:`tripart.ids.forward` of ``nodes``,
+        gathered once for :meth:`pattern_nodes` and :meth:`edge_values`."""
+        abc = self.canonical(nodes)
         return abc, take_rows(self.cedge, nodes), forward(abc)
 
     def pattern_nodes(self, table: Table, nodes: np.ndarray, rows=None) -> np.ndarray:
