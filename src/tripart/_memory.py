@@ -263,13 +263,13 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 #: to grow, made for the input), and the peak of making it (first round) or not (later
 #: rounds), refining, and building the leaf mesh, less the forest's points
 #: (:func:`forest_point_bytes`) and that room, over the bound :func:`forest_nodes`.
-#: The forest keeps, per node, its vertices, canonical corners, edges, parent, level,
-#: root, first child (50 bytes: int32 ids) and about 1.5 edges of 28 bytes (ends,
+#: The forest keeps, per node, its vertices, longest edge, edges, parent, level, root,
+#: first child (39 bytes: int32 ids) and about 1.5 edges of 28 bytes (ends,
 #: parent, children, points, owners); the round adds its on/off flags,
 #: the leaves and the closure's work arrays; in 3-D the check of every new child.
 HIERARCHY_BYTES = {
-    "trisect": {2: (199.9, 489.1, 2e6), 3: (435.6, 502.0, 2e6)},
-    "bisect": {2: (180.7, 489.1, 2e6), 3: (341.8, 502.0, 2e6)},
+    "trisect": {2: (184.4, 452.8, 2e6), 3: (418.1, 465.7, 2e6)},
+    "bisect": {2: (169.9, 452.8, 2e6), 3: (334.5, 465.7, 2e6)},
 }
 
 
