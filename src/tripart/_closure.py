@@ -19,6 +19,7 @@ the result does not depend on the order of the waves.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -50,9 +51,21 @@ class State:
         return cls(np.zeros(n, dtype=bool), active, np.zeros(e, dtype=bool),
                    np.zeros(e, dtype=np.uint8))  # fmt: skip
 
-    def copy(self) -> State:
-        return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
-                     self.eflag.copy())  # fmt: skip
+    def copy(self, forest: Forest | None = None) -> State:
+        """A copy; with ``forest``, only its nodes' and edges' flags are copied (the room
+        beyond is zeros, in memory that is committed only when written)."""
+        if forest is None:
+            return State(self.refined.copy(), self.active.copy(), self.esplit.copy(),
+                         self.eflag.copy())  # fmt: skip
+
+        def part(a: np.ndarray, k: int) -> np.ndarray:
+            out = np.zeros(a.shape, a.dtype)
+            out[:k] = a[:k]
+            return out
+
+        n, e = forest.n_nodes, forest.n_edges
+        return State(part(self.refined, n), part(self.active, n), part(self.esplit, e),
+                     part(self.eflag, e))  # fmt: skip
 
     def grow(self, forest: Forest) -> None:
         """Pad to the forest's capacity (so this reallocates only when the forest does)."""
@@ -124,8 +137,8 @@ def close(
 
 def reset_split(forest: Forest, st: State) -> np.ndarray:
     """Clear ``esplit`` and return the edges of the refined nodes (to close from scratch)."""
-    st.esplit[:] = False
-    st.eflag[:] = 0
+    st.esplit[: forest.n_edges] = False  # none is set beyond the forest's edges
+    st.eflag[: forest.n_edges] = 0
     return forest.cedge[np.flatnonzero(st.refined[: forest.n_nodes])].ravel()
 
 
@@ -134,22 +147,56 @@ class Leaves:
     """The leaf mesh of a closed state.
 
     ``node (m,)``: the forest node of each leaf (for closure triangles, the
-    node they cut); ``green (m,)``: ``-1`` for regular leaves, else the child
-    number in the partial pattern; ``tri (m, 3)`` forest point ids; ``gid (n,)``
-    the forest points in use (increasing; the input points always), ``local``
-    their number in the leaf mesh (``-1`` elsewhere); ``active``: a copy of the
-    state's flags, for transfers later; ``cut``: the nodes cut by a partial
-    pattern, in leaf order.
+    node they cut); ``green (m,)`` (int8): ``-1`` for regular leaves, else the
+    child number in the partial pattern; ``tri (m, 3)`` the leaf mesh's
+    triangles (int64, in its point numbers: the :class:`TriMesh` array itself);
+    :attr:`gid` the forest points in use (increasing; the input points always) of
+    the forest's first ``n_points`` (``used``: those points, ``None`` for all of
+    them), :attr:`local` their number in the leaf mesh (``-1`` elsewhere), so a
+    triangle's forest points are ``gid[tri]``; ``active``, ``esplit``: the state's flags, for
+    transfers later (its arrays: a state is never changed once its leaves are made,
+    the next step works on a copy); ``cut``: the nodes cut by a partial pattern, in leaf
+    order.
     """
 
     node: np.ndarray
     green: np.ndarray
     tri: np.ndarray
-    gid: np.ndarray
-    local: np.ndarray
+    used: np.ndarray | None
+    n_points: int
     active: np.ndarray
     esplit: np.ndarray
     cut: np.ndarray = field(default_factory=lambda: _EMPTY)
+
+    @property
+    def every_point(self) -> bool:
+        """Whether every forest point (of the first ``n_points``) is in the leaf mesh, in
+        the same numbers (as after refinements only)."""
+        return self.used is None
+
+    @property
+    def n_used(self) -> int:
+        """Points of the leaf mesh."""
+        return self.n_points if self.used is None else len(self.used)
+
+    @cached_property
+    def gid(self) -> np.ndarray:
+        """The forest id of each point of the leaf mesh."""
+        return np.arange(self.n_points) if self.used is None else self.used
+
+    @cached_property
+    def local(self) -> np.ndarray:
+        """The number of each forest point in the leaf mesh (``-1`` where not used)."""
+        if self.every_point:
+            return np.arange(self.n_points)
+        local = np.full(self.n_points, -1, dtype=np.int64)
+        local[self.gid] = np.arange(len(self.gid))
+        return local
+
+    @property
+    def order(self) -> np.ndarray:
+        """The regular leaves in depth-first order (each cut node once)."""
+        return self.node[self.green < 1]
 
 
 def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -160,29 +207,89 @@ def _expand(order: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return rep, offs, start
 
 
-def _fill(order: np.ndarray, counts: np.ndarray, kinds: np.ndarray, first: np.ndarray):
-    """``order`` repeated by ``counts``, rows of kind ``k > 0`` replaced by ``first + 0..c-1``."""
-    start = np.cumsum(counts) - counts
-    out = np.repeat(order, counts)
-    for c in np.unique(counts[kinds > 0]).tolist():  # a few distinct child counts
-        rows = np.flatnonzero((kinds > 0) & (counts == c))
-        out[start[rows, None] + np.arange(c)] = first[rows, None] + np.arange(c)
+def _subtrees(f: Forest, st: State, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The regular leaves below each of ``nodes`` in depth-first order, concatenated, and
+    how many each has: one pass per level, over these subtrees only."""
+    c = f.regular.n_children
+    order, group = nodes, np.arange(len(nodes))
+    while True:
+        r = np.take(st.refined, order)
+        if not r.any():
+            return order, np.bincount(group, minlength=len(nodes))
+        counts = np.where(r, c, 1)
+        out = np.repeat(order, counts)
+        start = np.cumsum(counts) - counts
+        rows = np.flatnonzero(r)
+        out[start[rows, None] + np.arange(c)] = np.take(f.kid0, order[rows])[:, None] + np.arange(c)
+        order, group = out, np.repeat(group, counts)
+
+
+def _regular_leaves(f: Forest, st: State, order: np.ndarray, shrank: bool) -> np.ndarray:
+    """The regular leaves of ``st`` in depth-first order, from ``order``, those of a state
+    that ``st`` refines (coarsens, when ``shrank``) further: leaves that lost their
+    parent's refinement are replaced by the ancestor that is a leaf now (the descendants of
+    a node are contiguous, so their copies are too), refined leaves by their subtrees."""
+    if shrank:
+        x = order.copy()
+        p = np.take(f.parent, x)
+        move = np.flatnonzero(p >= 0)
+        move = move[~np.take(st.refined, p[move])]
+        while move.size:  # one step up per level at most
+            x[move] = p[move]
+            q = np.take(f.parent, x[move])
+            up = q >= 0
+            up[up] = ~np.take(st.refined, q[up])
+            move = move[up]
+            p[move] = q[up]
+        keep = np.ones(len(x), dtype=bool)
+        np.not_equal(x[1:], x[:-1], out=keep[1:])
+        order = x[keep]
+    rows = np.flatnonzero(np.take(st.refined, order))
+    if rows.size == 0:
+        return order
+    sub, n_sub = _subtrees(f, st, order[rows])
+    extra = n_sub - 1
+    at = rows + (np.cumsum(extra) - extra)  # where each subtree starts
+    pos = np.repeat(at - (np.cumsum(n_sub) - n_sub), n_sub) + np.arange(len(sub))
+    out = np.empty(len(order) + len(sub) - len(rows), dtype=order.dtype)
+    slot = np.ones(len(out), dtype=bool)
+    slot[pos] = False
+    keep = np.ones(len(order), dtype=bool)
+    keep[rows] = False
+    out[slot] = order[keep]
+    out[pos] = sub
     return out
 
 
-def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
-    """Leaves in depth-first order: the descendants of each node contiguous, roots in order."""
+#: leaves per block when their triangles are gathered and renumbered (cache-sized work
+#: arrays, which the allocator hands out again instead of fresh memory)
+_BLOCK = 1 << 15
+
+
+def leaves(forest: Forest, st: State, m0: int, n0: int,
+           prev: tuple[Leaves, State] | None = None) -> Leaves:  # fmt: skip
+    """Leaves in depth-first order: the descendants of each node contiguous, roots in order.
+
+    ``prev``: the leaves of a state that ``st`` only refines or only coarsens, and that
+    state; the walk then starts from its leaves (work near the changes only), else from
+    the roots.
+    """
     f = forest
-    c = f.regular.n_children
-    order = np.arange(m0)
-    kid0 = f.kid0
-    while True:  # one pass per level
-        r = st.refined[order]
-        if not r.any():
-            break
-        order = _fill(order, np.where(r, c, 1), r, np.take(kid0, order))
-    s = np.take(st.esplit, take_rows(f.cedge, order)).view(np.uint8)
-    code = s[:, 0] | (s[:, 1] << 1) | (s[:, 2] << 2)
+    if prev is None:
+        order = _regular_leaves(f, st, np.arange(m0, dtype=f.tri.dtype), False)
+    else:
+        before, old = prev
+        k = min(len(old.refined), len(st.refined), f.n_nodes)
+        shrank = bool(np.any(old.refined[:k] & ~st.refined[:k]))
+        order = _regular_leaves(f, st, before.order, shrank)
+    flags = st.esplit.view(np.uint8)
+    code = np.empty(len(order), dtype=np.uint8)  # split edges AB, BC, CA as bits 0, 1, 2
+    for a in range(0, len(order), _BLOCK):
+        s = np.take(flags, take_rows(f.cedge, order[a : a + _BLOCK]))
+        out = code[a : a + _BLOCK]
+        np.left_shift(s[:, 2], 2, out=out)
+        out |= s[:, 0]
+        out |= s[:, 1] << 1
     invalid = np.zeros(8, dtype=bool)
     invalid[[2, 4, 6, 7]] = True  # AB not split, or all three (refined instead)
     if np.take(invalid, code).any():  # pragma: no cover
@@ -191,27 +298,58 @@ def leaves(forest: Forest, st: State, m0: int, n0: int) -> Leaves:
     tables = [f.patterns[k] for k in partial]
     n_kids = np.ones(8, dtype=np.int64)
     n_kids[partial] = [t.n_children for t in tables]
-    counts = np.take(n_kids, code)
-    start = np.cumsum(counts) - counts
-    node = np.repeat(order, counts)
-    plain = np.flatnonzero(code == 0)  # regular leaves: one row each, green -1
-    green = np.arange(len(node)) - np.repeat(start + (code == 0), counts)
-    tri = np.empty((len(node), 3), dtype=np.int64)
-    _rows(tri)[start[plain]] = _rows(take_rows(f.tri, order[plain]))
-    rows = np.flatnonzero(code != 0)  # the green triangles: their pattern, by the one kernel
+    sizes = sorted({t.n_children for t in tables})
     which = np.zeros(8, dtype=np.int64)
     which[partial] = np.arange(len(partial))
-    f.children_vertices(tables, np.take(which, code[rows]), order[rows], tri, start[rows],
-                        len(node) - len(plain))  # fmt: skip
-    used = np.zeros(len(f.points), dtype=bool)  # the input's points and those of split edges
-    used[:n0] = True
+    m = int(np.take(n_kids, code).sum()) if len(code) else 0
+    n_pts = len(f.points)  # in use: the input's points and those of split edges
     p0 = np.take(f.epts, np.flatnonzero(st.esplit[: f.n_edges]))
-    for k in range(f.n_div - 1):
-        used[p0 + k] = True
-    gid = np.flatnonzero(used)
-    local = np.full(len(f.points), -1, dtype=np.int64)
-    local[gid] = np.arange(len(gid))
-    return Leaves(node, green, tri, gid, local, st.active.copy(), st.esplit.copy(), order[rows])
+    if n0 + (f.n_div - 1) * len(p0) == n_pts:  # every point (as after refinements only):
+        gid = local = None  # the same numbers
+    else:
+        used = np.zeros(n_pts, dtype=bool)
+        used[:n0] = True
+        for k in range(f.n_div - 1):
+            used[p0 + k] = True
+        gid = np.flatnonzero(used)
+        del used
+        local = np.full(n_pts, -1, dtype=np.int64)
+        local[gid] = np.arange(len(gid))
+    del p0
+    node = np.empty(m, dtype=order.dtype)
+    green = np.full(m, -1, dtype=np.int8)  # regular leaves -1, else the child number
+    tri = np.empty((m, 3), dtype=np.int64)  # the leaf mesh's triangles, in its numbers
+    rows_of = _rows(tri)
+    first = 0
+    for a in range(0, len(order), _BLOCK):  # blocks of leaves: small work arrays
+        o, c = order[a : a + _BLOCK], code[a : a + _BLOCK]
+        counts = np.take(n_kids, c)
+        start = np.cumsum(counts)
+        start -= counts - first
+        first = int(start[-1] + counts[-1])
+        plain = np.flatnonzero(c == 0)  # regular leaves: one row each
+        node[start[plain]] = o[plain]
+        plain_tri = take_rows(f.tri, o[plain])
+        if local is None:
+            rows_of[start[plain]] = _rows(plain_tri.astype(np.int64))
+        else:
+            rows_of[start[plain]] = _rows(np.take(local, plain_tri))
+        cut = np.flatnonzero(c)  # the green triangles: their pattern, by the one kernel
+        cc = counts[cut]
+        for n in sizes:  # the partial patterns' child counts
+            r = cut[cc == n]
+            if r.size == 0:
+                continue
+            at = start[r, None] + np.arange(n)
+            node[at] = o[r, None]
+            green[at] = np.arange(n, dtype=np.int8)
+        f.children_vertices(tables, np.take(which, c[cut]), o[cut], tri, start[cut],
+                            int(counts[cut].sum()), ids=local)  # fmt: skip
+    cut = order[code != 0]
+    lv = Leaves(node, green, tri, gid, n_pts, st.active, st.esplit, cut)
+    if local is not None:
+        lv.__dict__["local"] = local  # made already: the cached property's value
+    return lv
 
 
 def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
@@ -229,7 +367,8 @@ def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
     tri_e = np.empty((m, 3), dtype=np.int64)
     reg = np.flatnonzero(lv.green < 0)
     node = lv.node[reg]
-    abc, ce, tri = take_rows(f.abc, node), take_rows(f.cedge, node), lv.tri[reg]
+    abc, ce = np.take(lv.local, f.canonical(node)), take_rows(f.cedge, node)
+    tri = lv.tri[reg]
     for i in range(3):  # opposite C: AB (0), opposite A: BC (1), opposite B: CA (2)
         v = tri[:, (i + 2) % 3]
         col = np.where(v == abc[:, 2], 0, np.where(v == abc[:, 0], 1, 2))
@@ -252,7 +391,7 @@ def leaf_topology(forest: Forest, lv: Leaves) -> tuple[np.ndarray, np.ndarray]:
         t, nodes = tables[k], cut[rows]
         pn = f.pattern_nodes(t, nodes)[:, t.inner_edges].reshape(-1, 2)
         pairs[base[k] - f.n_edges : base[k] - f.n_edges + len(pn)] = pn
-        return f.edge_values(t, nodes, int(base[k]))
+        return f.edge_values(t, nodes, int(base[k])).astype(np.int64)
 
     apply_tables(choice, [t.child_edges for t in tables], np.take(f.flipped, cut), values,
                  tri_e, EDGE_SWAP, first, m - len(reg))  # fmt: skip
