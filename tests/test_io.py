@@ -255,6 +255,15 @@ def test_unknown_output_format_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize(("fmt", "name"), [("tetgen", "out.node"), ("flac3d", "out.f3grid")])
+def test_volume_only_formats_are_refused(tmp_path, fmt, name):
+    """meshio's TetGen writer drops the triangles (and its reader then never ends),
+    its FLAC3D writer fails on them: refused before writing."""
+    with pytest.raises(ValueError, match=f"{fmt} stores .* only, not triangles"):
+        io.write(tmp_path / name, planar(), file_format=fmt)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_failed_write_leaves_nothing_and_keeps_old_file(tmp_path):
     target = tmp_path / "out.msh"
     target.write_text("old")

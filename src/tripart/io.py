@@ -69,6 +69,9 @@ from .mesh import TriMesh
 _KEEPS_2D = {"xdmf", "medit", "gmsh", "gmsh22", "su2", "dolfin-xml"}
 #: formats that store triangles only: lines and their data are not written
 _TRIANGLES_ONLY = {"stl", "off", "obj"}
+#: meshio writers that store volume cells only: a triangle mesh would come out without
+#: its triangles (TetGen: tetrahedra; FLAC3D: zones, its writer fails on triangles)
+_VOLUME_ONLY = {"tetgen": "tetrahedra", "flac3d": "volume zones"}
 #: cell data keys that hold Gmsh tags rather than data
 _GMSH_TAGS = ("gmsh:physical", "gmsh:geometrical")
 #: meshio's first guess for ``.msh`` is ANSYS; Gmsh is far more common
@@ -245,6 +248,9 @@ def output_format(path: str | os.PathLike, file_format: str | None = None) -> st
     fmt = file_format or formats(path)[0]
     if fmt not in writers:
         raise ValueError(f"unknown output format {fmt!r}; known: {', '.join(sorted(writers))}")
+    if fmt in _VOLUME_ONLY:
+        raise ValueError(f"{fmt} stores {_VOLUME_ONLY[fmt]} only, not triangles: "
+                         "choose another output format")  # fmt: skip
     return fmt
 
 
