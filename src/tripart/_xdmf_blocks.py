@@ -142,7 +142,7 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 cells["parent"][at : at + k] = b.parent
                 for key, val in b.mesh.cell_data.items():
                     if key not in cells:
-                        cdata_like[key] = val[:1]
+                        cdata_like[key] = val[:1].copy()  # not a view: it would keep the block
                         cells[key] = dset(f"cell_data/{_h5(key)}", (n_cells,) + val.shape[1:],
                                           val.dtype, _fill_value(val))  # fmt: skip
                     cells[key][at : at + k] = val
@@ -150,7 +150,7 @@ def _write(mesh, plan, h5: Path, scratch: Path, workers: int) -> tuple[dict, dic
                 g = s.create_group(str(b.index))
                 g["gid"], g["points"] = b.global_id, b.mesh.points
                 for key, val in b.mesh.point_data.items():
-                    pdata_like.setdefault(key, val[:1])
+                    pdata_like.setdefault(key, val[:1].copy())
                     g[f"point_data/{_h5(key)}"] = val
                 splits.append(np.searchsorted(b.global_id, np.r_[starts, n]))
         if n_lines:
@@ -200,7 +200,7 @@ def _write_lines(lines, t: int, n_lines: int, topo, cells: dict, like: dict, dse
     for key in lines[0][2]:
         val = np.concatenate([x[2][key] for x in lines])[order]
         if key not in cells:
-            like[key] = val[:1]
+            like[key] = val[:1].copy()
             cells[key] = dset(f"cell_data/{_h5(key)}", (t + n_lines,) + val.shape[1:], val.dtype,
                               _fill_value(val))  # fmt: skip
         cells[key][t:] = val

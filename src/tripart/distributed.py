@@ -114,9 +114,11 @@ def run_piece(payload: dict[str, Any], plan: BlockPlan, index: int, path: str) -
     with _WRITING:  # one piece written at a time per process: meshio holds the whole text
         size = write_piece(path, b.mesh.points, b.mesh.triangles, pdata, cdata,
                            b.mesh.lines, ldata)  # fmt: skip
-    schema = {"point": {k: v[:1] for k, v in pdata.items()},
-              "cell": {k: v[:1] for k, v in cdata.items()},
-              "line": {k: v[:1] for k, v in (ldata or {}).items()}}  # fmt: skip
+    # one row of each array, copied: a view would keep the piece's arrays alive until the
+    # end of the run, every piece's (memory growing with the output, not the blocks)
+    schema = {"point": {k: v[:1].copy() for k, v in pdata.items()},
+              "cell": {k: v[:1].copy() for k, v in cdata.items()},
+              "line": {k: v[:1].copy() for k, v in (ldata or {}).items()}}  # fmt: skip
     return {"index": index, "triangles": b.mesh.n_triangles, "points": b.mesh.n_points,
             "lines": len(b.mesh.lines),
             "bytes": size, "schema": schema}  # fmt: skip
@@ -183,6 +185,23 @@ def largest_block_bytes(mesh: TriMesh, plan: BlockPlan, per_triangle: int) -> tu
             for r, k in zip(plan.rows, lines)]  # fmt: skip
     i = int(np.argmax(need)) if need else 0
     return (len(plan.rows[i]) * tri_per if need else 0), (int(need[i]) if need else 0)
+
+
+def largest_block_values(mesh: TriMesh, plan: BlockPlan) -> int:
+    """The most numbers one block hands to its piece: per point its coordinates
+    (padded to 3-D), ``global_id`` and float point data, per triangle its corners,
+    ``parent`` and cell data, per line its ends, ``parent`` and line data (exact
+    points and triangles of every piece, :func:`piece_sizes`)."""
+    from ._memory import _row_values
+
+    pdata = {k: v for k, v in mesh.point_data.items() if np.issubdtype(v.dtype, np.inexact)}
+    per_point, per_tri = 4 + _row_values(pdata), 4 + _row_values(mesh.cell_data)
+    per_line = 3 + _row_values(mesh.line_data)
+    n_points, n_tri = piece_sizes(mesh, plan)
+    line_per = get_scheme(plan.scheme).edge_division**plan.levels
+    n_lines = np.array([len(x) for x in plan.lines] if plan.lines else [0] * plan.n_blocks)
+    values = n_points * per_point + n_tri * per_tri + n_lines * line_per * per_line
+    return int(values.max()) if len(values) else 0
 
 
 def _local_tasks(executor: Executor, calls: Iterator[tuple], limit: int) -> Iterator[dict]:
