@@ -12,9 +12,12 @@ the guard must find room for. Each factor is the largest measured one, plus 3 %.
     python benchmarks/memory_factors.py              # refine, summary, every writer
     python benchmarks/memory_factors.py vtu gmsh     # the same, some writers
     python benchmarks/memory_factors.py --writers    # only the writers
+    python benchmarks/memory_factors.py --writer-tables OUT...  # the tables again, from its output
     python benchmarks/memory_factors.py --local      # rounds of AdaptiveMesh
     python benchmarks/memory_factors.py --study      # tripart study / paper budgets
     python benchmarks/memory_factors.py --shapes     # sweep and regions
+    python benchmarks/memory_factors.py --flat       # the check of nearly flat 2-D children
+    python benchmarks/memory_factors.py --blocks     # refine --blocks (pvtu and xdmf)
     python benchmarks/memory_factors.py --check vtu  # prediction vs the whole CLI run
 
 Paste the printed tables into ``src/tripart/_memory.py``; re-run after the engine
@@ -55,16 +58,19 @@ def reset_peak() -> int:
 
 
 def make_mesh(kind: str, size: int):
-    """A mesh with data arrays: the ``delaunay`` (2-D) or ``sphere`` (3-D) example
-    refined ``size`` levels, with float point data (scalar and vector), integer and
-    float cell data, line data."""
+    """A mesh with data arrays: the ``delaunay`` (2-D; ``flat``: with y scaled by 1e-13)
+    or ``sphere`` (3-D) example refined ``size`` levels, with float point data (scalar
+    and vector), integer and float cell data, line data."""
     import numpy as np
 
     import tripart
     from tripart.examples import example
 
-    base = example("delaunay" if kind == "2d" else "sphere")
+    base = example("sphere" if kind == "3d" else "delaunay")
     mesh = tripart.refine(base, "7t-le", levels=size).mesh
+    if kind == "flat":  # every triangle too flat for the rounding bound: all checked
+        mesh = type(mesh)(mesh.points * [1.0, 1e-13], mesh.triangles, lines=mesh.lines,
+                          line_data=mesh.line_data)
     p = mesh.points
     mesh = mesh.with_point_data(u=np.sin(p[:, 0]), grad=np.c_[p, p[:, :1]][:, :3].copy())
     m = mesh.n_triangles
@@ -75,7 +81,7 @@ def child(argv: list[str]) -> None:
     """In the subprocess: read ``src``, then measure with tracemalloc (numpy reports its
     arrays to it) the peak of ``tripart refine`` (``cli``), of a ``--local`` round
     (``local``), or of each phase alone (``phases``: refine, quality summary, write)."""
-    phase, src, fmt, levels, out = argv
+    phase, src, fmt, levels, out, *extra = argv
     sys.path.insert(0, str(SRC))
     import tracemalloc
 
@@ -83,7 +89,8 @@ def child(argv: list[str]) -> None:
 
     import tripart
     import tripart.cli.refine as cli_refine
-    from tripart import _memory, io
+    from tripart import _memory, _threads, io
+    from tripart._robust import BLOCK
     from tripart.cli import main
     from tripart.quality import summary
 
@@ -110,6 +117,21 @@ def child(argv: list[str]) -> None:
         box = ["-1000000000", "-1000000000", "1000000000", "1000000000"]
         argv = ["refine", src, "-o", out, "--local", "--mark-box", *box, "-f", fmt]
         res["measured"] = peak(lambda: res.setdefault("code", main(argv)))
+    elif phase == "blocks":  # extra: blocks, workers; out: .pvtu or .xdmf
+        from tripart import distributed
+        from tripart.blocks import plan_blocks
+
+        blocks, workers = extra
+        plan = plan_blocks(mesh, scheme, lv, int(blocks))
+        at_once = min(int(workers), plan.n_blocks)
+        values, block = distributed.largest_block_values(mesh, plan)
+        res.update(predicted_peak=_memory.predict_blocks(mesh, plan, at_once, out).peak,
+                   values=values, block=block, triangles=plan.n_output_triangles,
+                   flight=min(block, _threads.default_workers(block) * BLOCK), dim=mesh.dim,
+                   gather=_memory.xdmf_gather_bytes(mesh, plan) * out.endswith("xdmf"))  # fmt: skip
+        argv = ["refine", src, "-o", out, "-l", levels, "-s", scheme, "--blocks", blocks,
+                "--block-workers", workers]  # fmt: skip
+        res["measured"] = peak(lambda: res.setdefault("code", main(argv)))
     elif phase == "cli":
         argv = ["refine", src, "-o", out, "-l", levels, "-f", fmt, "-s", scheme]
         res["measured"] = peak(lambda: res.setdefault("code", main(argv)))
@@ -118,10 +140,7 @@ def child(argv: list[str]) -> None:
         res["refine"] = peak(lambda: r.setdefault("r", tripart.refine(mesh, scheme, levels=lv)))
         outm = r["r"].mesh
         res["summary"] = peak(lambda: summary(outm))
-        from tripart import _threads
         from tripart.quality import SUMMARY_CHUNK
-
-        from tripart._robust import BLOCK
 
         m = outm.n_triangles
         res["summary_rows"] = _threads.default_workers(m) * min(m, SUMMARY_CHUNK)
@@ -135,85 +154,137 @@ def child(argv: list[str]) -> None:
 
 def variants(mesh):
     """``mesh``, then the same with less (no lines; point data only; bare), for the
-    writers that cannot write it all."""
+    writers that cannot write it all; then the four again with every coordinate
+    moved to [1, 10) (meshio's Nastran writer fails on a negative coordinate of full
+    precision: 17 characters in a field of 16)."""
     t = type(mesh)
-    yield "all data", mesh
-    yield "no lines", t(mesh.points, mesh.triangles, mesh.point_data, mesh.cell_data)
-    yield "point data", t(mesh.points, mesh.triangles, mesh.point_data)
-    yield "bare", t(mesh.points, mesh.triangles)
+    less = [("all data", mesh),
+            ("no lines", t(mesh.points, mesh.triangles, mesh.point_data, mesh.cell_data)),
+            ("point data", t(mesh.points, mesh.triangles, mesh.point_data)),
+            ("bare", t(mesh.points, mesh.triangles))]  # fmt: skip
+    yield from less
+    lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+    moved = 1 + 8 * (mesh.points - lo) / (hi - lo).max()
+    for name, m in less:
+        yield f"{name}, positive", t(moved, m.triangles, m.point_data, m.cell_data,
+                                     m.lines, m.line_data)  # fmt: skip
 
 
-EXT = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk", "tetgen": "node"}
+EXT = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk", "tetgen": "node",
+       "exodus": "e", "nastran": "nas", "flac3d": "f3grid"}  # fmt: skip
 
 
 def writers_child(argv: list[str]) -> None:
     """In the subprocess: refine ``src`` once, then the tracemalloc peak of writing it in
     each format, one after the other (each write's peak measured alone), with the
-    first of :func:`variants` that the format can write."""
+    first of :func:`variants` that the format can write: ``write`` without the
+    read-back of :func:`tripart.io.write_files` (formats outside ``STORES``, up to
+    ``READ_BACK_MAX`` triangles), ``readback`` with it (where it applies)."""
     import tracemalloc
     import warnings
 
     sys.path.insert(0, str(SRC))
     import tripart
-    from tripart import _memory, io
+    from tripart import _formats, _memory, io
 
     warnings.simplefilter("ignore")  # data a format does not store
     src, formats = argv[0], argv[1:]
     io._maps()
     mesh = io.read(src)
     out = tripart.refine(mesh, "7t-le").mesh
+    limit = _formats.READ_BACK_MAX
     tracemalloc.start()
+
+    def peak(fn) -> int:
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        fn()
+        return tracemalloc.get_traced_memory()[1] - base
+
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in formats:
+            path = Path(tmp) / f"out.{EXT.get(fmt, fmt)}"
             for name, m in variants(out):
-                base = tracemalloc.get_traced_memory()[0]
-                tracemalloc.reset_peak()
+                _formats.READ_BACK_MAX = -1
                 try:
-                    io.write(Path(tmp) / f"out.{EXT.get(fmt, fmt)}", m, file_format=fmt)
+                    written = peak(lambda: io.write(path, m, file_format=fmt))
                 except Exception as exc:  # noqa: BLE001 - a format that cannot write this mesh
-                    print(f"# {fmt} ({name}): {type(exc).__name__}", file=sys.stderr)
+                    print(f"# {fmt} ({name}): {str(exc)[:150]}", file=sys.stderr)
                     continue
-                written = tracemalloc.get_traced_memory()[1] - base
+                finally:
+                    _formats.READ_BACK_MAX = limit
                 counts = _memory.Counts(m.n_points, m.n_triangles, len(m.lines), 0)
-                values = _memory.values_written(m, counts)
-                print(json.dumps({"fmt": fmt, "write": written, "values": values,
-                                  "variant": name}), flush=True)  # fmt: skip
+                res = {"fmt": fmt, "write": written, "dim": m.dim, "variant": name,
+                       "values": _memory.values_written(m, counts)}  # fmt: skip
+                if fmt not in _formats.STORES and m.n_triangles + len(m.lines) <= limit:
+                    res["readback"] = peak(lambda: io.write(path, m, file_format=fmt))
+                print(json.dumps(res), flush=True)
                 break
 
 
+def fit(
+    points: list[tuple[int, int]], margin: float, per: float | None = None
+) -> tuple[float, float]:
+    """``(bytes per value, constant)`` through measured ``(values, bytes)``: the slope
+    of the smallest and largest, or the most bytes per value of any (a mix of data
+    measured at one size only: float32 data costs more per value), whichever is
+    larger, times ``1 + margin`` (or ``per``), and the constant that puts every
+    point under the line, plus 1 MB."""
+    if per is None:
+        (v0, w0), (v1, w1) = min(points), max(points)
+        per = max((w1 - w0) / (v1 - v0) if v1 > v0 else 0.0, *(w / v for v, w in points))
+        per *= 1 + margin
+    const = max(0.0, *(w - per * v for v, w in points))
+    return per, const + 1e6
+
+
 def writers(formats: list[str], tmp: Path) -> None:
-    """Print WRITER_FACTORS: per format, slope and constant over three meshes (smaller
-    ones for :data:`SLOW_WRITERS`)."""
+    """Print WRITER_FACTORS and READBACK_FACTORS: per format and dimension, slope and
+    constant over two sizes (7 times apart) and two mixes of data."""
     cmd = [sys.executable, __file__, "--writers-child"]
     got: dict[str, list[dict]] = {f: [] for f in formats}
-    for runs, fmts in ((WRITER_RUNS, [f for f in formats if f not in SLOW_WRITERS]),
-                       (SLOW_RUNS, [f for f in formats if f in SLOW_WRITERS])):  # fmt: skip
-        if not fmts:
-            continue
-        srcs = [make_input(tmp, *run) for run in runs]
-        procs = [subprocess.Popen([*cmd, s, *fmts], stdout=subprocess.PIPE, text=True)
-                 for s in srcs]  # fmt: skip
-        for p in procs:
-            for line in p.communicate()[0].splitlines():
-                if line.startswith("{"):
-                    r = json.loads(line)
-                    got[r["fmt"]].append(r)
-    print("WRITER_FACTORS = {")
+    srcs = [make_input(tmp, *run) for run in WRITER_RUNS]
+    procs = [subprocess.Popen([*cmd, s, *formats], stdout=subprocess.PIPE, text=True)
+             for s in srcs]  # fmt: skip
+    for p in procs:
+        for line in p.communicate()[0].splitlines():
+            if line.startswith("{"):
+                r = json.loads(line)
+                got[r["fmt"]].append(r)
+                print("#", line, flush=True)
+    writer_tables(formats, got)
+
+
+def writer_tables(formats: list[str], got: dict[str, list[dict]]) -> None:
+    """Print the two tables from the children's measurements (``# {json}`` lines of
+    ``--writers``, which ``--writer-tables FILE...`` reads again)."""
+    lines = {"WRITER_FACTORS": [], "READBACK_FACTORS": []}
     for fmt in formats:
-        rs = got[fmt]
-        if len(rs) < 2:
-            print(f"    # {fmt}: cannot write these meshes here: not measured")
-            continue
-        # proportional: a slope between meshes this close in size is noise, and the
-        # copies a writer makes grow with what it writes; 10 %: up to 8 % more per
-        # value on 7 times the size; 1 MB for first imports, 3 MB for HDF5's buffers
-        pts = [(r["values"], r["write"]) for r in rs]
-        per = max(w / v for v, w in pts)
-        mib = ", ".join(f"{w / 2**20:.1f}" for _, w in pts)
-        what = ", ".join(sorted({r["variant"] for r in rs}))
-        const = "3e+06" if fmt in ("cgns", "h5m", "hmf", "med") else "1e+06"  # HDF5's own
-        print(f'    "{fmt}": ({per * 1.06:.1f}, {const}),  # {mib} MiB, {what}')
-    print("}")
+        for key, table in (("write", "WRITER_FACTORS"), ("readback", "READBACK_FACTORS")):
+            per_dim = {}
+            for d in (2, 3):
+                pts = [(r["values"], r[key]) for r in got[fmt] if r["dim"] == d and key in r]
+                if len(pts) >= 2:
+                    per_dim[d] = (fit(pts, MARGIN), pts)
+            if key == "write" and len(per_dim) == 2:
+                # the larger slope in both: the 3-D meshes are smaller and have no lines, and
+                # some writers' 3-D peaks there are within noise of nothing
+                top = max(f[0] for f, _ in per_dim.values())
+                per_dim = {d: (fit(pts, MARGIN, top), pts) for d, (_, pts) in per_dim.items()}
+            if key == "write" and not per_dim:
+                lines[table].append(f"    # {fmt}: cannot write these meshes here: not measured")
+            if not per_dim:
+                continue
+            what = ", ".join(sorted({r["variant"] for r in got[fmt]}))
+            mib = "; ".join(", ".join(f"{w / 2**20:.1f}" for _, w in pts)
+                            for _, pts in per_dim.values())  # fmt: skip
+            hdf5 = 2e6 if fmt in ("cgns", "h5m", "hmf", "med") else 0.0  # HDF5's own buffers
+            body = ", ".join(f"{d}: ({per_dim[d][0][0]:.1f}, {per_dim[d][0][1] + hdf5:.3g})"
+                             for d in per_dim)  # fmt: skip
+            lines[table].append(f"    # {mib} MiB, {what}")
+            lines[table].append(f'    "{fmt}": {{{body}}},')
+    for table, rows in lines.items():
+        print(f"{table} = {{", *rows, "}", sep="\n")
 
 
 def shape_child(argv: list[str]) -> None:
@@ -326,6 +397,95 @@ def study() -> None:
     print(f"STUDY_BYTES = {{2: {per[2] * 1.03:.0f}, 3: {per[3] * 1.03:.0f}}}")
 
 
+#: ``--blocks`` cases: input (kind, size), levels, blocks; each with one block at a time
+BLOCK_CASES = (("2d", 1, 1, 4), ("2d", 2, 2, 64), ("2d", 2, 2, 16), ("2d", 2, 2, 4),
+               ("3d", 2, 1, 4), ("3d", 2, 2, 64), ("3d", 2, 2, 16), ("3d", 3, 1, 4))  # fmt: skip
+
+
+def blocks(tmp: Path) -> None:
+    """Print BLOCK_FACTORS: per output and dimension, a non-negative least-squares fit of
+    the whole command's peak (one block at a time) to the largest block's values, its
+    children in flight in the check, the points XDMF gathers at once, and a constant,
+    scaled to be over every measured peak, plus 3 % (XDMF: and 1 MB for h5py, which
+    a first write imports; small runs vary by 0.8 MB)."""
+    import numpy as np
+    from scipy.optimize import nnls
+
+    print("BLOCK_FACTORS = {")
+    for out in ("pvtu", "xdmf"):
+        rows: dict[int, list] = {2: [], 3: []}
+        for kind, size, levels, n in BLOCK_CASES:
+            r = measure("blocks", make_input(tmp, kind, size, "b"), out, levels, str(n), "1")
+            print(f"# {out} {kind}-{size}, {levels} level(s), {n} blocks: {r['block']:,} "
+                  f"triangles in the largest, {r['measured'] / 2**20:.1f} MiB")  # fmt: skip
+            rows[r["dim"]].append((r["values"], r["flight"] if r["dim"] == 3 else 0,
+                                   r["gather"], 1.0, r["measured"]))  # fmt: skip
+        fits = []
+        for d in (2, 3):
+            a = np.array(rows[d])
+            used = [k for k in range(4) if a[:, k].any()]  # 2-D: no check in flight
+            x = np.zeros(4)
+            x[used] = nnls(a[:, used], a[:, 4])[0]  # no negative bytes
+            x *= 1.03 / (a[:, :4] @ x / a[:, 4]).min()
+            print(f"# {out} {d}-D: prediction / measured {np.round(a[:, :4] @ x / a[:, 4], 3)}")
+            x[3] += 1e6 if out == "xdmf" else 0.0  # h5py, imported by a first write
+            fits.append(f"{d}: ({x[0]:.1f}, {x[1]:.1f}, {x[2]:.3f}, {x[3]:.3g})")
+        print(f'    "{out}": {{{", ".join(fits)}}},')
+    print("}")
+
+
+def flat_child(argv: list[str]) -> None:
+    """In the subprocess: the tracemalloc peak of the check of one level of ``scheme`` on
+    the ``delaunay`` example refined ``size`` levels with y scaled by 1e-13 (every
+    triangle too flat for the rounding bound), beyond the level's input and output."""
+    import tracemalloc
+
+    import numpy as np
+
+    sys.path.insert(0, str(SRC))
+    import tripart
+    from tripart import _robust, _threads
+    from tripart.examples import example
+    from tripart.global_refinement import refine_once
+
+    size, scheme = int(argv[0]), argv[1]
+    base = tripart.refine(example("delaunay"), "7t-le", levels=size).mesh
+    mesh = tripart.TriMesh(base.points * [1.0, 1e-13], base.triangles)
+    unsafe = int(_robust._screen(mesh, 1).sum())
+    tracemalloc.start()
+    step = refine_once(mesh, tripart.get_scheme(scheme), topology=False)
+    held = tracemalloc.get_traced_memory()[0]
+    tracemalloc.reset_peak()
+    root = np.arange(mesh.n_triangles)
+    _robust.check_refined(mesh, step.mesh, step.parent, root=root, level=1, source=mesh)
+    rows = step.mesh.n_triangles
+    pk = tracemalloc.get_traced_memory()[1] - held
+    print(json.dumps({"rows": rows, "inputs": unsafe, "peak": pk,
+                      "in_flight": min(rows, _threads.default_workers(rows) * _robust.BLOCK)}))
+
+
+def flat() -> None:
+    """Print FLAT_CHECK_BYTES: a least-squares fit of the check's peak to the children
+    measured, the input triangles, the children in flight and a constant, scaled to be
+    over every measured peak, plus 3 %."""
+    import numpy as np
+    from scipy.optimize import nnls
+
+    rows = []
+    for size, scheme in ((1, "7t-le"), (2, "7t-le"), (2, "4t-le"), (3, "4t-le"), (3, "7t-le"),
+                         (3, "9t-similar")):  # fmt: skip
+        cmd = [sys.executable, __file__, "--flat-child", str(size), scheme]
+        r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
+        print(f"# {scheme} on {r['inputs']:,} flat triangles: {r['peak'] / 2**20:.1f} MiB")
+        rows.append((r["rows"], r["inputs"], r["in_flight"], 1.0, r["peak"]))
+    a = np.array(rows)
+    x = np.linalg.lstsq(a[:, :4], a[:, 4], rcond=None)[0]
+    fit = a[:, :4] @ x / a[:, 4]
+    print(f"# fit / measured: {np.round(fit, 3).tolist()}")  # two threads: their overlap varies
+    x *= 1.03 / fit.min()  # a bound: over every measured peak
+    print("FLAT_CHECK_BYTES = (" + ", ".join(f"{v:.3g}" for v in x) + ")")
+
+
 def measure_shape(argv: list[str]) -> dict:
     cmd = [sys.executable, __file__, "--shape-child", *argv]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -374,11 +534,13 @@ def make_input(folder: Path, kind: str, size: int, mix: str = "a", variant: int 
     return str(path)
 
 
-def measure(phase: str, src: str, fmt: str, levels: int = 1) -> dict:
+def measure(phase: str, src: str, fmt: str, levels: int = 1, *extra: str) -> dict:
+    """The child's measurement of ``phase`` (``cli``, ``local``, ``phases``, or ``blocks``
+    with ``extra`` = blocks, workers and ``fmt`` = pvtu or xdmf) in a fresh process."""
     ext = EXT.get(fmt, fmt)
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / f"out.{ext}")
-        cmd = [sys.executable, __file__, "--child", phase, src, fmt, str(levels), out]
+        cmd = [sys.executable, __file__, "--child", phase, src, fmt, str(levels), out, *extra]
         res = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=tmp)
     if res.returncode != 0:
         return {"error": (res.stderr.strip().splitlines() or ["failed"])[-1]}
@@ -389,49 +551,45 @@ def measure(phase: str, src: str, fmt: str, levels: int = 1) -> dict:
 
 
 RUNS = (("2d", 1), ("2d", 2), ("3d", 2), ("3d", 3))
-#: the inputs of ``--writers`` (written refined once: 59,682, 109,760 and 59,682 triangles;
-#: small, as tracemalloc slows the ASCII writers and their read-back several times)
-WRITER_RUNS = (("2d", 1, "a"), ("3d", 2, "a"), ("2d", 1, "b"))
-#: writers whose read-back (meshio's reader, to say what the file holds) takes minutes
-#: on these: measured on 8,526, 15,680 and 8,526 triangles. (wkt: meshio's reader,
-#: one regular expression over the file, did not finish in minutes even on these)
-SLOW_WRITERS = ("tetgen",)
-SLOW_RUNS = (("2d", 0, "a"), ("3d", 1, "a"), ("2d", 0, "b"))
+#: the inputs of ``--writers`` (written refined once: 59,682 and 417,774 triangles in 2-D
+#: with two mixes of data, 15,680 and 109,760 in 3-D; tracemalloc slows the ASCII writers
+#: several times)
+WRITER_RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("2d", 1, "b"), ("3d", 1, "a"), ("3d", 2, "a"))
+#: margin on the slope of every writer factor
+MARGIN = 0.06
 
 
 def main(argv: list[str]) -> None:
-    if argv[:1] == ["--child"]:
-        child(argv[1:])
+    cmd, rest = (argv[0] if argv else ""), argv[1:]
+    children = {"--child": child, "--writers-child": writers_child, "--local-child": local_child,
+                "--study-child": study_child, "--flat-child": flat_child,
+                "--shape-child": shape_child}  # fmt: skip
+    in_folder = {"--local": local, "--blocks": blocks, "--shapes": shapes}
+    if cmd in children:
+        children[cmd](rest)
         return
-    if argv[:1] == ["--writers-child"]:
-        writers_child(argv[1:])
+    if cmd in in_folder:
+        with tempfile.TemporaryDirectory() as tmp:
+            in_folder[cmd](Path(tmp))
         return
-    if argv[:1] == ["--writers"]:
+    if cmd in ("--study", "--flat"):
+        (study if cmd == "--study" else flat)()
+        return
+    if cmd == "--writer-tables":
+        got: dict[str, list[dict]] = {}
+        for name in rest:
+            for line in Path(name).read_text().splitlines():
+                if line.lstrip("# ").startswith("{"):
+                    r = json.loads(line.lstrip("# "))
+                    got.setdefault(r["fmt"], []).append(r)
+        writer_tables(list(got), got)
+        return
+    if cmd == "--writers":
         sys.path.insert(0, str(SRC))
         from tripart import io
 
         with tempfile.TemporaryDirectory() as tmp:
-            writers(argv[1:] or io.writer_names(), Path(tmp))
-        return
-    if argv[:1] == ["--local-child"]:
-        local_child(argv[1:])
-        return
-    if argv[:1] == ["--local"]:
-        with tempfile.TemporaryDirectory() as tmp:
-            local(Path(tmp))
-        return
-    if argv[:1] == ["--study-child"]:
-        study_child(argv[1:])
-        return
-    if argv[:1] == ["--study"]:
-        study()
-        return
-    if argv[:1] == ["--shape-child"]:
-        shape_child(argv[1:])
-        return
-    if argv[:1] == ["--shapes"]:
-        with tempfile.TemporaryDirectory() as tmp:
-            shapes(Path(tmp))
+            writers(rest or io.writer_names(), Path(tmp))
         return
     sys.path.insert(0, str(SRC))
     from tripart import io

@@ -16,7 +16,8 @@ import tripart
 from tripart import io
 from tripart.blocks import plan_blocks
 from tripart.cli import _blocks
-from tripart.distributed import largest_block_bytes, predicted_disk_bytes
+from tripart._memory import predict_blocks
+from tripart.distributed import largest_block_values, predicted_disk_bytes
 
 
 def lined(mesh: tripart.TriMesh, seed: int = 0) -> tripart.TriMesh:
@@ -167,9 +168,11 @@ def test_memory_guard_counts_the_lines(tmp_path, capsys, monkeypatch):
     mesh = tripart.TriMesh(base.points, base.triangles, lines=edges,
                            line_data={"w": np.ones((len(edges), 8))})  # fmt: skip
     plan, bare = plan_blocks(mesh, "7t-le", 2, 4), plan_blocks(base, "7t-le", 2, 4)
-    tris, need = largest_block_bytes(mesh, plan, 200)
-    tris_bare, need_bare = largest_block_bytes(base, bare, 200)
-    assert tris == tris_bare and need > need_bare == tris * 200
+    cases = ((mesh, plan), (base, bare))
+    (values, tris), (values_bare, tris_bare) = (largest_block_values(m, p) for m, p in cases)
+    assert tris == tris_bare and values > values_bare
+    need, need_bare = (predict_blocks(m, p, 1, "o.pvtu").peak for m, p in cases)
+    assert need > need_bare
     src = tmp_path / "in.vtu"
     io.write(src, mesh)
     monkeypatch.setattr(_blocks, "available_memory", lambda: (need + need_bare) // 2)

@@ -1,5 +1,6 @@
 """The memory guard: the limit from /proc/meminfo and cgroups, output sizes from the
-tables, and the predicted peak against the peak RSS measured in a subprocess."""
+tables, and the predicted peak against the live peak (tracemalloc) measured in a
+subprocess (``pytest -s`` prints each ratio)."""
 
 from __future__ import annotations
 
@@ -178,27 +179,29 @@ def inputs(tmp_path_factory):
 
 #: (format, input, its size): vtu on 417,774 and 768,320 output triangles in every run
 #: (each case is a subprocess of seconds); TRIPART_MEMORY_ALL=1 runs every writer on
-#: 59,682 and 109,760 (tracemalloc slows the ASCII writers and their read-back), the
-#: slow ones on 8,526 and 15,680; not wkt, whose read-back (meshio's reader) does not
-#: finish in many minutes even on those
+#: 59,682 (2-D) and 109,760 (3-D) triangles, the factors' smaller and larger sizes, and
+#: on 417,774 (2-D) the writers whose read-back stops past ``READ_BACK_MAX`` triangles
+#: and the HDF5 ones (tracemalloc slows the ASCII writers: every writer at that size
+#: takes half an hour)
 CASES = [("vtu", "2d", 2), ("vtu", "3d", 3)]
+BIG_2D = ("abaqus", "cgns", "dolfin-xml", "exodus", "h5m", "hmf", "med", "nastran", "tecplot",
+          "xdmf")  # fmt: skip
 if os.environ.get("TRIPART_MEMORY_ALL"):
     from tripart import io as _io
 
-    sys.path.insert(0, str(BENCH))
-    from memory_factors import SLOW_WRITERS
-
-    CASES += [(f, k, n - (f in SLOW_WRITERS)) for f in _io.writer_names() if f != "wkt"
+    CASES += [(f, k, n) for f in _io.writer_names() if f not in ("tetgen", "flac3d")
               for k, n in (("2d", 1), ("3d", 2))]  # fmt: skip
+    CASES += [(f, "2d", 2) for f in BIG_2D]
 
 
-def peak_run(bench, phase: str, src: str, fmt: str) -> dict:
+def peak_run(bench, phase: str, src: str, fmt: str, *extra: str) -> dict:
     """``bench.measure``, run again (keeping the larger peak) when the first run's peak is
     more than 20 % below the prediction: the peak of work on two threads depends on
     whether their blocks are in flight at the same time, which varies from run to run."""
-    r = bench.measure(phase, src, fmt)
+    args = (1, *extra) if extra else ()  # one level, then the blocks' arguments
+    r = bench.measure(phase, src, fmt, *args)
     if "error" not in r and r["predicted_peak"] > 1.2 * r["measured"]:
-        again = bench.measure(phase, src, fmt)
+        again = bench.measure(phase, src, fmt, *args)
         r["measured"] = max(r["measured"], again.get("measured", 0))
     return r
 
@@ -216,21 +219,25 @@ def assert_bound(r: dict, measured_factor: bool = True) -> None:
 @pytest.mark.parametrize(("fmt", "kind", "size"), CASES)
 def test_predicted_peak_of_refine_and_write(inputs, fmt, kind, size):
     """Within 20 %, never under, with the most data the writer can write (all of it, or
-    no lines, or point data only, or none)."""
+    no lines, or point data only, or none; with coordinates in [1, 10) if it needs)."""
     bench, make = inputs
-    for variant in range(4):
+    for variant in range(8):
         r = peak_run(bench, "cli", make(kind, size, variant), fmt)
         if "error" not in r:
             break
     else:
         pytest.skip(f"{fmt} cannot write even a bare mesh here: {r['error'][:100]}")
+    print(f"\nratio {fmt} {kind} {r['triangles']} {r['predicted_peak'] / r['measured']:.3f}")
     assert_bound(r, fmt in _memory.WRITER_FACTORS)
 
 
 @needs_linux
-def test_predicted_peak_of_a_local_round(inputs):
+@pytest.mark.parametrize(("phase", "kind", "size"), [("local", "2d", 2), ("cli", "flat", 1)])
+def test_predicted_peak_of_a_local_round_and_of_flat_triangles(inputs, phase, kind, size):
+    """A first ``--local`` round; global refinement of a mesh whose every triangle is too
+    flat for the rounding bound (every child measured)."""
     bench, make = inputs
-    r = peak_run(bench, "local", make("2d", 2), "vtu")
+    r = peak_run(bench, phase, make(kind, size), "vtu")
     assert "error" not in r, r["error"]
     assert_bound(r)
 
@@ -241,3 +248,23 @@ def test_predicted_peak_of_a_sweep(inputs):
     got = bench.measure_shape(["sweep", "--scheme", "7t-le", "--resolution", "1200"])
     ratio = _memory.predict_sweep(1200).peak / got["measured"]
     assert got["code"] == 0 and 1.0 <= ratio <= 1.3, ratio
+
+
+def test_flat_check_is_predicted_only_for_flat_triangles():
+    mesh = example("delaunay")
+    out = _memory.predict_counts(mesh, "7t-le", 2)
+    assert _memory.flat_check_bytes(mesh, "7t-le", 2, out) == 0
+    flat = type(mesh)(mesh.points * [1.0, 1e-13], mesh.triangles)
+    per_row, per_input, _, _ = _memory.FLAT_CHECK_BYTES
+    got = _memory.flat_check_bytes(flat, "7t-le", 2, out)
+    assert got > per_row * out.triangles + per_input * mesh.n_triangles
+
+
+@needs_linux
+@pytest.mark.parametrize("out", ["pvtu", "xdmf"])
+def test_predicted_peak_of_a_blocks_run(inputs, out):
+    """One block at a time (two: a bound, their peaks need not meet)."""
+    bench, make = inputs
+    r = peak_run(bench, "blocks", make("2d", 1), out, "4", "1")
+    assert "error" not in r, r["error"]
+    assert_bound(r)

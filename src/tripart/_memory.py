@@ -55,49 +55,145 @@ REFINE_BYTES = {2: (56.5, 1.03e6), 3: (39.3, 1.03e6)}
 #: REFINE_BYTES, unless their triangles are nearly flat)
 CHECK_BYTES_3D = 270.0
 
-#: writer copies: format -> (bytes per value handed to the writer, constant bytes):
-#: the largest live-memory peak of the write alone per value, over three meshes of
-#: 59,682 to 109,760 triangles with point, cell and line data (or the most of it the
-#: format can write), plus 6 %, and 1 MB for what a first write imports
-#: (``benchmarks/memory_factors.py --writers``; the MiB measured are in the comments).
-#: Plus 6 %, not 3 %: on 417,774 triangles the write alone of xdmf, vtu and cgns took
-#: up to 8 % more per value than on these (the whole job stays bounded: its other
-#: parts have margins too; more would put writer-bound jobs 20 % over). The HDF5 writers (cgns, h5m, hmf, med) get
-#: 3 MB: HDF5's own buffers, which tracemalloc does not see, added 2.0 to 2.3 MB of
-#: RSS on top of the live peak.
-#: The read-back is included where :func:`tripart.io.write_files` reads the file back
-#: to say what it holds. Formats not listed use DEFAULT_WRITER_FACTOR.
-WRITER_FACTORS: dict[str, tuple[float, float]] = {
-    "abaqus": (44.0, 1e+06),  # 20.3, 36.6, 20.3 MiB, all data
-    "ansys": (10.5, 1e+06),  # 4.8, 7.5, 4.8 MiB, all data, no lines
-    "avsucd": (44.0, 1e+06),  # 20.3, 35.9, 20.3 MiB, all data
-    "cgns": (4.5, 3e+06),  # 2.1, 2.5, 2.1 MiB, all data
-    "dolfin-xml": (61.2, 1e+06),  # 25.9, 51.4, 26.5 MiB, all data
-    "gmsh": (22.6, 1e+06),  # 9.7, 10.1, 5.5 MiB, all data (bare: 3-D)
-    "gmsh22": (25.5, 1e+06),  # 6.2, 11.3, 6.2 MiB, all data (bare: 3-D)
-    "h5m": (11.1, 3e+06),  # 3.9, 5.9, 3.4 MiB, point data
-    "hmf": (10.6, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
-    "mdpa": (37.6, 1e+06),  # 17.2, 30.2, 17.3 MiB, all data
-    "med": (10.6, 3e+06),  # 4.9, 6.7, 4.6 MiB, all data
-    "medit": (9.5, 1e+06),  # 4.2, 8.0, 4.2 MiB, all data
-    "netgen": (36.0, 1e+06),  # 16.6, 28.9, 16.5 MiB, all data
-    "neuroglancer": (6.3, 1e+06),  # 2.9, 4.1, 2.9 MiB, all data
-    "obj": (38.9, 1e+06),  # 17.8, 31.4, 17.9 MiB, all data
-    "off": (20.1, 1e+06),  # 9.3, 15.8, 9.3 MiB, all data
-    "permas": (28.2, 1e+06),  # 13.0, 22.8, 13.0 MiB, all data
-    "ply": (11.3, 1e+06),  # 5.2, 8.1, 4.2 MiB, all data
-    "stl": (26.2, 1e+06),  # 12.1, 20.9, 12.1 MiB, all data
-    "su2": (31.6, 1e+06),  # 14.5, 14.5 MiB, no lines (not the 3-D one)
-    "svg": (55.6, 1e+06),  # 25.6, 25.6 MiB, all data (not the 3-D one)
-    "tecplot": (84.6, 1e+06),  # 38.8, 66.0, 38.8 MiB, all data, no lines
-    "ugrid": (6.0, 1e+06),  # 2.1, 2.6, 2.1 MiB, no lines, point data
-    "vtk": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtk42": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtk51": (10.6, 1e+06),  # 2.5, 3.4, 4.9 MiB, all data
-    "vtu": (8.2, 1e+06),  # 3.5, 4.3, 3.8 MiB, all data
-    "xdmf": (8.0, 1e+06),  # 3.7, 1.3, 3.7 MiB, all data
-    # not measured: exodus (needs netCDF4), flac3d and nastran (meshio fails on
-    # triangles), tetgen and wkt (meshio's read-back takes minutes on 8,526 triangles)
+#: 2-D children whose input triangle is too flat for the rounding bound to clear them are
+#: measured one by one (:func:`tripart._robust.check_refined`): (bytes per child
+#: measured, per input triangle, per child in flight, constant), beyond the level's
+#: input, output and parent maps: a least-squares fit to the check's peak on Delaunay
+#: meshes of 8,526 to 417,774 nearly flat triangles (y scaled by 1e-13) under 4T-LE,
+#: 7T-LE and 9T-similar (16.7 to 174 MiB; the fit within -6 to +7 %: two threads'
+#: blocks overlap differently from run to run), scaled to be over every measured peak,
+#: plus 3 % (``benchmarks/memory_factors.py --flat``)
+FLAT_CHECK_BYTES = (17.7, 266.0, 79.8, 1.11e7)
+
+#: writer copies: format -> {dimension: (bytes per value handed to the writer, constant
+#: bytes)}, the live peak of the write alone (without the read-back) fitted over two
+#: sizes seven times apart per dimension (59,682 and 417,774 triangles in 2-D, with two
+#: mixes of data; 15,680 and 109,760 in 3-D), with point, cell and line data or the
+#: most of it the format can write: the slope of the smallest and the largest, or the
+#: most bytes per value of any if more (the second mix is measured at one size only, and
+#: its float32 data costs more per value), plus 6 % (the larger of the two dimensions'
+#: in both: the 3-D meshes are smaller and have no line cells, and some writers' 3-D
+#: peaks there are within noise of nothing), and per
+#: dimension the constant that puts every measured peak under the line, plus 1 MB
+#: (``benchmarks/memory_factors.py --writers``; above each entry the MiB measured, 2-D;
+#: 3-D, and what the format could write). The HDF5 writers (cgns, h5m, hmf, med) get
+#: 2 MB more: HDF5's own buffers, which tracemalloc does not see, added 2.0 to 2.3 MB
+#: of RSS on top of the live peak. Formats not listed use DEFAULT_WRITER_FACTOR.
+WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
+    # 0.9, 6.4, 0.9; 0.1, 0.0 MiB, all data
+    "abaqus": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    # 2.1, 14.4, 2.1; 0.4, 2.5 MiB, all data, no lines
+    "ansys": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    # 4.3, 26.2, 4.5; 1.3, 5.2 MiB, all data
+    "avsucd": {2: (10.5, 1e+06), 3: (10.5, 1e+06)},
+    # 0.9, 6.4, 0.9; 0.1, 0.4 MiB, all data
+    "cgns": {2: (1.8, 3e+06), 3: (1.8, 3e+06)},
+    # 25.9, 181.3, 26.5; 6.7, 47.6 MiB, all data
+    "dolfin-xml": {2: (56.9, 1e+06), 3: (56.9, 1e+06)},
+    # 2.8, 15.1, 2.8; 1.1, 3.2 MiB, all data
+    "exodus": {2: (8.8, 1e+06), 3: (8.8, 1e+06)},
+    # 9.7, 46.3, 5.5; 1.4, 10.1 MiB, all data, bare
+    "gmsh": {2: (22.6, 1e+06), 3: (22.6, 1e+06)},
+    # 6.2, 43.1, 6.2; 1.6, 11.3 MiB, all data, bare
+    "gmsh22": {2: (25.4, 1e+06), 3: (25.4, 1e+06)},
+    # 2.3, 16.0, 2.3; 0.4, 2.9 MiB, point data
+    "h5m": {2: (6.5, 3e+06), 3: (6.5, 3e+06)},
+    # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
+    "hmf": {2: (4.0, 3e+06), 3: (4.0, 3e+06)},
+    # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
+    "mdpa": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    # 2.1, 14.4, 2.1; 0.4, 2.5 MiB, all data
+    "med": {2: (4.0, 3e+06), 3: (4.0, 3e+06)},
+    # 1.4, 9.6, 1.4; 0.4, 2.5 MiB, all data
+    "medit": {2: (3.1, 1e+06), 3: (3.1, 1e+06)},
+    # 0.9, 6.4, 0.9; 0.0, 0.0 MiB, all data, positive
+    "nastran": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    # 5.3, 36.7, 5.3; 1.2, 8.4 MiB, all data
+    "netgen": {2: (10.2, 1e+06), 3: (10.2, 1e+06)},
+    # 2.4, 16.8, 2.4; 0.5, 3.1 MiB, all data
+    "neuroglancer": {2: (4.7, 1e+06), 3: (4.7, 1e+06)},
+    # 0.9, 0.9, 6.4; 0.1, 0.0 MiB, all data
+    "obj": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    # 9.3, 9.3, 66.9; 2.2, 15.8 MiB, all data
+    "off": {2: (18.9, 1e+06), 3: (18.9, 1e+06)},
+    # 0.9, 0.9; 0.0, 0.0 MiB, all data
+    "permas": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    # 3.3, 2.9; 0.7, 4.6 MiB, all data
+    "ply": {2: (6.3, 1e+06), 3: (6.3, 1e+06)},
+    # 12.1, 12.1; 3.0, 20.9 MiB, all data
+    "stl": {2: (25.0, 1e+06), 3: (25.0, 1e+06)},
+    # 2.3, 2.3 MiB, no lines
+    "su2": {2: (4.5, 1e+06)},
+    # 25.6, 25.6 MiB, all data
+    "svg": {2: (49.7, 1e+06)},
+    # 3.7, 3.9; 0.7, 5.0 MiB, all data, no lines
+    "tecplot": {2: (7.6, 1e+06), 3: (7.6, 1e+06)},
+    # 2.1, 2.1; 0.4, 2.6 MiB, point data
+    "ugrid": {2: (6.0, 1e+06), 3: (6.0, 1e+06)},
+    # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
+    "vtk": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
+    # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
+    "vtk42": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
+    # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
+    "vtk51": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
+    # 3.5, 3.8, 24.4; 0.6, 4.3 MiB, all data
+    "vtu": {2: (7.3, 1e+06), 3: (7.3, 1e+06)},
+    # 6.2, 6.2, 43.7; 1.5, 10.1 MiB, all data
+    "wkt": {2: (12.2, 1e+06), 3: (12.2, 1e+06)},
+    # 3.7, 3.7, 25.6; 0.2, 1.3 MiB, all data
+    "xdmf": {2: (7.2, 1e+06), 3: (7.2, 1e+06)},
+}
+#: the same for the read-back of :func:`tripart.io.write_files` (formats outside
+#: ``_formats.STORES``, up to ``_formats.READ_BACK_MAX`` triangles), write included:
+#: 59,682 triangles in 2-D (two mixes of data), 15,680 and 109,760 in 3-D. Not
+#: measured: tetgen and flac3d, which store volume cells only and are refused
+READBACK_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
+    # 20.3, 20.3; 5.0, 36.6 MiB, all data
+    "abaqus": {2: (39.4, 1e+06), 3: (43.9, 1e+06)},
+    # 4.8, 4.8; 1.1, 7.5 MiB, all data, no lines
+    "ansys": {2: (9.4, 1e+06), 3: (9.0, 1e+06)},
+    # 19.7, 19.7; 5.0, 35.3 MiB, all data
+    "avsucd": {2: (38.2, 1e+06), 3: (42.2, 1e+06)},
+    # 2.1, 2.1; 0.4, 2.5 MiB, all data
+    "cgns": {2: (4.1, 3e+06), 3: (3.1, 3e+06)},
+    # 25.9, 26.5; 7.4, 51.0 MiB, all data
+    "dolfin-xml": {2: (51.4, 1e+06), 3: (62.0, 1e+06)},
+    # 4.4, 4.1; 1.0, 6.7 MiB, all data
+    "exodus": {2: (8.5, 1e+06), 3: (8.2, 1e+06)},
+    # 3.9, 3.4; 0.8, 5.9 MiB, point data
+    "h5m": {2: (11.1, 3e+06), 3: (9.2, 3e+06)},
+    # 4.9, 4.6; 1.0, 6.7 MiB, all data
+    "hmf": {2: (9.4, 3e+06), 3: (8.2, 3e+06)},
+    # 17.3, 17.2; 4.3, 30.1 MiB, all data
+    "mdpa": {2: (33.5, 1e+06), 3: (36.0, 1e+06)},
+    # 4.8, 4.6; 1.0, 6.7 MiB, all data
+    "med": {2: (9.4, 3e+06), 3: (8.1, 3e+06)},
+    # 4.2, 4.2; 1.2, 8.0 MiB, all data
+    "medit": {2: (8.1, 1e+06), 3: (10.1, 1e+06)},
+    # 22.4, 22.4; 5.6, 39.6 MiB, all data, positive
+    "nastran": {2: (43.5, 1e+06), 3: (47.2, 1e+06)},
+    # 16.5, 16.5; 4.1, 28.9 MiB, all data
+    "netgen": {2: (32.1, 1e+06), 3: (34.4, 1e+06)},
+    # 2.9, 2.9; 0.6, 4.1 MiB, all data
+    "neuroglancer": {2: (5.7, 1e+06), 3: (4.9, 1e+06)},
+    # 17.8, 17.8; 4.5, 31.4 MiB, all data
+    "obj": {2: (34.6, 1e+06), 3: (37.4, 1e+06)},
+    # 13.0, 13.0; 3.2, 22.8 MiB, all data
+    "permas": {2: (25.2, 1e+06), 3: (27.3, 1e+06)},
+    # 5.1, 4.2; 1.2, 8.1 MiB, all data
+    "ply": {2: (10.0, 1e+06), 3: (9.7, 1e+06)},
+    # 14.5, 14.5 MiB, no lines
+    "su2": {2: (28.3, 1e+06)},
+    # 25.7, 25.7 MiB, all data
+    "svg": {2: (49.8, 1e+06)},
+    # 38.8, 38.8; 9.4, 65.9 MiB, all data, no lines
+    "tecplot": {2: (75.7, 1e+06), 3: (78.6, 1e+06)},
+    # 2.1, 2.1; 0.4, 2.6 MiB, point data
+    "ugrid": {2: (6.0, 1e+06), 3: (4.4, 1e+06)},
+    # 2.5, 4.9; 0.5, 3.4 MiB, all data
+    "vtk42": {2: (9.4, 1e+06), 3: (4.1, 1e+06)},
+    # 2.5, 4.9; 0.5, 3.4 MiB, all data
+    "vtk51": {2: (9.4, 1e+06), 3: (4.1, 1e+06)},
 }
 DEFAULT_WRITER_FACTOR = (90.0, 10e6)  # above every measured one
 
@@ -187,9 +283,18 @@ def values_written(mesh: TriMesh, counts: Counts) -> int:
 
 
 def writer_bytes(mesh: TriMesh, counts: Counts, file_format: str | None) -> int:
-    """The writer's own copies (:data:`WRITER_FACTORS`) for an output of ``counts``."""
-    per, const = WRITER_FACTORS.get(file_format or "", DEFAULT_WRITER_FACTOR)
-    return int(per * values_written(mesh, counts) + const)
+    """The writer's own copies (:data:`WRITER_FACTORS`) for an output of ``counts``, or
+    the read-back of the file after it (:data:`READBACK_FACTORS`) where
+    :func:`tripart.io.write_files` reads it back, if that is more."""
+    from ._formats import READ_BACK_MAX, STORES
+
+    fmt, values = file_format or "", values_written(mesh, counts)
+    per, const = WRITER_FACTORS.get(fmt, {}).get(mesh.dim, DEFAULT_WRITER_FACTOR)
+    need = per * values + const
+    if fmt not in STORES and counts.triangles + counts.lines <= READ_BACK_MAX:
+        per, const = READBACK_FACTORS.get(fmt, {}).get(mesh.dim, DEFAULT_WRITER_FACTOR)
+        need = max(need, per * values + const)
+    return int(need)
 
 
 def predict_refine(
@@ -202,8 +307,30 @@ def predict_refine(
     prev_bytes = mesh_bytes(mesh, prev) if prev else 0
     per, const = REFINE_BYTES[mesh.dim]
     refine = out_bytes + prev_bytes + int(per * out.triangles + const) + _check(mesh.dim, out)
+    if mesh.dim == 2:  # the children of nearly flat triangles measured, after the level
+        held = out_bytes + prev_bytes + 8 * (out.triangles + (prev.triangles if prev else 0))
+        refine = max(refine, held + flat_check_bytes(mesh, scheme, levels, out))
     write = out_bytes + 8 * out.triangles + _after(mesh, out, file_format)
     return Prediction(max(refine, write), refine, write, out)
+
+
+def flat_check_bytes(mesh: TriMesh, scheme: str | Scheme, levels: int, out: Counts) -> int:
+    """2-D: the check of the last level's children that the rounding bound on their
+    input triangle does not clear (:func:`tripart._robust._safe_parents`, computed
+    here on the input: one pass over it), :data:`FLAT_CHECK_BYTES`; 0 when it
+    clears every one."""
+    if mesh.dim != 2 or levels < 1:
+        return 0
+    from . import _robust, _threads
+
+    unsafe = int(_robust._screen(mesh, levels).sum())
+    if not unsafe:
+        return 0
+    c = max(t.n_children for t in get_scheme(scheme).tables)
+    rows = min(out.triangles, unsafe * c**int(levels))
+    in_flight = min(rows, _threads.default_workers(rows) * _robust.BLOCK)
+    per_row, per_input, per_flight, const = FLAT_CHECK_BYTES
+    return int(per_row * rows + per_input * unsafe + per_flight * in_flight + const)
 
 
 def _check(dim: int, out: Counts) -> int:
@@ -351,6 +478,60 @@ def predict_regions(samples: int, resolution: int | None = None) -> Prediction:
     if resolution is not None:
         peak = max(peak, _grid(REGIONS_PLOT_BYTES, resolution))
     return Prediction(peak, peak, 0, Counts(0, 0, 0, 0))
+
+
+#: ``tripart refine --blocks``: per output (``pvtu`` pieces or one ``xdmf``) and
+#: dimension, (bytes per value of the largest block, per child of its check in flight,
+#: per byte of the points XDMF gathers at once (:func:`xdmf_gather_bytes`), constant
+#: bytes), one block at a time (``--block-workers 1``): a non-negative least-squares
+#: fit to the whole command's live peak (the input read before) over blocks of 12,005
+#: to 731,080 output triangles, one and two levels, 4 to 64 blocks, scaled to be over
+#: every measured peak, plus 3 %, and for XDMF 1 MB for h5py, which a first write
+#: imports (small runs vary by 0.8 MB) (``benchmarks/memory_factors.py --blocks``; the
+#: prediction then 1.03 to 1.06 times the peak for pvtu in 2-D, 1.03 to 1.15 in 3-D,
+#: XDMF 1.03 to 1.15 in 2-D, 1.03 to 1.40 in 3-D, where this linear model fits worst)
+BLOCK_FACTORS = {
+    "pvtu": {2: (27.8, 0.0, 0.0, 1.07e6), 3: (23.7, 169.2, 0.0, 9.09e5)},
+    "xdmf": {2: (17.4, 0.0, 0.994, 1.47e6), 3: (43.0, 0.0, 0.567, 4.81e6)},
+}
+
+
+def xdmf_gather_bytes(mesh: TriMesh, plan: object) -> int:
+    """XDMF output from blocks gathers the points (and point data) by ranges of
+    ``_xdmf_blocks.RANGE_ROWS`` global ids: the bytes of one range."""
+    from ._xdmf_blocks import RANGE_ROWS
+
+    rows = min(plan.n_output_points, RANGE_ROWS)  # type: ignore[attr-defined]
+    return rows * (8 * mesh.dim + _row_bytes(mesh.point_data, floats_only=True))
+
+
+def predict_blocks(mesh: TriMesh, plan: object, at_once: int, out: str | os.PathLike) -> Prediction:
+    """Peak bytes of ``tripart refine --blocks`` by ``plan`` with ``at_once`` blocks in
+    flight, written to ``out`` (``.pvtu`` pieces or one ``.xdmf``): ``at_once`` times
+    the peak of the largest block (:func:`tripart.distributed.largest_block_values`;
+    exact for one block at a time, a bound for more: their peaks need not meet), plus,
+    for XDMF, the output's lines gathered and sorted once."""
+    from . import _robust, _threads
+    from .distributed import LINE_BYTES, largest_block_values
+
+    kind = "xdmf" if Path(out).suffix == ".xdmf" else "pvtu"
+    per_value, per_flight, per_gathered, const = BLOCK_FACTORS[kind][mesh.dim]
+    values, triangles = largest_block_values(mesh, plan)  # type: ignore[arg-type]
+    flight = min(triangles, _threads.default_workers(triangles) * _robust.BLOCK)
+    block = per_value * values + per_flight * flight + const
+    if kind == "xdmf":
+        block += per_gathered * xdmf_gather_bytes(mesh, plan)
+    if mesh.dim == 2 and _robust._screen(mesh, plan.levels).any():  # type: ignore[attr-defined]
+        # nearly flat input triangles: the largest block's children may all be measured
+        # (a bound: added to the block's peak, not measured together with it)
+        per_row, per_input, per_flight, extra = FLAT_CHECK_BYTES
+        inputs = max(len(r) for r in plan.rows)  # type: ignore[attr-defined]
+        block += per_row * triangles + per_input * inputs + per_flight * flight + extra
+    peak = int(at_once) * int(block)
+    if kind == "xdmf":
+        lines = plan.n_output_lines  # type: ignore[attr-defined]
+        peak += lines * 2 * (LINE_BYTES + _row_bytes(mesh.line_data))
+    return Prediction(peak, peak, 0, Counts(0, triangles, 0, 0))  # output: the largest block
 
 
 # -- what may be used ------------------------------------------------------------------------

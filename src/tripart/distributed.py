@@ -166,32 +166,16 @@ def predicted_disk_bytes(mesh: TriMesh, plan: BlockPlan) -> int:
     return int(BASE64 * raw + 4096 * plan.n_blocks)
 
 
-#: bytes a block holds per output line beyond its data: the line, its edge, the splitting's
-#: source and position arrays, and the piece writer's copies (base64 text of each)
+#: bytes per output line beyond its data, per copy, of the lines that XDMF output gathers
+#: from every block and sorts once at the end (ids, ends, parent, the order)
 LINE_BYTES = 96
 
 
-def largest_block_bytes(mesh: TriMesh, plan: BlockPlan, per_triangle: int) -> tuple[int, int]:
-    """``(triangles, bytes)`` of the block that needs the most memory: ``per_triangle``
-    bytes per output triangle (a bound: every triangle with the most children) plus, per
-    output line, :data:`LINE_BYTES` and four copies of its data (lines multiply by the
-    edge division per level, not by the children: few beside the triangles, except
-    when every edge is a line)."""
-    s = get_scheme(plan.scheme)
-    tri_per, line_per = s.max_children**plan.levels, s.edge_division**plan.levels
-    data = sum(np.asarray(v)[:1].nbytes for v in mesh.line_data.values())
-    lines = [len(x) for x in plan.lines] if plan.lines else [0] * plan.n_blocks
-    need = [len(r) * tri_per * per_triangle + k * line_per * (LINE_BYTES + 4 * data)
-            for r, k in zip(plan.rows, lines)]  # fmt: skip
-    i = int(np.argmax(need)) if need else 0
-    return (len(plan.rows[i]) * tri_per if need else 0), (int(need[i]) if need else 0)
-
-
-def largest_block_values(mesh: TriMesh, plan: BlockPlan) -> int:
-    """The most numbers one block hands to its piece: per point its coordinates
-    (padded to 3-D), ``global_id`` and float point data, per triangle its corners,
-    ``parent`` and cell data, per line its ends, ``parent`` and line data (exact
-    points and triangles of every piece, :func:`piece_sizes`)."""
+def largest_block_values(mesh: TriMesh, plan: BlockPlan) -> tuple[int, int]:
+    """``(values, triangles)`` of the block that hands the most numbers to its piece:
+    per point its coordinates (padded to 3-D), ``global_id`` and float point data, per
+    triangle its corners, ``parent`` and cell data, per line its ends, ``parent`` and
+    line data (exact points and triangles of every piece, :func:`piece_sizes`)."""
     from ._memory import _row_values
 
     pdata = {k: v for k, v in mesh.point_data.items() if np.issubdtype(v.dtype, np.inexact)}
@@ -201,7 +185,10 @@ def largest_block_values(mesh: TriMesh, plan: BlockPlan) -> int:
     line_per = get_scheme(plan.scheme).edge_division**plan.levels
     n_lines = np.array([len(x) for x in plan.lines] if plan.lines else [0] * plan.n_blocks)
     values = n_points * per_point + n_tri * per_tri + n_lines * line_per * per_line
-    return int(values.max()) if len(values) else 0
+    if not len(values):
+        return 0, 0
+    i = int(np.argmax(values))
+    return int(values[i]), int(n_tri[i])
 
 
 def _local_tasks(executor: Executor, calls: Iterator[tuple], limit: int) -> Iterator[dict]:

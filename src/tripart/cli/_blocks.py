@@ -15,18 +15,13 @@ import shutil
 from pathlib import Path
 
 from ..blocks import plan_blocks
-from ..distributed import (
-    LINE_BYTES,
-    largest_block_bytes,
-    limit_heap_growth,
-    predicted_disk_bytes,
-    refine_blocks,
-)
+from .._memory import predict_blocks
+from ..distributed import limit_heap_growth, predicted_disk_bytes, refine_blocks
 from ..global_refinement import predicted_triangles
 from ..partitions import SCHEMES
 from ..quality import summary
 from . import DataError, UsageError
-from ._common import BYTES_PER_TRIANGLE, available_memory, positive_int
+from ._common import available_memory, positive_int
 from ._progress import Phases, Pieces, human_bytes
 
 #: seconds to wait for a Dask scheduler before giving up
@@ -169,10 +164,6 @@ def run_blocks(args: argparse.Namespace) -> int:
     return 0
 
 
-def _row_bytes(data) -> int:
-    return sum(v[:1].nbytes for v in data.values())
-
-
 def _plan(args: argparse.Namespace, mesh, scheme, folder: Path):
     """The plan of the blocks, after the size, memory and disk guards."""
     try:
@@ -186,14 +177,12 @@ def _plan(args: argparse.Namespace, mesh, scheme, folder: Path):
         )
     at_once = 1 if args.scheduler else min(args.block_workers or 2, plan.n_blocks)
     memory = available_memory()
-    per_block, need = largest_block_bytes(mesh, plan, BYTES_PER_TRIANGLE[mesh.dim])
-    need *= at_once
-    if Path(args.output).suffix == ".xdmf":  # the driver gathers every line, sorts them once
-        need += plan.n_output_lines * 2 * (LINE_BYTES + _row_bytes(mesh.line_data))
-    if memory is not None and need > memory:
+    need = predict_blocks(mesh, plan, at_once, args.output)
+    if memory is not None and need.peak > memory:
         raise DataError(
-            f"the largest block would have {per_block:,} triangles; {at_once} at a time need "
-            f"about {need / 2**30:.1f} GiB, over the "
+            f"the largest block would have {need.output.triangles:,} triangles; {at_once} at "
+            f"a time need "
+            f"about {need.peak / 2**30:.1f} GiB, over the "
             f"{memory / 2**30:.1f} GiB of available memory; use more --blocks"
         )
     need, free = predicted_disk_bytes(mesh, plan), shutil.disk_usage(folder).free

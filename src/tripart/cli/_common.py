@@ -14,13 +14,6 @@ from . import DataError, UsageError
 #: available memory lowers it further
 DEFAULT_MAX_TRIANGLES = 50_000_000
 
-#: generous estimate of the peak memory per output triangle, by dimension, of the
-#: pieces ``--blocks`` (cli/_blocks.py) holds at once; not measured by
-#: benchmarks/memory_factors.py. The study's budget uses ``_memory.STUDY_BYTES``
-#: and refinement ``_memory.predict_refine``, both measured
-BYTES_PER_TRIANGLE = {2: 200, 3: 250}
-
-
 def add_input_arguments(parser: argparse.ArgumentParser) -> None:
     """``IN`` (a mesh file) or ``--example NAME``: exactly one of them."""
     parser.add_argument(
