@@ -184,8 +184,7 @@ def inputs(tmp_path_factory):
 #: and the HDF5 ones (tracemalloc slows the ASCII writers: every writer at that size
 #: takes half an hour)
 CASES = [("vtu", "2d", 2), ("vtu", "3d", 3)]
-BIG_2D = ("abaqus", "cgns", "dolfin-xml", "exodus", "h5m", "hmf", "med", "nastran", "tecplot",
-          "xdmf")  # fmt: skip
+BIG_2D = ("abaqus", "cgns", "dolfin-xml", "exodus", "h5m", "hmf", "med", "nastran", "xdmf")
 if os.environ.get("TRIPART_MEMORY_ALL"):
     from tripart import io as _io
 
