@@ -116,17 +116,17 @@ WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     "obj": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
     # 9.3, 9.3, 66.9; 2.2, 15.8 MiB, all data
     "off": {2: (18.9, 1e+06), 3: (18.9, 1e+06)},
-    # 0.9, 0.9; 0.0, 0.0 MiB, all data
+    # 0.9, 0.9, 6.4; 0.0, 0.0 MiB, all data
     "permas": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
-    # 3.3, 2.9; 0.7, 4.6 MiB, all data
-    "ply": {2: (6.3, 1e+06), 3: (6.3, 1e+06)},
-    # 12.1, 12.1; 3.0, 20.9 MiB, all data
+    # 3.3, 2.9, 23.0; 0.7, 4.6 MiB, all data
+    "ply": {2: (6.6, 1e+06), 3: (6.6, 1e+06)},
+    # 12.1, 12.1, 84.5; 3.0, 20.9 MiB, all data
     "stl": {2: (25.0, 1e+06), 3: (25.0, 1e+06)},
-    # 2.3, 2.3 MiB, no lines
+    # 2.3, 2.3, 16.0 MiB, no lines
     "su2": {2: (4.5, 1e+06)},
-    # 25.6, 25.6 MiB, all data
+    # 25.6, 25.6, 178.0 MiB, all data
     "svg": {2: (49.7, 1e+06)},
-    # 3.7, 3.9; 0.7, 5.0 MiB, all data, no lines
+    # 3.7, 3.9, 25.6; 0.7, 5.0 MiB, all data, no lines
     "tecplot": {2: (7.6, 1e+06), 3: (7.6, 1e+06)},
     # 2.1, 2.1; 0.4, 2.6 MiB, point data
     "ugrid": {2: (6.0, 1e+06), 3: (6.0, 1e+06)},
