@@ -78,7 +78,9 @@ FLAT_CHECK_BYTES = (17.7, 266.0, 79.8, 1.11e7)
 #: (``benchmarks/memory_factors.py --writers``; above each entry the MiB measured, 2-D;
 #: 3-D, and what the format could write). The HDF5 writers (cgns, h5m, hmf, med) get
 #: 2 MB more: HDF5's own buffers, which tracemalloc does not see, added 2.0 to 2.3 MB
-#: of RSS on top of the live peak. Formats not listed use DEFAULT_WRITER_FACTOR.
+#: of RSS on top of the live peak. ``ugrid``'s write of 417,774 triangles did not finish
+#: in ten minutes under tracemalloc: its 2-D figure is from 59,682 (two mixes of data).
+#: Formats not listed use DEFAULT_WRITER_FACTOR.
 WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     # 0.9, 6.4, 0.9; 0.1, 0.0 MiB, all data
     "abaqus": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
