@@ -183,9 +183,10 @@ def inputs(tmp_path_factory):
 #: on 417,774 (2-D) the writers whose read-back stops past ``READ_BACK_MAX`` triangles
 #: and the HDF5 ones (tracemalloc slows the ASCII writers: every writer at that size
 #: takes half an hour)
+ALL = bool(os.environ.get("TRIPART_MEMORY_ALL"))
 CASES = [("vtu", "2d", 2), ("vtu", "3d", 3)]
 BIG_2D = ("abaqus", "cgns", "dolfin-xml", "exodus", "h5m", "hmf", "med", "nastran", "xdmf")
-if os.environ.get("TRIPART_MEMORY_ALL"):
+if ALL:
     from tripart import io as _io
 
     CASES += [(f, k, n) for f in _io.writer_names() if f not in ("tetgen", "flac3d")
@@ -260,9 +261,10 @@ def test_flat_check_is_predicted_only_for_flat_triangles():
 
 
 @needs_linux
-@pytest.mark.parametrize("out", ["pvtu", "xdmf"])
+@pytest.mark.parametrize("out", ["pvtu", "xdmf"] if ALL else ["pvtu"])
 def test_predicted_peak_of_a_blocks_run(inputs, out):
-    """One block at a time (two: a bound, their peaks need not meet)."""
+    """One block at a time (two: a bound, their peaks need not meet); XDMF with
+    TRIPART_MEMORY_ALL=1."""
     bench, make = inputs
     r = peak_run(bench, "blocks", make("2d", 1), out, "4", "1")
     assert "error" not in r, r["error"]
