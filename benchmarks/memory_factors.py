@@ -278,8 +278,7 @@ def writer_tables(formats: list[str], got: dict[str, list[dict]]) -> None:
             what = ", ".join(sorted({r["variant"] for r in got[fmt]}))
             mib = "; ".join(", ".join(f"{w / 2**20:.1f}" for _, w in pts)
                             for _, pts in per_dim.values())  # fmt: skip
-            hdf5 = 2e6 if fmt in ("cgns", "h5m", "hmf", "med") else 0.0  # HDF5's own buffers
-            body = ", ".join(f"{d}: ({per_dim[d][0][0]:.1f}, {per_dim[d][0][1] + hdf5:.3g})"
+            body = ", ".join(f"{d}: ({per_dim[d][0][0]:.1f}, {per_dim[d][0][1]:.3g})"
                              for d in per_dim)  # fmt: skip
             lines[table].append(f"    # {mib} MiB, {what}")
             lines[table].append(f'    "{fmt}": {{{body}}},')

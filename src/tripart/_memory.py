@@ -76,9 +76,10 @@ FLAT_CHECK_BYTES = (17.7, 266.0, 79.8, 1.11e7)
 #: peaks there are within noise of nothing), and per
 #: dimension the constant that puts every measured peak under the line, plus 1 MB
 #: (``benchmarks/memory_factors.py --writers``; above each entry the MiB measured, 2-D;
-#: 3-D, and what the format could write). The HDF5 writers (cgns, h5m, hmf, med) get
-#: 2 MB more: HDF5's own buffers, which tracemalloc does not see, added 2.0 to 2.3 MB
-#: of RSS on top of the live peak. ``ugrid``'s write of 417,774 triangles did not finish
+#: 3-D, and what the format could write). Live memory only: the HDF5 writers' (cgns,
+#: h5m, hmf, med) own buffers, which tracemalloc does not see, add 2.0 to 2.3 MB of RSS
+#: during the write; with them the prediction went 25 % over the live peak on 59,682
+#: triangles, so they are left out. ``ugrid``'s write of 417,774 triangles did not finish
 #: in ten minutes under tracemalloc: its 2-D figure is from 59,682 (two mixes of data).
 #: Formats not listed use DEFAULT_WRITER_FACTOR.
 WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
@@ -89,7 +90,7 @@ WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     # 4.3, 26.2, 4.5; 1.3, 5.2 MiB, all data
     "avsucd": {2: (10.5, 1e+06), 3: (10.5, 1e+06)},
     # 0.9, 6.4, 0.9; 0.1, 0.4 MiB, all data
-    "cgns": {2: (1.8, 3e+06), 3: (1.8, 3e+06)},
+    "cgns": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
     # 25.9, 181.3, 26.5; 6.7, 47.6 MiB, all data
     "dolfin-xml": {2: (56.9, 1e+06), 3: (56.9, 1e+06)},
     # 2.8, 15.1, 2.8; 1.1, 3.2 MiB, all data
@@ -99,13 +100,13 @@ WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     # 6.2, 43.1, 6.2; 1.6, 11.3 MiB, all data, bare
     "gmsh22": {2: (25.4, 1e+06), 3: (25.4, 1e+06)},
     # 2.3, 16.0, 2.3; 0.4, 2.9 MiB, point data
-    "h5m": {2: (6.5, 3e+06), 3: (6.5, 3e+06)},
+    "h5m": {2: (6.5, 1e+06), 3: (6.5, 1e+06)},
     # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
-    "hmf": {2: (4.0, 3e+06), 3: (4.0, 3e+06)},
+    "hmf": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
     # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
     "mdpa": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
     # 2.1, 14.4, 2.1; 0.4, 2.5 MiB, all data
-    "med": {2: (4.0, 3e+06), 3: (4.0, 3e+06)},
+    "med": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
     # 1.4, 9.6, 1.4; 0.4, 2.5 MiB, all data
     "medit": {2: (3.1, 1e+06), 3: (3.1, 1e+06)},
     # 0.9, 6.4, 0.9; 0.0, 0.0 MiB, all data, positive
@@ -157,19 +158,19 @@ READBACK_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     # 19.7, 19.7; 5.0, 35.3 MiB, all data
     "avsucd": {2: (38.2, 1e+06), 3: (42.2, 1e+06)},
     # 2.1, 2.1; 0.4, 2.5 MiB, all data
-    "cgns": {2: (4.1, 3e+06), 3: (3.1, 3e+06)},
+    "cgns": {2: (4.1, 1e+06), 3: (3.1, 1e+06)},
     # 25.9, 26.5; 7.4, 51.0 MiB, all data
     "dolfin-xml": {2: (51.4, 1e+06), 3: (62.0, 1e+06)},
     # 4.4, 4.1; 1.0, 6.7 MiB, all data
     "exodus": {2: (8.5, 1e+06), 3: (8.2, 1e+06)},
     # 3.9, 3.4; 0.8, 5.9 MiB, point data
-    "h5m": {2: (11.1, 3e+06), 3: (9.2, 3e+06)},
+    "h5m": {2: (11.1, 1e+06), 3: (9.2, 1e+06)},
     # 4.9, 4.6; 1.0, 6.7 MiB, all data
-    "hmf": {2: (9.4, 3e+06), 3: (8.2, 3e+06)},
+    "hmf": {2: (9.4, 1e+06), 3: (8.2, 1e+06)},
     # 17.3, 17.2; 4.3, 30.1 MiB, all data
     "mdpa": {2: (33.5, 1e+06), 3: (36.0, 1e+06)},
     # 4.8, 4.6; 1.0, 6.7 MiB, all data
-    "med": {2: (9.4, 3e+06), 3: (8.1, 3e+06)},
+    "med": {2: (9.4, 1e+06), 3: (8.1, 1e+06)},
     # 4.2, 4.2; 1.2, 8.0 MiB, all data
     "medit": {2: (8.1, 1e+06), 3: (10.1, 1e+06)},
     # 22.4, 22.4; 5.6, 39.6 MiB, all data, positive
