@@ -261,11 +261,11 @@ def test_flat_check_is_predicted_only_for_flat_triangles():
 
 
 @needs_linux
-@pytest.mark.parametrize("out", ["pvtu", "xdmf"] if ALL else ["pvtu"])
-def test_predicted_peak_of_a_blocks_run(inputs, out):
+@pytest.mark.parametrize(("out", "size"), [("pvtu", 1), ("xdmf", 2)][: 2 if ALL else 1])
+def test_predicted_peak_of_a_blocks_run(inputs, out, size):
     """One block at a time (two: a bound, their peaks need not meet); XDMF with
-    TRIPART_MEMORY_ALL=1."""
+    TRIPART_MEMORY_ALL=1, on 417,774 triangles (on 59,682 its peak varies by 20 %)."""
     bench, make = inputs
-    r = peak_run(bench, "blocks", make("2d", 1), out, "4", "1")
+    r = peak_run(bench, "blocks", make("2d", size), out, "4", "1")
     assert "error" not in r, r["error"]
     assert_bound(r)
