@@ -568,8 +568,18 @@ WRITER_RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("2d", 1, "b"), ("3d", 1, "a"), (
 MARGIN = 0.06
 
 
+KNOWN = ("--child", "--writers-child", "--local-child", "--study-child", "--flat-child",
+         "--shape-child", "--local", "--blocks", "--shapes", "--study", "--flat",
+         "--writer-tables", "--writers", "--check")
+
+
 def main(argv: list[str]) -> None:
     cmd, rest = (argv[0] if argv else ""), argv[1:]
+    if cmd in ("-h", "--help"):
+        print(__doc__)
+        return
+    if cmd.startswith("-") and cmd not in KNOWN:
+        sys.exit(f"memory_factors.py: unknown option {cmd!r} (see --help)")
     children = {"--child": child, "--writers-child": writers_child, "--local-child": local_child,
                 "--study-child": study_child, "--flat-child": flat_child,
                 "--shape-child": shape_child}  # fmt: skip
