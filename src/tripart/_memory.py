@@ -45,10 +45,12 @@ from .partitions import Scheme, get_scheme
 
 #: working arrays of one refinement level beyond the output and the level's input, by
 #: dimension: (bytes per output triangle, constant bytes), measured by
-#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 3.1 and 21.9
-#: MiB for 59,682 and 417,774 triangles in 2-D, 4.5, 31.2 and 60.4 MiB for 15,680,
-#: 109,760 and 768,320 in 3-D). They depend on the refinement engine.
-REFINE_BYTES = {2: (56.5, 1.03e6), 3: (39.3, 1.03e6)}
+#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 2-D: 1.5 and
+#: 10.4 MiB for 59,682 and 417,774 triangles, re-measured after the engine's int32
+#: index arrays, which halved them; 3-D: 4.5, 31.2 and 60.4 MiB for 15,680, 109,760
+#: and 768,320 before that change, kept: the re-measured 3-D fit of two sizes went
+#: 5 % under the whole command's peak at 768,320). They depend on the engine.
+REFINE_BYTES = {2: (26.8, 1.02e6), 3: (39.3, 1.03e6)}
 #: the certified check of the children on 3-D surfaces (``tripart._robust``): blocks of
 #: ``BLOCK`` children, one per thread at a time, cost this many bytes per child in
 #: flight (measured with the 3-D figures above; 2-D meshes pass a cheap screen, in
@@ -117,8 +119,8 @@ WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
     "neuroglancer": {2: (4.7, 1e+06), 3: (4.7, 1e+06)},
     # 0.9, 0.9, 6.4; 0.1, 0.0 MiB, all data
     "obj": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
-    # 9.3, 9.3, 66.9; 2.2, 15.8 MiB, all data
-    "off": {2: (18.9, 1e+06), 3: (18.9, 1e+06)},
+    # 7.7, 55.7, 7.7; 1.8, 12.9 MiB, all data (re-measured with int32 triangles)
+    "off": {2: (15.6, 1e+06), 3: (15.6, 1e+06)},
     # 0.9, 0.9, 6.4; 0.0, 0.0 MiB, all data
     "permas": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
     # 3.3, 2.9, 23.0; 0.7, 4.6 MiB, all data
