@@ -45,12 +45,15 @@ from .partitions import Scheme, get_scheme
 
 #: working arrays of one refinement level beyond the output and the level's input, by
 #: dimension: (bytes per output triangle, constant bytes), measured by
-#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 2-D: 1.5 and
-#: 10.4 MiB for 59,682 and 417,774 triangles, re-measured after the engine's int32
-#: index arrays, which halved them; 3-D: 4.5, 31.2 and 60.4 MiB for 15,680, 109,760
-#: and 768,320 before that change, kept: the re-measured 3-D fit of two sizes went
-#: 5 % under the whole command's peak at 768,320). They depend on the engine.
-REFINE_BYTES = {2: (26.8, 1.02e6), 3: (39.3, 1.03e6)}
+#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 3-D: 4.5, 31.2
+#: and 60.4 MiB for 15,680, 109,760 and 768,320 triangles). 2-D: after the engine's
+#: int32 index arrays the phase alone measured 1.5 and 10.4 MiB for 59,682 and 417,774
+#: (26.8 bytes per triangle, half the old 56.5), but with that figure the whole
+#: command's peak at 417,774 came 4 % over the prediction (abaqus, cgns: the phase
+#: misses arrays the command holds beside it), so 2-D takes the 3-D figure, which
+#: puts those at about 1.08. The 3-D figure predates the int32 change (the 3-D fit
+#: re-measured after it went 5 % under at 768,320). They depend on the engine.
+REFINE_BYTES = {2: (39.3, 1.03e6), 3: (39.3, 1.03e6)}
 #: the certified check of the children on 3-D surfaces (``tripart._robust``): blocks of
 #: ``BLOCK`` children, one per thread at a time, cost this many bytes per child in
 #: flight (measured with the 3-D figures above; 2-D meshes pass a cheap screen, in
