@@ -12,7 +12,17 @@ bound: writing the output arrays once (``np.empty`` + fill).
 
 Then, for 7T-LE, two levels against ``refined(2)``, and each level on its own
 (the second on the first's output, its topology handed on), so that no level
-is slower per output triangle than the first.
+is slower per output triangle than the first (the second level timed as
+:func:`tripart.refine` runs it: the children checked, the parent map composed).
+
+Memory: before every timed run the script touches and frees ``--prefault`` GB
+(default 3), so that every method, tripart's and its peers', starts on memory
+the machine has already backed. On the virtual machines this is developed on,
+memory left free for about two seconds is handed back to the host (free page
+reporting), and touching it again costs up to ten times as much as reusing it
+(1.2 GB: 2 to 4.5 s fresh, 0.25 s reused); which method meets more fresh
+memory then depends on what ran before it. ``--prefault 0`` times the methods
+as they come.
 
     python benchmarks/bench_refine.py                 # full run (several minutes)
     python benchmarks/bench_refine.py --sizes 1e5     # quick
@@ -53,18 +63,28 @@ def delaunay(n_tri: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return pts, Delaunay(pts).simplices.astype(np.int64)
 
 
-def measure(cases: list, repeat: int) -> list[dict]:
+def prefault(nbytes: float) -> None:
+    """Touch and free ``nbytes``: the memory the next run allocates is then memory the
+    machine has just backed, not memory handed back to a virtual machine's host."""
+    if nbytes > 0:
+        a = np.ones(int(nbytes) // 8)
+        del a
+
+
+def measure(cases: list, repeat: int, prefault_bytes: float = 0.0) -> list[dict]:
     """Wall times of ``run(setup())`` for every case, ``repeat`` rounds, the cases
     interleaved within a round (so run ``i`` of two cases saw about the same machine
     load, and their ratio is fair on a shared machine). Each run gets a fresh input
     object (no method reuses topology cached by an earlier run; building the input is
-    not timed). Also output triangles, peak traced bytes of the first run, bytes of the
+    not timed; then ``prefault_bytes`` are touched and freed, see :func:`prefault`). Also
+    output triangles, peak traced bytes of the first run, bytes of the
     output arrays, and the time to write arrays of that size once (the bandwidth bound)."""
     res = [{"times": [], "n_out": 0, "peak": 0, "bytes": 1, "shapes": []} for _ in cases]
     for r in range(repeat):
         for (setup, run), out in zip(cases, res, strict=True):
             obj = setup()
             gc.collect()
+            prefault(prefault_bytes)
             if r == 0:
                 tracemalloc.start()
             t0 = time.perf_counter()
@@ -108,16 +128,22 @@ def tripart_case(pts, tri, scheme, levels: int = 1):
 
 
 def tripart_level_case(pts, tri, scheme):
-    """The second level alone: on the first level's output, whose edges are handed on."""
-    from tripart.global_refinement import refine_once
+    """The second level alone, as :func:`tripart.refine` runs it: on the first level's
+    output (whose edges are handed on), the children checked, the parent map composed."""
+    from tripart._robust import check_refined
+    from tripart.global_refinement import _compose, refine_once
 
     def setup():
-        return refine_once(tripart.TriMesh(pts, tri), scheme, topology=True).mesh
+        source = tripart.TriMesh(pts, tri)
+        first = refine_once(source, scheme, topology=True)
+        return source, first.mesh, first.parent
 
-    def run(mesh):
+    def run(obj):
+        source, mesh, parent = obj
         r = refine_once(mesh, scheme)
-        m = r.mesh
-        return (m.n_triangles, *_arrays(m.triangles, m.points, r.parent))
+        check_refined(mesh, r.mesh, r.parent, root=parent, level=2, source=source)
+        m, par = r.mesh, _compose(parent, r.parent)
+        return (m.n_triangles, *_arrays(m.triangles, m.points, par))
 
     return setup, run
 
@@ -179,6 +205,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="runs per case")
     ap.add_argument("--no-peers", action="store_true", help="skip scikit-fem and matplotlib")
     ap.add_argument("--no-levels", action="store_true", help="skip the two-level cases")
+    ap.add_argument("--prefault", type=float, default=3.0, metavar="GB",
+                    help="GB touched and freed before every timed run, so every method starts"
+                         " on memory already backed (default 3; 0: off)")
     args = ap.parse_args(argv)
     warm_up()
 
@@ -191,7 +220,7 @@ def main(argv=None) -> int:
             if not args.no_peers:
                 cases.insert(0, ("matplotlib UniformTriRefiner", matplotlib_case(pts, tri)))
                 cases.insert(0, ("scikit-fem refined()", skfem_case(pts, tri)))
-            results = measure([c for _, c in cases], args.repeat)
+            results = measure([c for _, c in cases], args.repeat, args.prefault * 1e9)
             ref = next((r for (n, _), r in zip(cases, results) if n.startswith("scikit")), None)
             for (name, _), res in zip(cases, results, strict=True):
                 report(name, res, ref if res is not ref else None)
@@ -204,7 +233,7 @@ def main(argv=None) -> int:
                      ("tripart 7t-le level 2 alone", tripart_level_case(pts, tri, "7t-le"))]
             if not args.no_peers:
                 cases.insert(0, ("scikit-fem refined(2)", skfem_case(pts, tri, 2)))
-            results = measure([c for _, c in cases], args.repeat)
+            results = measure([c for _, c in cases], args.repeat, args.prefault * 1e9)
             ref = results[0] if not args.no_peers else None
             for (name, _), res in zip(cases, results, strict=True):
                 report(name, res, ref if (res is not ref and "levels=2" in name) else None)
