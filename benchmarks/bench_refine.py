@@ -7,7 +7,7 @@ mesh (structured and random Delaunay, 1e5 and 1e6 triangles by default) it
 prints seconds (median of ``--repeat`` runs, each on a fresh mesh object, with
 the fastest and slowest), output triangles per second, the ratio against
 scikit-fem (median of the per-run ratios, and their range), peak traced
-memory over the size of the output arrays, and the time over the bandwidth
+memory (of one extra, untimed run) over the size of the output arrays, and the time over the bandwidth
 bound: writing the output arrays once (``np.empty`` + fill).
 
 Then, for 7T-LE, two levels against ``refined(2)``, and each level on its own
@@ -77,22 +77,24 @@ def measure(cases: list, repeat: int, prefault_bytes: float = 0.0) -> list[dict]
     load, and their ratio is fair on a shared machine). Each run gets a fresh input
     object (no method reuses topology cached by an earlier run; building the input is
     not timed; then ``prefault_bytes`` are touched and freed, see :func:`prefault`). Also
-    output triangles, peak traced bytes of the first run, bytes of the
-    output arrays, and the time to write arrays of that size once (the bandwidth bound)."""
+    output triangles, the peak traced bytes of an extra, untimed run of each case before
+    the rounds (tracing slows allocations down), bytes of the output arrays, and the
+    time to write arrays of that size once (the bandwidth bound)."""
     res = [{"times": [], "n_out": 0, "peak": 0, "bytes": 1, "shapes": []} for _ in cases]
-    for r in range(repeat):
+    for r in range(-1, repeat):  # round -1: the traced run
         for (setup, run), out in zip(cases, res, strict=True):
             obj = setup()
             gc.collect()
             prefault(prefault_bytes)
-            if r == 0:
+            if r < 0:
                 tracemalloc.start()
             t0 = time.perf_counter()
             out["n_out"], out["bytes"], out["shapes"] = run(obj)
-            out["times"].append(time.perf_counter() - t0)
-            if r == 0:
+            if r < 0:
                 out["peak"] = tracemalloc.get_traced_memory()[1]
                 tracemalloc.stop()
+            else:
+                out["times"].append(time.perf_counter() - t0)
             del obj
             gc.collect()
     for out in res:
