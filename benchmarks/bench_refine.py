@@ -13,7 +13,8 @@ bound: writing the output arrays once (``np.empty`` + fill).
 Then, for 7T-LE, two levels against ``refined(2)``, and each level on its own
 (the second on the first's output, its topology handed on), so that no level
 is slower per output triangle than the first (the second level timed as
-:func:`tripart.refine` runs it: the children checked, the parent map composed).
+:func:`tripart.refine` runs it: the children checked, the parent map composed,
+the first level run before the clock starts).
 
 Memory: before every timed run the script touches and frees ``--prefault`` GB
 (default 3), so that every method, tripart's and its peers', starts on memory
@@ -130,22 +131,20 @@ def tripart_case(pts, tri, scheme, levels: int = 1):
 
 
 def tripart_level_case(pts, tri, scheme):
-    """The second level alone, as :func:`tripart.refine` runs it: on the first level's
-    output (whose edges are handed on), the children checked, the parent map composed."""
-    from tripart._robust import check_refined
-    from tripart.global_refinement import _compose, refine_once
+    """The second level alone, as :func:`tripart.refine` runs it (its children checked,
+    the parent map composed): the second step of ``refine_levels``, the
+    first (which hands its topology on) run before the clock starts."""
+    from tripart.global_refinement import refine_levels
 
     def setup():
-        source = tripart.TriMesh(pts, tri)
-        first = refine_once(source, scheme, topology=True)
-        return source, first.mesh, first.parent
+        steps = refine_levels(tripart.TriMesh(pts, tri), scheme, 2)
+        next(steps)
+        return steps
 
-    def run(obj):
-        source, mesh, parent = obj
-        r = refine_once(mesh, scheme)
-        check_refined(mesh, r.mesh, r.parent, root=parent, level=2, source=source)
-        m, par = r.mesh, _compose(parent, r.parent)
-        return (m.n_triangles, *_arrays(m.triangles, m.points, par))
+    def run(steps):
+        r = next(steps)
+        m = r.mesh
+        return (m.n_triangles, *_arrays(m.triangles, m.points, r.parent))
 
     return setup, run
 
