@@ -123,7 +123,8 @@ def _packed_unique(
 
     run(split, parts, workers)
     run(first_of_run, parts, workers)
-    edge_id = np.cumsum(new, dtype=np.int64)
+    ukey = skey[new]
+    edge_id = np.cumsum(new, dtype=np.int64, out=skey)  # the keys' array, now free
     edge_id -= 1
     inv = np.empty(len(packed), dtype=np.int64)
 
@@ -131,4 +132,4 @@ def _packed_unique(
         inv[packed[part]] = edge_id[part]
 
     run(scatter, parts, workers)
-    return skey[new], inv
+    return ukey, inv
