@@ -30,6 +30,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parent.parent / "src"
@@ -175,10 +176,13 @@ EXT = {"gmsh22": "msh", "gmsh": "msh", "vtk42": "vtk", "vtk51": "vtk", "tetgen":
 
 
 def writers_child(argv: list[str]) -> None:
-    """In the subprocess: refine ``src`` once, then the tracemalloc peak of writing it in
-    each format, one after the other (each write's peak measured alone), with the
-    first of :func:`variants` that the format can write: ``write`` without the
-    read-back of :func:`tripart.io.write_files` (formats outside ``STORES``, up to
+    """In the subprocess: the tracemalloc peak of writing ``src`` refined once in each
+    format, one after the other (each write's peak measured alone), with the first of
+    :func:`variants` of ``src`` that the format can write, refined afresh for each
+    format as ``tripart refine`` hands it to the writer (a mesh made from the refined
+    one's arrays lacks what the engine hands on: the Gmsh writers then measured up to
+    1.5 times their peak in the command): ``write`` without the read-back of
+    :func:`tripart.io.write_files` (formats outside ``STORES``, up to
     ``READ_BACK_MAX`` triangles), ``readback`` with it (where it applies)."""
     import tracemalloc
     import warnings
@@ -190,8 +194,7 @@ def writers_child(argv: list[str]) -> None:
     warnings.simplefilter("ignore")  # data a format does not store
     src, formats = argv[0], argv[1:]
     io._maps()
-    mesh = io.read(src)
-    out = tripart.refine(mesh, "7t-le").mesh
+    inputs = list(variants(io.read(src)))
     limit = _formats.READ_BACK_MAX
     tracemalloc.start()
 
@@ -204,43 +207,88 @@ def writers_child(argv: list[str]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in formats:
             path = Path(tmp) / f"out.{EXT.get(fmt, fmt)}"
-            for name, m in variants(out):
-                _formats.READ_BACK_MAX = -1
+            for name, m_in in inputs:
+                m = tripart.refine(m_in, "7t-le").mesh
+                # the read-back first where it applies: the format's first write imports
+                # its modules (netCDF4, h5py), as a command's one write does
+                back = fmt not in _formats.STORES and m.n_triangles + len(m.lines) <= limit
+                res = {}
                 try:
-                    written = peak(lambda: io.write(path, m, file_format=fmt))
+                    for key, most in (("readback", limit),) * back + (("write", -1),):
+                        _formats.READ_BACK_MAX = most
+                        res[key] = peak(lambda: io.write(path, m, file_format=fmt))
                 except Exception as exc:  # noqa: BLE001 - a format that cannot write this mesh
                     print(f"# {fmt} ({name}): {str(exc)[:150]}", file=sys.stderr)
                     continue
                 finally:
                     _formats.READ_BACK_MAX = limit
                 counts = _memory.Counts(m.n_points, m.n_triangles, len(m.lines), 0)
-                res = {"fmt": fmt, "write": written, "dim": m.dim, "variant": name,
-                       "values": _memory.values_written(m, counts)}  # fmt: skip
-                if fmt not in _formats.STORES and m.n_triangles + len(m.lines) <= limit:
-                    res["readback"] = peak(lambda: io.write(path, m, file_format=fmt))
+                mesh_values, data_values = _memory.values_written(m, counts)
+                res.update(fmt=fmt, dim=m.dim, variant=name, input=Path(src).stem,
+                           mesh_values=mesh_values, data_values=data_values)  # fmt: skip
                 print(json.dumps(res), flush=True)
                 break
 
 
-def fit(
-    points: list[tuple[int, int]], margin: float, per: float | None = None
-) -> tuple[float, float]:
-    """``(bytes per value, constant)`` through measured ``(values, bytes)``: the slope
-    of the smallest and largest, or the most bytes per value of any (a mix of data
-    measured at one size only: float32 data costs more per value), whichever is
-    larger, times ``1 + margin`` (or ``per``), and the constant that puts every
-    point under the line, plus 1 MB."""
-    if per is None:
-        (v0, w0), (v1, w1) = min(points), max(points)
-        per = max((w1 - w0) / (v1 - v0) if v1 > v0 else 0.0, *(w / v for v, w in points))
-        per *= 1 + margin
-    const = max(0.0, *(w - per * v for v, w in points))
-    return per, const + 1e6
+def fit(rows: list[dict], key: str, margin: float) -> dict[int, tuple[float, ...]]:
+    """``{dimension: (bytes per mesh value, bytes per data value, constant, constant of
+    data)}`` through measured ``rows`` (``mesh_values``, ``data_values``, ``dim``, and
+    ``key`` bytes), the two per-value figures shared by the dimensions: a linear
+    program, the least sum of predicted over measured (each counted as at least 1 MB)
+    with every measured peak on or under the line and, between two sizes of one mix
+    (same dimension, input mix and variant written), the growth of the peak on or
+    under the line's. Where a mesh without data was measured beside ones with, the
+    two kinds of value are priced apart and writing any data may cost a constant of its
+    own (the Gmsh 4.1 writer's data fields, 4 MB in 2-D); else one figure for both and
+    no such constant (they cannot be told apart). The per-value figures times
+    ``1 + margin``; per dimension the constants that put every measured peak, bare and
+    with data, under the line, plus 1 MB."""
+    import numpy as np
+    from scipy.optimize import linprog
+
+    dims = sorted({r["dim"] for r in rows})
+    apart = {r["data_values"] == 0 for r in rows} == {True, False}
+
+    def coef(r: dict, const: bool = True) -> np.ndarray:
+        x = np.zeros(2 + 2 * len(dims))
+        x[:2] = r["mesh_values"], r["data_values"]
+        if const:
+            x[2 + dims.index(r["dim"])] = 1.0
+            x[2 + len(dims) + dims.index(r["dim"])] = float(apart and r["data_values"] > 0)
+        return x
+
+    def mix(r: dict) -> tuple:
+        return r["dim"], r["input"].rsplit("-", 1)[-1], r["variant"]
+
+    a_ub = [-coef(r) for r in rows]
+    b_ub = [-float(r[key]) for r in rows]
+    for r0 in rows:
+        for r1 in rows:
+            if mix(r0) == mix(r1) and r1["mesh_values"] > r0["mesh_values"] and r1[key] > r0[key]:
+                a_ub.append(coef(r0, False) - coef(r1, False))
+                b_ub.append(float(r0[key] - r1[key]))
+    cost = sum(coef(r) / max(r[key], 1e6) for r in rows)
+    eq = {} if apart else {"A_eq": [[1.0, -1.0] + [0.0] * 2 * len(dims)], "b_eq": [0.0]}
+    got = linprog(cost, A_ub=np.array(a_ub), b_ub=b_ub, bounds=(0, None), **eq)
+    if not got.success:
+        raise RuntimeError(f"no writer factor fits these peaks: {got.message}")
+    per_mesh, per_data = (float(v) for v in got.x[:2] * (1 + margin))
+    out = {}
+    for d in dims:
+        over = {True: [0.0], False: [0.0]}  # residuals of the meshes with data, without
+        for r in rows:
+            if r["dim"] == d:
+                resid = r[key] - per_mesh * r["mesh_values"] - per_data * r["data_values"]
+                over[r["data_values"] > 0].append(resid)
+        bare = max(over[False] if apart and len(over[False]) > 1 else over[True] + over[False])
+        out[d] = (per_mesh, per_data, bare + 1e6, max(0.0, max(over[True]) - bare))
+    return out
 
 
 def writers(formats: list[str], tmp: Path) -> None:
-    """Print WRITER_FACTORS and READBACK_FACTORS: per format and dimension, slope and
-    constant over two sizes (7 times apart) and two mixes of data."""
+    """Print WRITER_FACTORS and READBACK_FACTORS: per format, bytes per mesh value and
+    per data value and a constant per dimension, over two sizes (7 times apart), two
+    mixes of data and a bare mesh (:data:`WRITER_RUNS`)."""
     cmd = [sys.executable, __file__, "--writers-child"]
     got: dict[str, list[dict]] = {f: [] for f in formats}
     srcs = [make_input(tmp, *run) for run in WRITER_RUNS]
@@ -257,30 +305,41 @@ def writers(formats: list[str], tmp: Path) -> None:
 
 def writer_tables(formats: list[str], got: dict[str, list[dict]]) -> None:
     """Print the two tables from the children's measurements (``# {json}`` lines of
-    ``--writers``, which ``--writer-tables FILE...`` reads again)."""
+    ``--writers``, which ``--writer-tables FILE...`` reads again): the write alone with
+    one pair of figures for both dimensions (:func:`fit`; the 3-D meshes are smaller
+    and have no lines, and some writers' 3-D peaks there are within noise of
+    nothing), the read-back per dimension. Above each entry the MiB measured per
+    dimension (input mix, and the variant written when the mix's all data could not
+    be) and the entry's prediction over each."""
     lines = {"WRITER_FACTORS": [], "READBACK_FACTORS": []}
     for fmt in formats:
         for key, table in (("write", "WRITER_FACTORS"), ("readback", "READBACK_FACTORS")):
-            per_dim = {}
-            for d in (2, 3):
-                pts = [(r["values"], r[key]) for r in got[fmt] if r["dim"] == d and key in r]
-                if len(pts) >= 2:
-                    per_dim[d] = (fit(pts, MARGIN), pts)
-            if key == "write" and len(per_dim) == 2:
-                # the larger slope in both: the 3-D meshes are smaller and have no lines, and
-                # some writers' 3-D peaks there are within noise of nothing
-                top = max(f[0] for f, _ in per_dim.values())
-                per_dim = {d: (fit(pts, MARGIN, top), pts) for d, (_, pts) in per_dim.items()}
-            if key == "write" and not per_dim:
+            rows = sorted((r for r in got[fmt] if key in r), key=lambda r: (r["dim"], r["input"]))
+            groups = [rows] if key == "write" else [[r for r in rows if r["dim"] == d]
+                                                    for d in (2, 3)]  # fmt: skip
+            entry = {}
+            for group in (g for g in groups if len(g) >= 2):
+                entry.update(fit(group, key, MARGIN))
+            if key == "write" and not entry:
                 lines[table].append(f"    # {fmt}: cannot write these meshes here: not measured")
-            if not per_dim:
+            if not entry:
                 continue
-            what = ", ".join(sorted({r["variant"] for r in got[fmt]}))
-            mib = "; ".join(", ".join(f"{w / 2**20:.1f}" for _, w in pts)
-                            for _, pts in per_dim.values())  # fmt: skip
-            body = ", ".join(f"{d}: ({per_dim[d][0][0]:.1f}, {per_dim[d][0][1]:.3g})"
-                             for d in per_dim)  # fmt: skip
-            lines[table].append(f"    # {mib} MiB, {what}")
+            measured, ratios = [], []
+            for d in entry:
+                per_mesh, per_data, c, c_data = entry[d]
+                of_d = [r for r in rows if r["dim"] == d]
+                measured.append(f"{d}-D " + ", ".join(
+                    f"{r[key] / 2**20:.1f} ({r['input'].rsplit('-', 1)[-1]}"
+                    + ("" if r["variant"] == "all data" else f" {r['variant']}") + ")"
+                    for r in of_d))  # fmt: skip
+                ratios += [(per_mesh * r["mesh_values"] + per_data * r["data_values"] + c
+                            + c_data * (r["data_values"] > 0)) / max(r[key], 1) for r in of_d]
+            body = ", ".join(f"{d}: ({m:.1f}, {v:.1f}, {c:.3g}, {e:.3g})"
+                             for d, (m, v, c, e) in entry.items())  # fmt: skip
+            low, high = min(ratios), max(ratios)
+            note = "; ".join(measured) + f" MiB; predicted {low:.2f} to {high:.2f} times"
+            lines[table] += textwrap.wrap(note, 100, initial_indent="    # ",
+                                          subsequent_indent="    # ")  # fmt: skip
             lines[table].append(f'    "{fmt}": {{{body}}},')
     for table, rows in lines.items():
         print(f"{table} = {{", *rows, "}", sep="\n")
@@ -560,10 +619,12 @@ def measure(phase: str, src: str, fmt: str, levels: int = 1, *extra: str) -> dic
 
 
 RUNS = (("2d", 1), ("2d", 2), ("3d", 2), ("3d", 3))
-#: the inputs of ``--writers`` (written refined once: 59,682 and 417,774 triangles in 2-D
-#: with two mixes of data, 15,680 and 109,760 in 3-D; tracemalloc slows the ASCII writers
-#: several times)
-WRITER_RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("2d", 1, "b"), ("3d", 1, "a"), ("3d", 2, "a"))
+#: the inputs of ``--writers``, (kind, size, mix, variant of :func:`variants`), written
+#: refined once: 59,682 and 417,774 triangles in 2-D, 15,680 and 109,760 in 3-D, each
+#: with both mixes of data, and the smaller bare (variant 3), which tells the bytes per
+#: mesh value from those per data value (tracemalloc slows the ASCII writers several times)
+WRITER_RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("2d", 1, "b"), ("2d", 2, "b"), ("2d", 1, "a", 3),
+               ("3d", 1, "a"), ("3d", 2, "a"), ("3d", 1, "b"), ("3d", 2, "b"), ("3d", 1, "a", 3))
 #: margin on the slope of every writer factor
 MARGIN = 0.06
 

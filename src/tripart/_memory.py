@@ -11,9 +11,10 @@ mesh's actual arrays, every point, cell and line data array with its dtype
   checks) per output triangle;
 - after refining: the output mesh and its parent map, plus the larger of the
   quality summary (:func:`summary_bytes`: its chunks in flight, not the mesh) and
-  the writer's own copies, ``WRITER_FACTORS[format] = (bytes per value, constant
-  bytes)`` where *values* counts every number handed to the writer (coordinates
-  padded to 3-D, connectivity, data).
+  the writer's own copies, ``WRITER_FACTORS[format] = (bytes per mesh value, bytes
+  per data value, constant bytes, more constant bytes when there is data)``, the
+  numbers handed to the writer counted apart: the mesh's (coordinates padded to 3-D,
+  connectivity) and the data's.
 
 A round of ``tripart refine --local`` runs on :class:`tripart.AdaptiveMesh`, whose
 forest keeps every node ever made: :func:`predict_local` bounds its nodes from the
@@ -26,9 +27,10 @@ format and family, and prints these tables; re-run it after the engine or a writ
 changes. :data:`REFINE_BYTES` and :data:`HIERARCHY_BYTES` depend on the refinement
 engine and the forest, :data:`SUMMARY_BYTES` on :mod:`tripart.quality`, the writer
 factors on :mod:`tripart.io` and meshio. A prediction is a bound, so each factor is
-the largest measured one (plus 3 %). Live memory, not RSS: what the allocator keeps
-after a free is already counted as used (in ``MemAvailable`` and in the cgroup's
-usage) and is reused, so the live peak is what must still fit.
+the largest measured one (plus 3 %), or a line on or over every measured peak. Live
+memory, not RSS: what the allocator keeps after a free is already counted as used (in
+``MemAvailable`` and in the cgroup's usage) and is reused, so the live peak is what
+must still fit.
 """
 
 from __future__ import annotations
@@ -70,140 +72,161 @@ CHECK_BYTES_3D = 270.0
 #: plus 3 % (``benchmarks/memory_factors.py --flat``)
 FLAT_CHECK_BYTES = (17.7, 266.0, 79.8, 1.11e7)
 
-#: writer copies: format -> {dimension: (bytes per value handed to the writer, constant
-#: bytes)}, the live peak of the write alone (without the read-back) fitted over two
-#: sizes seven times apart per dimension (59,682 and 417,774 triangles in 2-D, with two
-#: mixes of data; 15,680 and 109,760 in 3-D), with point, cell and line data or the
-#: most of it the format can write: the slope of the smallest and the largest, or the
-#: most bytes per value of any if more (the second mix is measured at one size only, and
-#: its float32 data costs more per value), plus 6 % (the larger of the two dimensions'
-#: in both: the 3-D meshes are smaller and have no line cells, and some writers' 3-D
-#: peaks there are within noise of nothing), and per
-#: dimension the constant that puts every measured peak under the line, plus 1 MB
-#: (``benchmarks/memory_factors.py --writers``; above each entry the MiB measured, 2-D;
-#: 3-D, and what the format could write). Live memory only: the HDF5 writers' (cgns,
+#: writer copies: format -> {dimension: (bytes per mesh value, bytes per data value,
+#: constant bytes, more constant bytes when there is data)}, the live peak of the write
+#: alone (without the read-back), *mesh values* being the coordinates (padded to 3-D) and
+#: connectivity handed to the writer, *data values* every point, cell and line data value.
+#: ``gmsh``, ``gmsh22``, ``exodus`` and ``vtu`` were re-measured on the int32 tree: two
+#: sizes seven times apart per dimension (59,682 and 417,774 triangles in 2-D, 15,680 and
+#: 109,760 in 3-D), each with both mixes of data or the most of them the format can write
+#: (the Gmsh writers take data fields of 1, 3 or 9 components only: mix b goes bare), and
+#: the smaller bare, each written from a mesh refined afresh, as ``tripart refine`` hands
+#: it over (built from the refined mesh's arrays instead, the bare Gmsh 2.2 write measured
+#: 1.5 times its peak in the command); a linear program puts every measured peak on or
+#: under the line and every growth between two sizes of a mix under its slope, the two
+#: per-value figures shared by the dimensions (the 3-D meshes are smaller and have no
+#: line cells), plus 6 %, and per dimension the constants that put every peak, bare and
+#: with data, under the line, plus 1 MB (``benchmarks/memory_factors.py --writers``;
+#: above each entry the MiB measured per dimension by input mix, a3 the bare one, and
+#: the entry's prediction over each). Gmsh 4.1's data costs far from in proportion in 2-D
+#: (4.2 MiB beyond the bare mesh at 59,682 triangles, 8.0 at 417,774): the constant of
+#: data takes the difference.
+#: The other formats are from the run before, with one figure for both kinds of value
+#: and no constant of data: the same sizes, two mixes in 2-D at 59,682 only (no bare
+#: one, so the kinds cannot be told apart), written from the refined mesh's arrays; the
+#: slope of the smallest and the largest, or the most bytes per value of any if more,
+#: plus 6 % (above each entry the MiB measured, 2-D; 3-D, and what the format could
+#: write). Live memory only: the HDF5 writers' (cgns,
 #: h5m, hmf, med) own buffers, which tracemalloc does not see, add 2.0 to 2.3 MB of RSS
 #: during the write; with them the prediction went 25 % over the live peak on 59,682
 #: triangles, so they are left out. ``ugrid``'s write of 417,774 triangles did not finish
 #: in ten minutes under tracemalloc: its 2-D figure is from 59,682 (two mixes of data).
 #: Formats not listed use DEFAULT_WRITER_FACTOR.
-WRITER_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
+WRITER_FACTORS: dict[str, dict[int, tuple[float, float, float, float]]] = {
     # 0.9, 6.4, 0.9; 0.1, 0.0 MiB, all data
-    "abaqus": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    "abaqus": {2: (1.8, 1.8, 1e+06, 0), 3: (1.8, 1.8, 1e+06, 0)},
     # 2.1, 14.4, 2.1; 0.4, 2.5 MiB, all data, no lines
-    "ansys": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    "ansys": {2: (4.0, 4.0, 1e+06, 0), 3: (4.0, 4.0, 1e+06, 0)},
     # 4.3, 26.2, 4.5; 1.3, 5.2 MiB, all data
-    "avsucd": {2: (10.5, 1e+06), 3: (10.5, 1e+06)},
+    "avsucd": {2: (10.5, 10.5, 1e+06, 0), 3: (10.5, 10.5, 1e+06, 0)},
     # 0.9, 6.4, 0.9; 0.1, 0.4 MiB, all data
-    "cgns": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    "cgns": {2: (1.8, 1.8, 1e+06, 0), 3: (1.8, 1.8, 1e+06, 0)},
     # 25.9, 181.3, 26.5; 6.7, 47.6 MiB, all data
-    "dolfin-xml": {2: (56.9, 1e+06), 3: (56.9, 1e+06)},
-    # 2.8, 15.1, 2.8; 1.1, 3.2 MiB, all data
-    "exodus": {2: (8.8, 1e+06), 3: (8.8, 1e+06)},
-    # 9.7, 46.3, 5.5; 1.4, 10.1 MiB, all data, bare
-    "gmsh": {2: (22.6, 1e+06), 3: (22.6, 1e+06)},
-    # 6.2, 43.1, 6.2; 1.6, 11.3 MiB, all data, bare
-    "gmsh22": {2: (25.4, 1e+06), 3: (25.4, 1e+06)},
+    "dolfin-xml": {2: (56.9, 56.9, 1e+06, 0), 3: (56.9, 56.9, 1e+06, 0)},
+    # 2-D 1.4 (a), 1.4 (a3), 1.4 (b), 10.3 (a), 10.3 (b); 3-D 0.2 (a), 0.2 (a3), 0.2 (b), 1.3 (a),
+    # 1.3 (b) MiB; predicted 1.16 to 6.90 times
+    "exodus": {2: (5.7, 0.3, 1e+06, 0), 3: (5.7, 0.3, 1e+06, 0)},
+    # 2-D 9.7 (a), 5.5 (a3), 5.5 (b bare), 46.3 (a), 38.3 (b bare); 3-D 1.5 (a), 1.5 (a3), 1.4 (b
+    # bare), 10.1 (a), 10.1 (b bare) MiB; predicted 1.07 to 1.80 times
+    "gmsh": {2: (22.6, 2.3, 1e+06, 3.35e+06), 3: (22.6, 2.3, 1e+06, 0)},
+    # 2-D 4.1 (a), 4.1 (a3), 4.1 (b bare), 28.7 (a), 28.7 (b bare); 3-D 1.1 (a), 1.1 (a3), 1.1 (b
+    # bare), 7.5 (a), 7.5 (b bare) MiB; predicted 1.09 to 1.93 times
+    "gmsh22": {2: (17.0, 0.0, 1e+06, 0), 3: (17.0, 0.0, 1e+06, 0)},
     # 2.3, 16.0, 2.3; 0.4, 2.9 MiB, point data
-    "h5m": {2: (6.5, 1e+06), 3: (6.5, 1e+06)},
+    "h5m": {2: (6.5, 6.5, 1e+06, 0), 3: (6.5, 6.5, 1e+06, 0)},
     # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
-    "hmf": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    "hmf": {2: (4.0, 4.0, 1e+06, 0), 3: (4.0, 4.0, 1e+06, 0)},
     # 1.9, 12.8, 2.1; 0.2, 1.3 MiB, all data
-    "mdpa": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    "mdpa": {2: (4.0, 4.0, 1e+06, 0), 3: (4.0, 4.0, 1e+06, 0)},
     # 2.1, 14.4, 2.1; 0.4, 2.5 MiB, all data
-    "med": {2: (4.0, 1e+06), 3: (4.0, 1e+06)},
+    "med": {2: (4.0, 4.0, 1e+06, 0), 3: (4.0, 4.0, 1e+06, 0)},
     # 1.4, 9.6, 1.4; 0.4, 2.5 MiB, all data
-    "medit": {2: (3.1, 1e+06), 3: (3.1, 1e+06)},
+    "medit": {2: (3.1, 3.1, 1e+06, 0), 3: (3.1, 3.1, 1e+06, 0)},
     # 0.9, 6.4, 0.9; 0.0, 0.0 MiB, all data, positive
-    "nastran": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    "nastran": {2: (1.8, 1.8, 1e+06, 0), 3: (1.8, 1.8, 1e+06, 0)},
     # 5.3, 36.7, 5.3; 1.2, 8.4 MiB, all data
-    "netgen": {2: (10.2, 1e+06), 3: (10.2, 1e+06)},
+    "netgen": {2: (10.2, 10.2, 1e+06, 0), 3: (10.2, 10.2, 1e+06, 0)},
     # 2.4, 16.8, 2.4; 0.5, 3.1 MiB, all data
-    "neuroglancer": {2: (4.7, 1e+06), 3: (4.7, 1e+06)},
+    "neuroglancer": {2: (4.7, 4.7, 1e+06, 0), 3: (4.7, 4.7, 1e+06, 0)},
     # 0.9, 0.9, 6.4; 0.1, 0.0 MiB, all data
-    "obj": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    "obj": {2: (1.8, 1.8, 1e+06, 0), 3: (1.8, 1.8, 1e+06, 0)},
     # 7.7, 55.7, 7.7; 1.8, 12.9 MiB, all data (re-measured with int32 triangles)
-    "off": {2: (15.6, 1e+06), 3: (15.6, 1e+06)},
+    "off": {2: (15.6, 15.6, 1e+06, 0), 3: (15.6, 15.6, 1e+06, 0)},
     # 0.9, 0.9, 6.4; 0.0, 0.0 MiB, all data
-    "permas": {2: (1.8, 1e+06), 3: (1.8, 1e+06)},
+    "permas": {2: (1.8, 1.8, 1e+06, 0), 3: (1.8, 1.8, 1e+06, 0)},
     # 3.3, 2.9, 23.0; 0.7, 4.6 MiB, all data
-    "ply": {2: (6.6, 1e+06), 3: (6.6, 1e+06)},
+    "ply": {2: (6.6, 6.6, 1e+06, 0), 3: (6.6, 6.6, 1e+06, 0)},
     # 12.1, 12.1, 84.5; 3.0, 20.9 MiB, all data
-    "stl": {2: (25.0, 1e+06), 3: (25.0, 1e+06)},
+    "stl": {2: (25.0, 25.0, 1e+06, 0), 3: (25.0, 25.0, 1e+06, 0)},
     # 2.3, 2.3, 16.0 MiB, no lines
-    "su2": {2: (4.5, 1e+06)},
+    "su2": {2: (4.5, 4.5, 1e+06, 0)},
     # 25.6, 25.6, 178.0 MiB, all data
-    "svg": {2: (49.7, 1e+06)},
+    "svg": {2: (49.7, 49.7, 1e+06, 0)},
     # 3.7, 3.9, 25.6; 0.7, 5.0 MiB, all data, no lines
-    "tecplot": {2: (7.6, 1e+06), 3: (7.6, 1e+06)},
+    "tecplot": {2: (7.6, 7.6, 1e+06, 0), 3: (7.6, 7.6, 1e+06, 0)},
     # 2.1, 2.1; 0.4, 2.6 MiB, point data
-    "ugrid": {2: (6.0, 1e+06), 3: (6.0, 1e+06)},
+    "ugrid": {2: (6.0, 6.0, 1e+06, 0), 3: (6.0, 6.0, 1e+06, 0)},
     # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
-    "vtk": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
+    "vtk": {2: (9.4, 9.4, 1e+06, 0), 3: (9.4, 9.4, 1e+06, 0)},
     # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
-    "vtk42": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
+    "vtk42": {2: (9.4, 9.4, 1e+06, 0), 3: (9.4, 9.4, 1e+06, 0)},
     # 2.5, 4.9, 17.6; 0.5, 3.4 MiB, all data
-    "vtk51": {2: (9.4, 1e+06), 3: (9.4, 1e+06)},
-    # 3.5, 3.8, 24.4; 0.6, 4.3 MiB, all data
-    "vtu": {2: (7.3, 1e+06), 3: (7.3, 1e+06)},
+    "vtk51": {2: (9.4, 9.4, 1e+06, 0), 3: (9.4, 9.4, 1e+06, 0)},
+    # 2-D 3.5 (a), 2.4 (a3), 3.8 (b), 24.4 (a), 26.0 (b); 3-D 0.6 (a), 0.4 (a3), 0.7 (b), 4.3 (a),
+    # 4.7 (b) MiB; predicted 1.10 to 3.57 times
+    "vtu": {2: (9.6, 5.1, 1e+06, 0), 3: (9.6, 5.1, 1e+06, 0)},
     # 6.2, 6.2, 43.7; 1.5, 10.1 MiB, all data
-    "wkt": {2: (12.2, 1e+06), 3: (12.2, 1e+06)},
+    "wkt": {2: (12.2, 12.2, 1e+06, 0), 3: (12.2, 12.2, 1e+06, 0)},
     # 3.7, 3.7, 25.6; 0.2, 1.3 MiB, all data
-    "xdmf": {2: (7.2, 1e+06), 3: (7.2, 1e+06)},
+    "xdmf": {2: (7.2, 7.2, 1e+06, 0), 3: (7.2, 7.2, 1e+06, 0)},
 }
 #: the same for the read-back of :func:`tripart.io.write_files` (formats outside
-#: ``_formats.STORES``, up to ``_formats.READ_BACK_MAX`` triangles), write included:
-#: 59,682 triangles in 2-D (two mixes of data), 15,680 and 109,760 in 3-D. Not
-#: measured: tetgen and flac3d, which store volume cells only and are refused
-READBACK_FACTORS: dict[str, dict[int, tuple[float, float]]] = {
+#: ``_formats.STORES``, up to ``_formats.READ_BACK_MAX`` triangles), write included,
+#: fitted per dimension: 59,682 triangles in 2-D (two mixes of data), 15,680 and 109,760
+#: in 3-D; ``exodus`` re-measured as above (with a bare mesh, and before its write alone,
+#: so that, like a command's one write, it imports netCDF4: the run before measured it
+#: after, 0.6 MiB less). Not measured: tetgen and flac3d, which store volume cells only
+#: and are refused
+READBACK_FACTORS: dict[str, dict[int, tuple[float, float, float, float]]] = {
     # 20.3, 20.3; 5.0, 36.6 MiB, all data
-    "abaqus": {2: (39.4, 1e+06), 3: (43.9, 1e+06)},
+    "abaqus": {2: (39.4, 39.4, 1e+06, 0), 3: (43.9, 43.9, 1e+06, 0)},
     # 4.8, 4.8; 1.1, 7.5 MiB, all data, no lines
-    "ansys": {2: (9.4, 1e+06), 3: (9.0, 1e+06)},
+    "ansys": {2: (9.4, 9.4, 1e+06, 0), 3: (9.0, 9.0, 1e+06, 0)},
     # 19.7, 19.7; 5.0, 35.3 MiB, all data
-    "avsucd": {2: (38.2, 1e+06), 3: (42.2, 1e+06)},
+    "avsucd": {2: (38.2, 38.2, 1e+06, 0), 3: (42.2, 42.2, 1e+06, 0)},
     # 2.1, 2.1; 0.4, 2.5 MiB, all data
-    "cgns": {2: (4.1, 1e+06), 3: (3.1, 1e+06)},
+    "cgns": {2: (4.1, 4.1, 1e+06, 0), 3: (3.1, 3.1, 1e+06, 0)},
     # 25.9, 26.5; 7.4, 51.0 MiB, all data
-    "dolfin-xml": {2: (51.4, 1e+06), 3: (62.0, 1e+06)},
-    # 4.4, 4.1; 1.0, 6.7 MiB, all data
-    "exodus": {2: (8.5, 1e+06), 3: (8.2, 1e+06)},
+    "dolfin-xml": {2: (51.4, 51.4, 1e+06, 0), 3: (62.0, 62.0, 1e+06, 0)},
+    # 2-D 5.0 (a), 4.2 (a3), 4.4 (b); 3-D 1.6 (a), 1.5 (a3), 1.5 (b), 7.4 (a), 6.1 (b) MiB;
+    # predicted 1.18 to 1.78 times
+    "exodus": {2: (17.2, 3.2, 1e+06, 0), 3: (15.1, 0.0, 1.46e+06, 1.94e+05)},
     # 3.9, 3.4; 0.8, 5.9 MiB, point data
-    "h5m": {2: (11.1, 1e+06), 3: (9.2, 1e+06)},
+    "h5m": {2: (11.1, 11.1, 1e+06, 0), 3: (9.2, 9.2, 1e+06, 0)},
     # 4.9, 4.6; 1.0, 6.7 MiB, all data
-    "hmf": {2: (9.4, 1e+06), 3: (8.2, 1e+06)},
+    "hmf": {2: (9.4, 9.4, 1e+06, 0), 3: (8.2, 8.2, 1e+06, 0)},
     # 17.3, 17.2; 4.3, 30.1 MiB, all data
-    "mdpa": {2: (33.5, 1e+06), 3: (36.0, 1e+06)},
+    "mdpa": {2: (33.5, 33.5, 1e+06, 0), 3: (36.0, 36.0, 1e+06, 0)},
     # 4.8, 4.6; 1.0, 6.7 MiB, all data
-    "med": {2: (9.4, 1e+06), 3: (8.1, 1e+06)},
+    "med": {2: (9.4, 9.4, 1e+06, 0), 3: (8.1, 8.1, 1e+06, 0)},
     # 4.2, 4.2; 1.2, 8.0 MiB, all data
-    "medit": {2: (8.1, 1e+06), 3: (10.1, 1e+06)},
+    "medit": {2: (8.1, 8.1, 1e+06, 0), 3: (10.1, 10.1, 1e+06, 0)},
     # 22.4, 22.4; 5.6, 39.6 MiB, all data, positive
-    "nastran": {2: (43.5, 1e+06), 3: (47.2, 1e+06)},
+    "nastran": {2: (43.5, 43.5, 1e+06, 0), 3: (47.2, 47.2, 1e+06, 0)},
     # 16.5, 16.5; 4.1, 28.9 MiB, all data
-    "netgen": {2: (32.1, 1e+06), 3: (34.4, 1e+06)},
+    "netgen": {2: (32.1, 32.1, 1e+06, 0), 3: (34.4, 34.4, 1e+06, 0)},
     # 2.9, 2.9; 0.6, 4.1 MiB, all data
-    "neuroglancer": {2: (5.7, 1e+06), 3: (4.9, 1e+06)},
+    "neuroglancer": {2: (5.7, 5.7, 1e+06, 0), 3: (4.9, 4.9, 1e+06, 0)},
     # 17.8, 17.8; 4.5, 31.4 MiB, all data
-    "obj": {2: (34.6, 1e+06), 3: (37.4, 1e+06)},
+    "obj": {2: (34.6, 34.6, 1e+06, 0), 3: (37.4, 37.4, 1e+06, 0)},
     # 13.0, 13.0; 3.2, 22.8 MiB, all data
-    "permas": {2: (25.2, 1e+06), 3: (27.3, 1e+06)},
+    "permas": {2: (25.2, 25.2, 1e+06, 0), 3: (27.3, 27.3, 1e+06, 0)},
     # 5.1, 4.2; 1.2, 8.1 MiB, all data
-    "ply": {2: (10.0, 1e+06), 3: (9.7, 1e+06)},
+    "ply": {2: (10.0, 10.0, 1e+06, 0), 3: (9.7, 9.7, 1e+06, 0)},
     # 14.5, 14.5 MiB, no lines
-    "su2": {2: (28.3, 1e+06)},
+    "su2": {2: (28.3, 28.3, 1e+06, 0)},
     # 25.7, 25.7 MiB, all data
-    "svg": {2: (49.8, 1e+06)},
+    "svg": {2: (49.8, 49.8, 1e+06, 0)},
     # 38.8, 38.8; 9.4, 65.9 MiB, all data, no lines
-    "tecplot": {2: (75.7, 1e+06), 3: (78.6, 1e+06)},
+    "tecplot": {2: (75.7, 75.7, 1e+06, 0), 3: (78.6, 78.6, 1e+06, 0)},
     # 2.1, 2.1; 0.4, 2.6 MiB, point data
-    "ugrid": {2: (6.0, 1e+06), 3: (4.4, 1e+06)},
+    "ugrid": {2: (6.0, 6.0, 1e+06, 0), 3: (4.4, 4.4, 1e+06, 0)},
     # 2.5, 4.9; 0.5, 3.4 MiB, all data
-    "vtk42": {2: (9.4, 1e+06), 3: (4.1, 1e+06)},
+    "vtk42": {2: (9.4, 9.4, 1e+06, 0), 3: (4.1, 4.1, 1e+06, 0)},
     # 2.5, 4.9; 0.5, 3.4 MiB, all data
-    "vtk51": {2: (9.4, 1e+06), 3: (4.1, 1e+06)},
+    "vtk51": {2: (9.4, 9.4, 1e+06, 0), 3: (4.1, 4.1, 1e+06, 0)},
 }
-DEFAULT_WRITER_FACTOR = (90.0, 10e6)  # above every measured one
+DEFAULT_WRITER_FACTOR = (90.0, 90.0, 10e6, 0.0)  # above every measured one
 
 #: the quality summary printed after refining (:func:`tripart.quality.summary`), by
 #: dimension: (bytes per triangle in flight, constant bytes), measured. It works in
@@ -290,14 +313,17 @@ def mesh_bytes(mesh: TriMesh, counts: Counts | None = None, index: int | None = 
     )
 
 
-def values_written(mesh: TriMesh, counts: Counts) -> int:
-    """Numbers a writer writes: coordinates padded to 3-D, connectivity, every data value."""
+def values_written(mesh: TriMesh, counts: Counts) -> tuple[int, int]:
+    """Numbers a writer writes: ``(mesh values, data values)``, the mesh's coordinates
+    padded to 3-D and connectivity, and every data value (float point data: what
+    refinement keeps)."""
     pd = {k: v for k, v in mesh.point_data.items() if np.issubdtype(v.dtype, np.inexact)}
-    return (
-        counts.points * (3 + _row_values(pd))
-        + counts.triangles * (3 + _row_values(mesh.cell_data))
-        + counts.lines * (2 + _row_values(mesh.line_data))
+    data = (
+        counts.points * _row_values(pd)
+        + counts.triangles * _row_values(mesh.cell_data)
+        + counts.lines * _row_values(mesh.line_data)
     )
+    return 3 * counts.points + 3 * counts.triangles + 2 * counts.lines, data
 
 
 def writer_bytes(mesh: TriMesh, counts: Counts, file_format: str | None) -> int:
@@ -306,12 +332,16 @@ def writer_bytes(mesh: TriMesh, counts: Counts, file_format: str | None) -> int:
     :func:`tripart.io.write_files` reads it back, if that is more."""
     from ._formats import READ_BACK_MAX, STORES
 
-    fmt, values = file_format or "", values_written(mesh, counts)
-    per, const = WRITER_FACTORS.get(fmt, {}).get(mesh.dim, DEFAULT_WRITER_FACTOR)
-    need = per * values + const
+    fmt = file_format or ""
+    tables = [WRITER_FACTORS]
     if fmt not in STORES and counts.triangles + counts.lines <= READ_BACK_MAX:
-        per, const = READBACK_FACTORS.get(fmt, {}).get(mesh.dim, DEFAULT_WRITER_FACTOR)
-        need = max(need, per * values + const)
+        tables.append(READBACK_FACTORS)
+    mesh_values, data_values = values_written(mesh, counts)
+    need = 0.0
+    for table in tables:
+        per_mesh, per_data, const, of_data = table.get(fmt, {}).get(mesh.dim, DEFAULT_WRITER_FACTOR)
+        need = max(need, per_mesh * mesh_values + per_data * data_values + const
+                   + (of_data if data_values else 0.0))  # fmt: skip
     return int(need)
 
 
