@@ -194,13 +194,18 @@ if ALL:
     CASES += [(f, "2d", 2) for f in BIG_2D]
 
 
-def peak_run(bench, phase: str, src: str, fmt: str, *extra: str) -> dict:
-    """``bench.measure``, run again (keeping the larger peak) when the first run's peak is
-    more than 20 % below the prediction: the peak of work on two threads depends on
-    whether their blocks are in flight at the same time, which varies from run to run."""
+def peak_run(bench, phase: str, src: str, fmt: str, *extra: str, runs: int = 3) -> dict:
+    """``bench.measure``, run again (up to ``runs`` in all, keeping the largest peak)
+    while the peak is more than 20 % below the prediction: the peak of work on two
+    threads depends on whether their blocks are in flight at the same time, which
+    varies from run to run (refining the bare 3-D mesh to 109,760 triangles, whose peak
+    is the check's two blocks: the prediction 1.09 to 1.39 times the peak), and the
+    guard must allow for both."""
     args = (1, *extra) if extra else ()  # one level, then the blocks' arguments
     r = bench.measure(phase, src, fmt, *args)
-    if "error" not in r and r["predicted_peak"] > 1.2 * r["measured"]:
+    for _ in range(runs - 1):
+        if "error" in r or r["predicted_peak"] <= 1.2 * r["measured"]:
+            break
         again = bench.measure(phase, src, fmt, *args)
         r["measured"] = max(r["measured"], again.get("measured", 0))
     return r
