@@ -239,7 +239,7 @@ def fit(rows: list[dict], key: str, margin: float) -> dict[int, tuple[float, ...
     (same dimension, input mix and variant written), the growth of the peak on or
     under the line's. Where a mesh without data was measured beside ones with, the
     two kinds of value are priced apart and writing any data may cost a constant of its
-    own (the Gmsh 4.1 writer's data fields, 4 MB in 2-D); else one figure for both and
+    own (the Gmsh 4.1 writer's data fields in 2-D); else one figure for both and
     no such constant (they cannot be told apart). The per-value figures times
     ``1 + margin``; per dimension the constants that put every measured peak, bare and
     with data, under the line, plus 1 MB."""
