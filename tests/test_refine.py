@@ -351,3 +351,25 @@ def test_labelling_codes_expand_to_the_labelling(name: str) -> None:
             np.testing.assert_array_equal(abc, ref.abc[rows])
             np.testing.assert_array_equal(edges, ref.edges[rows])
             np.testing.assert_array_equal(flipped, ref.flipped[rows])
+
+
+@pytest.mark.parametrize("name", ["delaunay0", "fan"])
+def test_labelling_codes_give_the_corners_alone(name: str, monkeypatch) -> None:
+    """:meth:`Codes.corners` (the own points' corners) is the labelling's ``abc`` for any
+    rows, a slice (with a step, backwards) or an index array, across pieces."""
+    import tripart.labelling as lb
+
+    m = MESHES[name]
+    ref = lb.label(m).abc
+    n = m.n_triangles
+    rng = np.random.default_rng(2)
+    picks = [slice(None), slice(1, n - 1), slice(n - 1, None, -2), slice(2, 2),
+             np.sort(rng.choice(n, n // 2, replace=False)), rng.permutation(n)]  # fmt: skip
+    for piece in (lb.PIECE, 3):
+        monkeypatch.setattr(lb, "PIECE", piece)
+        for dtype in (np.int64, np.int32):
+            codes = lb.Codes(m, dtype=dtype)
+            for rows in picks:
+                got = codes.corners(rows)
+                assert got.dtype == dtype
+                np.testing.assert_array_equal(got, ref[rows])

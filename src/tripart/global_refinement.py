@@ -243,7 +243,7 @@ def refine_once(
         own_nodes = list(range(3, len(t.names))) if soup else list(t.interior_nodes)
         if own_nodes:
             first = plan.first("own", slice(0, m), rows) + plan.first_own
-            abc = _rows(lab, slice(0, m))[0][rows]
+            abc = lab.corners(rows) if isinstance(lab, Codes) else lab.abc[rows]
             for j, node in enumerate(own_nodes):
                 interp.add_at(first + j, abc, t.weights[node][None, :])
     out = {"triangles": np.empty((plan.total["kids"], 3), dtype=idx),

@@ -126,17 +126,27 @@ def _expand(
     ``L, L+1, L+2`` (keep) or ``L, L+2, L+1``.
     """
     dtype = abc.dtype  # np.take writes its own dtype only: a piece's copy in cache
-    tri, tri_edges = tri.astype(dtype, copy=False), tri_edges.astype(dtype, copy=False)
-    base = np.arange(0, 3 * len(tri), 3, dtype=np.int64)[:, None]
-    flat = np.take(_CODE_VERTICES, code, axis=0)
-    flat += base
-    np.take(tri, flat, out=abc)
+    tri_edges = tri_edges.astype(dtype, copy=False)
+    flat, base = _corners(tri, code, abc)
     np.take(_CODE_EDGES, code, axis=0, out=flat)
     flat += base
     np.take(tri_edges, flat, out=edges)
     if sq_out is not None:
         np.take(sq, flat, out=sq_out)
     np.take(_CODE_FLIPPED, code, out=flipped)
+
+
+def _corners(
+    tri: np.ndarray, code: np.ndarray, abc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical corners ``abc`` of triangles ``tri`` from their case codes, into
+    ``abc``; returns the flat index used and its row offsets (for the edges to reuse)."""
+    tri = tri.astype(abc.dtype, copy=False)
+    base = np.arange(0, 3 * len(tri), 3, dtype=np.int64)[:, None]
+    flat = np.take(_CODE_VERTICES, code, axis=0)
+    flat += base
+    np.take(tri, flat, out=abc)
+    return flat, base
 
 
 def _piece(mesh: TriMesh, start: int, b: slice, out: Labelling) -> None:
@@ -173,3 +183,29 @@ class Codes:
         flipped = np.empty(r, bool)
         _expand(self.tri[rows], self.tri_edges[rows], self.code[rows], abc, edges, flipped)
         return abc, edges, flipped
+
+    def corners(self, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """The canonical corners ``abc (r, 3)`` (of ``dtype``) of triangles ``rows`` (a
+        slice or an index array), piece by piece: no edges, no ``flipped``, and no
+        temporary larger than a piece."""
+        m = len(self.code)
+        if isinstance(rows, slice):
+            start, stop, step = rows.indices(m)
+            r = len(range(start, stop, step))
+
+            def sel(a: int, b: int) -> slice:
+                stop = start + b * step  # -1 past the first row, walking backwards
+                return slice(start + a * step, stop if stop >= 0 else None, step)
+        else:
+            rows = np.asarray(rows)
+            r = len(rows)
+
+            def sel(a: int, b: int) -> np.ndarray:
+                return rows[a:b]
+
+        abc = np.empty((r, 3), self.dtype)
+        for a in range(0, r, PIECE):  # a loop over pieces
+            b = min(a + PIECE, r)
+            at = sel(a, b)
+            _corners(self.tri[at], self.code[at], abc[a:b])
+        return abc
