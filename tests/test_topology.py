@@ -226,3 +226,93 @@ def test_chunks_do_not_change_local_refinement(family: str, monkeypatch) -> None
     np.testing.assert_array_equal(got.mesh.triangles, ref.mesh.triangles)
     np.testing.assert_array_equal(got.mesh.points, ref.mesh.points)
     np.testing.assert_array_equal(got.parent, ref.parent)
+
+
+
+def lattice_children(n: int) -> list[tuple]:
+    """The uniform partition of a triangle into ``n * n``, as triples of lattice points
+    ``(i, j, k)`` (``i + j + k = n``), each counter-clockwise: the triangles pointing
+    like the parent, and those turned half round."""
+    up = [((i + 1, j, n - 1 - i - j), (i, j + 1, n - 1 - i - j), (i, j, n - i - j))
+          for i in range(n) for j in range(n - i)]  # fmt: skip
+    down = [((i, j + 1, n - 1 - i - j), (i + 1, j, n - 1 - i - j), (i + 1, j + 1, n - 2 - i - j))
+            for i in range(n - 1) for j in range(n - 1 - i)]  # fmt: skip
+    return up + down
+
+
+def uniform_table(n: int) -> Table:
+    """:func:`lattice_children` as a table, its nodes named as lattice points ``"i:j:k"``
+    (but the corners ``A``, ``B``, ``C``)."""
+    corner = {(n, 0, 0): "A", (0, n, 0): "B", (0, 0, n): "C"}
+    return Table.from_names(
+        [tuple(corner.get(p, ":".join(map(str, p))) for p in t) for t in lattice_children(n)]
+    )
+
+
+def rotated(tri: tuple) -> tuple:
+    """The cyclic rotation of a triangle's vertices that starts at the smallest."""
+    k = tri.index(min(tri))
+    return tri[k:] + tri[:k]
+
+
+@pytest.mark.parametrize("name", list(MESHES))
+def test_an_edge_division_of_four_runs_through_the_kernel(name: str) -> None:
+    """A table with quarter points (the uniform 16-triangle partition, nodes named as
+    lattice points) refines through the same engine as the registered schemes: every
+    child is a lattice triangle of its parent (``weights @ corners``), counter-clockwise
+    like it, areas add up, the mesh is conforming, and the carried topology (edges, lines)
+    is a fresh numbering's, at every level and for several levels at once."""
+    from meshes import assert_conforming, barycentric, same_orientation
+
+    from tripart import Scheme
+
+    n = 4
+    table = uniform_table(n)
+    assert table.n_div == n and table.edge_divisions == (n, n, n) and table.n_children == n * n
+    assert len(table.interior_nodes) == 3 and table.n_inner == 18
+    s = Scheme("16t-uniform", "uniform partition into quarters", (table,))
+    want = {rotated(t) for t in lattice_children(n)}
+    start = MESHES[name]()
+    mesh = start
+    for level in (1, 2):
+        out = refine(mesh, s)
+        r = out.mesh
+        assert r.n_triangles == n * n * mesh.n_triangles
+        assert r.n_points == mesh.n_points + (n - 1) * len(mesh.edges) + 3 * mesh.n_triangles
+        kids, par = r.xyz, mesh.xyz[out.parent]
+        lam, off = barycentric(kids, np.broadcast_to(par[:, None], kids.shape[:2] + par.shape[1:]))
+        assert off.max() <= 1e-12
+        lat = np.rint(n * lam).astype(int)
+        np.testing.assert_allclose(n * lam, lat, rtol=0, atol=1e-9)  # on the lattice
+        per = lat.reshape(mesh.n_triangles, n * n, 3, 3)
+        for t in range(mesh.n_triangles):  # a loop in the test only
+            assert {rotated(tuple(map(tuple, c))) for c in per[t].tolist()} == want
+        assert same_orientation(kids, par).all()
+        np.testing.assert_allclose(np.bincount(out.parent, weights=r.areas), mesh.areas,
+                                   rtol=1e-12, atol=0)  # fmt: skip
+        assert_conforming(r, start)
+        assert len(r.lines) == n * len(mesh.lines)
+        assert_topology_matches_a_fresh_numbering(r)
+        assert "_edges_sorted" not in r.__dict__
+        mesh = r
+    two = refine(start, s, levels=2).mesh  # the first level's topology handed on eagerly
+    np.testing.assert_array_equal(two.triangles, mesh.triangles)
+    np.testing.assert_array_equal(two.points, mesh.points)
+    np.testing.assert_array_equal(two.edges, mesh.edges)
+    np.testing.assert_array_equal(two.triangle_edges, mesh.triangle_edges)
+
+
+def test_lattice_names_and_custom_schemes_are_checked() -> None:
+    from tripart import Scheme
+    from tripart.tables import exact_weights
+
+    assert exact_weights("1:2:1") == exact_weights("2:4:2") == (0.25, 0.5, 0.25)
+    assert exact_weights("0:1:1") == exact_weights("Mbc")
+    for bad in ("Z", "1:2", "0:0:0", "1:-1:2", "a:b:c"):
+        with pytest.raises(ValueError, match="unknown node"):
+            exact_weights(bad)
+    with pytest.raises(ValueError, match="nodes M, 2:2:0 are the same point"):
+        _ = Table.from_names([("A", "M", "C"), ("M", "2:2:0", "C")]).lattice
+    mixed = Scheme("mixed", "halves and thirds", (SCHEMES["4t-le"].tables[0], uniform_table(3)))
+    with pytest.raises(ValueError, match=r"cuts? the edges into \[2, 3\] parts"):
+        refine(MESHES["random"](), mixed)

@@ -239,7 +239,7 @@ def predict_counts(mesh: TriMesh, scheme: str | Scheme, levels: int, soup: bool 
     """Output sizes of ``levels`` levels of global refinement, upper bounds (exact for
     single-table schemes on manifold meshes)."""
     s = get_scheme(scheme)
-    k = s.edge_division
+    k = 1 if soup else s.edge_division
     c = max(t.n_children for t in s.tables)
     interior = max(len(t.interior_nodes) for t in s.tables)
     nodes = max(len(t.names) for t in s.tables)

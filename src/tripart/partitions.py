@@ -234,8 +234,16 @@ class Scheme:
 
     @cached_property
     def edge_division(self) -> int:
-        """Parts each edge is cut into (2 or 3) when the scheme is conforming."""
-        return self.tables[0].edge_divisions[0]
+        """Parts each edge is cut into (2 or 3 for the registered schemes) when the scheme is
+        conforming; ``ValueError`` when its tables do not cut every edge into the same
+        number of parts (a scheme built without a ``refusal`` that is not conforming)."""
+        divs = {d for t in self.tables for d in t.edge_divisions}
+        if len(divs) != 1 or divs == {1}:
+            raise ValueError(
+                f"scheme {self.name!r} cannot refine a mesh conformingly: its tables cut the "
+                f"edges into {sorted(divs)} parts, not all into the same number (> 1)"
+            )
+        return divs.pop()
 
     @cached_property
     def max_children(self) -> int:

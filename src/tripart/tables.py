@@ -4,7 +4,7 @@ A :class:`Table` describes a partition of the canonically labelled triangle
 ``A B C`` (``AB`` longest, ``|BC| <= |AC|``). Its nodes are points of the
 lattice ``(i, j, k) / n_div`` in barycentric coordinates on ``A, B, C``
 (``i + j + k = n_div``), with ``n_div`` the edge division (2 for halves, 3 for
-thirds). From the lattice the table derives, once, everything refinement needs
+thirds; any other through nodes named as lattice points, ``"i:j:k"``). From the lattice the table derives, once, everything refinement needs
 to number new entities by formula instead of by search:
 
 * which canonical edge each edge node lies on, and at which lattice step;
@@ -42,6 +42,25 @@ NAMED_POINTS: dict[str, tuple[float, float, float]] = {
     for name, w in _EXACT.items()
 }
 
+
+
+def exact_weights(name: str) -> tuple[Fraction, Fraction, Fraction]:
+    """Exact barycentric weights on ``(A, B, C)`` of a node name: a named point
+    (:data:`NAMED_POINTS`), or a lattice point written ``"i:j:k"`` (whole numbers
+    ``>= 0``, not all zero), the point ``(i, j, k) / (i + j + k)``; ``ValueError``
+    for anything else."""
+    if name in _EXACT:
+        return _EXACT[name]
+    parts = name.split(":")
+    if len(parts) == 3 and all(p.isdigit() for p in parts) and any(int(p) for p in parts):
+        total = sum(int(p) for p in parts)
+        return tuple(Fraction(int(p), total) for p in parts)  # type: ignore[return-value]
+    raise ValueError(
+        f"unknown node {name!r}: a node is one of {', '.join(_EXACT)} or a lattice point "
+        "'i:j:k' (the point (i, j, k) / (i + j + k))"
+    )
+
+
 #: canonical edges as corner pairs: 0 = AB (longest), 1 = BC (shortest), 2 = CA (middle)
 CANONICAL_EDGES = ((0, 1), (1, 2), (2, 0))
 
@@ -50,7 +69,8 @@ CANONICAL_EDGES = ((0, 1), (1, 2), (2, 0))
 class Table:
     """One partition of the canonically labelled triangle ``A B C``.
 
-    ``names`` lists the nodes (``A``, ``B``, ``C`` first), ``children`` the
+    ``names`` lists the nodes (``A``, ``B``, ``C`` first; each a named point or a
+    lattice point ``"i:j:k"``, see :func:`exact_weights`), ``children`` the
     child triangles as triples of node numbers, each counter-clockwise when
     ``A B C`` is.
     """
@@ -78,12 +98,18 @@ class Table:
     @cached_property
     def n_div(self) -> int:
         """The lattice denominator: every node is ``(i, j, k) / n_div`` (1 for ``A B C`` alone)."""
-        return lcm(*(x.denominator for n in self.names for x in _EXACT[n]))
+        return lcm(*(x.denominator for n in self.names for x in exact_weights(n)))
 
     @cached_property
     def lattice(self) -> np.ndarray:
-        """Integer barycentric coordinates ``(p, 3)`` of the nodes, rows summing to ``n_div``."""
-        lat = np.array([[int(x * self.n_div) for x in _EXACT[n]] for n in self.names])
+        """Integer barycentric coordinates ``(p, 3)`` of the nodes, rows summing to ``n_div``;
+        ``ValueError`` when two names are the same point."""
+        lat = np.array([[int(x * self.n_div) for x in exact_weights(n)] for n in self.names])
+        _, first, count = np.unique(lat, axis=0, return_index=True, return_counts=True)
+        if (count > 1).any():
+            same = [n for n, row in zip(self.names, lat, strict=True)
+                    if (row == lat[first[count > 1][0]]).all()]  # fmt: skip
+            raise ValueError(f"nodes {', '.join(same)} are the same point")
         lat.setflags(write=False)
         return lat
 
