@@ -373,3 +373,30 @@ def test_labelling_codes_give_the_corners_alone(name: str, monkeypatch) -> None:
                 got = codes.corners(rows)
                 assert got.dtype == dtype
                 np.testing.assert_array_equal(got, ref[rows])
+
+
+@pytest.mark.filterwarnings("ignore:soup mode does not share edge points")
+@pytest.mark.parametrize("soup", [False, True])
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_int32_is_chosen_only_when_every_id_fits(scheme: str, soup: bool, monkeypatch) -> None:
+    """With the int32 limit one below the largest id a level writes (a point, an edge, or
+    a parent), the index arrays are int64: the bound never undercounts. For one table it
+    is exact: with the limit two above, they are int32."""
+    if not soup and not SCHEMES[scheme].conforming:
+        pytest.skip("soup only")
+    for m in (decorated("delaunay0"), MESHES["icosphere"]):
+        r = refine(m, scheme, soup=soup)
+        ids = [r.mesh.n_points - 1, m.n_triangles - 1]
+        if not soup:
+            ids.append(len(r.mesh.edges) - 1)  # the carried edge ids
+        largest = max(ids)
+        assert largest == max(int(r.mesh.triangles.max()), int(r.parent.max()),
+                              int(r.mesh.triangle_edges.max()) if not soup else 0)  # fmt: skip
+        monkeypatch.setattr(global_refinement, "INT32_MAX", largest - 1)
+        wide = refine(m, scheme, soup=soup)
+        assert wide.mesh.triangles.dtype == wide.parent.dtype == np.int64
+        if not soup:
+            assert wide.mesh.edges.dtype == wide.mesh.triangle_edges.dtype == np.int64
+        if len(SCHEMES[scheme].tables) == 1:
+            monkeypatch.setattr(global_refinement, "INT32_MAX", largest + 2)
+            assert refine(m, scheme, soup=soup).mesh.triangles.dtype == np.int32

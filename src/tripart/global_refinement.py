@@ -195,13 +195,14 @@ INT32_MAX = np.iinfo(np.int32).max
 def index_dtype(mesh: TriMesh, s: Scheme, soup: bool) -> type:
     """``np.int32`` for the index arrays of ``mesh`` refined by ``s`` when every id they
     hold fits it (bounded by the largest table: the refined mesh's point and edge counts,
-    before the tables are chosen), else ``np.int64``: nothing can overflow."""
+    before the tables are chosen), else ``np.int64``: nothing can overflow. In ``soup``
+    mode no edge ids are written (the refined mesh numbers its edges afresh)."""
     n_div = 1 if soup else s.edge_division
     n_edges, m = (0 if soup else len(mesh.edges)), mesh.n_triangles
     own = max(len(t.names) - 3 if soup else len(t.interior_nodes) for t in s.tables)
     inner = max(t.n_inner for t in s.tables)
     points = mesh.n_points + (n_div - 1) * n_edges + m * own
-    edges = n_div * n_edges + m * inner
+    edges = 0 if soup else n_div * n_edges + m * inner
     return np.int32 if max(points, edges, mesh.n_points, m) < INT32_MAX else np.int64
 
 
