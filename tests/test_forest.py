@@ -68,3 +68,23 @@ def test_partial_patterns_through_the_kernel_tile_their_parents(family):
     area, whole = _area2(f.points, out), _area2(f.points, f.tri)
     assert np.all(np.sign(area) == np.sign(whole[parent]))
     assert np.allclose(np.bincount(parent, area), whole)
+
+
+def test_the_forest_refuses_to_number_past_its_int32_ids(monkeypatch):
+    """Forest ids are int32: a forest that would need more rows than they number is a
+    ``ValueError`` naming the limit (lowered here), never a silent wrap."""
+    import tripart._forest as forest_module
+    from tripart import AdaptiveMesh
+
+    mesh = _mesh("random", 0)
+    monkeypatch.setattr(forest_module, "MAX_ROWS", mesh.n_triangles - 1)
+    with pytest.raises(ValueError, match="numbers at most"):
+        AdaptiveMesh(mesh, "trisect")
+    monkeypatch.setattr(forest_module, "MAX_ROWS", 2 * len(mesh.edges))
+    h = AdaptiveMesh(mesh, "trisect")  # fits, but its refinement does not
+    with pytest.raises(ValueError, match="more than its ids can number"):
+        h.refine(np.ones(h.n_triangles, bool))
+    monkeypatch.setattr(forest_module, "MAX_ROWS", 1 << 20)
+    h = AdaptiveMesh(mesh, "trisect")
+    h.refine(np.ones(h.n_triangles, bool))
+    assert h.n_triangles == 7 * mesh.n_triangles

@@ -1,11 +1,13 @@
 """The leaf mesh of an ``AdaptiveMesh`` carries its edges from the forest (no sort): the
 same edges as a sort finds, each once, and every triangle's edge ``i`` joins its
-vertices ``i`` and ``i + 1``, after refining, coarsening, and for every level mesh."""
+vertices ``i`` and ``i + 1``, after refining, coarsening, and for every level mesh, on
+random, tie-heavy and 3-D meshes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from meshes import right_isosceles_grid
 from scipy.spatial import Delaunay
 
 from tripart import AdaptiveMesh, TriMesh
@@ -27,11 +29,13 @@ def assert_topology(mesh: TriMesh) -> None:
 
 
 @pytest.mark.parametrize("family", ["trisect", "bisect"])
-@pytest.mark.parametrize("name", ["random", "sphere"])
+@pytest.mark.parametrize("name", ["random", "ties", "sphere"])
 def test_leaf_edges_are_carried_and_right(family, name):
     if name == "random":
         p = np.random.default_rng(3).random((150, 2))
         mesh = TriMesh(p, Delaunay(p).simplices)
+    elif name == "ties":  # right isosceles on exact binary coordinates: every length ties
+        mesh = right_isosceles_grid(8, "/")
     else:
         mesh = example(name)
     h = AdaptiveMesh(mesh, family)

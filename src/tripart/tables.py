@@ -4,8 +4,9 @@ A :class:`Table` describes a partition of the canonically labelled triangle
 ``A B C`` (``AB`` longest, ``|BC| <= |AC|``). Its nodes are points of the
 lattice ``(i, j, k) / n_div`` in barycentric coordinates on ``A, B, C``
 (``i + j + k = n_div``), with ``n_div`` the edge division (2 for halves, 3 for
-thirds; any other through nodes named as lattice points, ``"i:j:k"``). From the lattice the table derives, once, everything refinement needs
-to number new entities by formula instead of by search:
+thirds; any other through nodes named as lattice points, ``"i:j:k"``). From the
+lattice the table derives, once, everything refinement needs to number new
+entities by formula instead of by search:
 
 * which canonical edge each edge node lies on, and at which lattice step;
 * for every child edge, whether it is segment ``s`` of canonical edge ``e``
