@@ -51,19 +51,20 @@ class Interpolation:
         vals = np.ascontiguousarray(values.reshape(len(values), width))
         # each row as one item: a gather of single items, much faster than one of rows
         rows = vals.view(np.dtype((np.void, vals.itemsize * width))).ravel() if width else None
+        row = np.dtype((np.void, out.itemsize * width))  # an output row as one item
+        out_rows = flat.view(row).ravel() if width else None
         for start, all_edges, n_div in self._edge_blocks if width else ():
             for a in range(0, len(all_edges), PIECE):  # pieces that stay in cache
                 lo_id, hi_id = all_edges[a : a + PIECE, 0], all_edges[a : a + PIECE, 1]
                 at = start + a * (n_div - 1)
-                block = flat[at : at + len(lo_id) * (n_div - 1)]
-                block = block.reshape(len(lo_id), n_div - 1, width)
+                block = out_rows[at : at + len(lo_id) * (n_div - 1)].reshape(len(lo_id), -1)
                 lo = np.take(rows, lo_id).view(vals.dtype).reshape(-1, width)
                 d = np.take(rows, hi_id).view(vals.dtype).reshape(-1, width)
                 d -= lo
-                for k in range(1, n_div):  # lo + (k / n) d
+                for k in range(1, n_div):  # lo + (k / n) d, stored as rows (single items)
                     val = d * (k / n_div)
                     val += lo
-                    block[:, k - 1] = val
+                    block[:, k - 1] = val.view(row).ravel()
         for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no
