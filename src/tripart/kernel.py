@@ -67,9 +67,8 @@ def gather(
         at = index[: b - a]
         pick = np.asarray(flipped[a:b], dtype=bool).view(np.uint8)
         np.take(both, pick, axis=0, out=at, mode="clip")
-        at += base[: b - a]
-        at += a * p  # flat index of each value: the row's first node, plus the column
-        np.take(flat, at, axis=0, out=out[a:b], mode="clip")
+        at += base[: b - a]  # index of each value in the chunk: its row's first node, plus
+        np.take(flat[a * p : b * p], at, axis=0, out=out[a:b], mode="clip")  # the column
     return out.reshape((r, c, 3) + tail)
 
 
