@@ -162,6 +162,19 @@ def test_partition_of_an_array_of_triangles(scheme: str) -> None:
         partition(scheme, bad)
 
 
+def test_partition_of_triangles_with_different_child_counts_is_refused() -> None:
+    """``hybrid-trisect`` gives an obtuse triangle 7 children (7T-LE), an acute one 9
+    (9T-similar): together they cannot form one ``(..., c, 3, d)`` array."""
+    obtuse, acute = [[0, 0], [3, 0], [1, 0.5]], [[0, 0], [1, 0], [0.4, 0.8]]
+    assert partition("hybrid-trisect", obtuse).shape[0] == 7
+    assert partition("hybrid-trisect", acute).shape[0] == 9
+    assert partition("hybrid-trisect", [acute, acute]).shape == (2, 9, 3, 2)
+    with pytest.raises(ValueError, match="different numbers of children; use Scheme.apply"):
+        partition("hybrid-trisect", [obtuse, acute])
+    kids, parent = SCHEMES["hybrid-trisect"].apply(np.array([obtuse, acute], dtype=float))
+    assert np.bincount(parent).tolist() == [7, 9] and kids.shape == (16, 3, 2)
+
+
 def test_new_data_keeps_the_topology() -> None:
     m = refine(MESHES["random"](), "7t-le").mesh
     tagged = m.with_point_data(g=m.points[:, 0]).with_cell_data(c=np.arange(m.n_triangles))
