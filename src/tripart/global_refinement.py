@@ -137,8 +137,9 @@ def _piece(
         apply_tables(choice, [t.children for t in tables], flipped, nodes,
                      out["triangles"][kid_span], VERTEX_SWAP, local)  # fmt: skip
         par = out["parent"][kid_span]
-        if choice is None:
-            par.reshape(len(abc), -1)[:] = np.arange(rows.start, rows.stop)[:, None]
+        if choice is None:  # contiguous, in the output's dtype (a row-by-row broadcast is slower)
+            ids = np.arange(rows.start, rows.stop, dtype=par.dtype)
+            par[:] = np.repeat(ids, len(par) // len(ids))
         else:
             counts = np.asarray(plan.per["kids"])[choice]
             par[:] = np.repeat(np.arange(rows.start, rows.stop), counts)
