@@ -351,3 +351,52 @@ def test_labelling_codes_expand_to_the_labelling(name: str) -> None:
             np.testing.assert_array_equal(abc, ref.abc[rows])
             np.testing.assert_array_equal(edges, ref.edges[rows])
             np.testing.assert_array_equal(flipped, ref.flipped[rows])
+
+
+@pytest.mark.parametrize("name", ["delaunay0", "fan"])
+def test_labelling_codes_give_the_corners_alone(name: str, monkeypatch) -> None:
+    """:meth:`Codes.corners` (the own points' corners) is the labelling's ``abc`` for any
+    rows, a slice (with a step, backwards) or an index array, across pieces."""
+    import tripart.labelling as lb
+
+    m = MESHES[name]
+    ref = lb.label(m).abc
+    n = m.n_triangles
+    rng = np.random.default_rng(2)
+    picks = [slice(None), slice(1, n - 1), slice(n - 1, None, -2), slice(2, 2),
+             np.sort(rng.choice(n, n // 2, replace=False)), rng.permutation(n)]  # fmt: skip
+    for piece in (lb.PIECE, 3):
+        monkeypatch.setattr(lb, "PIECE", piece)
+        for dtype in (np.int64, np.int32):
+            codes = lb.Codes(m, dtype=dtype)
+            for rows in picks:
+                got = codes.corners(rows)
+                assert got.dtype == dtype
+                np.testing.assert_array_equal(got, ref[rows])
+
+
+@pytest.mark.filterwarnings("ignore:soup mode does not share edge points")
+@pytest.mark.parametrize("soup", [False, True])
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_int32_is_chosen_only_when_every_id_fits(scheme: str, soup: bool, monkeypatch) -> None:
+    """With the int32 limit one below the largest id a level writes (a point, an edge, or
+    a parent), the index arrays are int64: the bound never undercounts. For one table it
+    is exact: with the limit two above, they are int32."""
+    if not soup and not SCHEMES[scheme].conforming:
+        pytest.skip("soup only")
+    for m in (decorated("delaunay0"), MESHES["icosphere"]):
+        r = refine(m, scheme, soup=soup)
+        ids = [r.mesh.n_points - 1, m.n_triangles - 1]
+        if not soup:
+            ids.append(len(r.mesh.edges) - 1)  # the carried edge ids
+        largest = max(ids)
+        assert largest == max(int(r.mesh.triangles.max()), int(r.parent.max()),
+                              int(r.mesh.triangle_edges.max()) if not soup else 0)  # fmt: skip
+        monkeypatch.setattr(global_refinement, "INT32_MAX", largest - 1)
+        wide = refine(m, scheme, soup=soup)
+        assert wide.mesh.triangles.dtype == wide.parent.dtype == np.int64
+        if not soup:
+            assert wide.mesh.edges.dtype == wide.mesh.triangle_edges.dtype == np.int64
+        if len(SCHEMES[scheme].tables) == 1:
+            monkeypatch.setattr(global_refinement, "INT32_MAX", largest + 2)
+            assert refine(m, scheme, soup=soup).mesh.triangles.dtype == np.int32

@@ -137,8 +137,9 @@ def _piece(
         apply_tables(choice, [t.children for t in tables], flipped, nodes,
                      out["triangles"][kid_span], VERTEX_SWAP, local)  # fmt: skip
         par = out["parent"][kid_span]
-        if choice is None:
-            par.reshape(len(abc), -1)[:] = np.arange(rows.start, rows.stop)[:, None]
+        if choice is None:  # contiguous, in the output's dtype (a row-by-row broadcast is slower)
+            ids = np.arange(rows.start, rows.stop, dtype=par.dtype)
+            par[:] = np.repeat(ids, len(par) // len(ids))
         else:
             counts = np.asarray(plan.per["kids"])[choice]
             par[:] = np.repeat(np.arange(rows.start, rows.stop), counts)
@@ -195,13 +196,14 @@ INT32_MAX = np.iinfo(np.int32).max
 def index_dtype(mesh: TriMesh, s: Scheme, soup: bool) -> type:
     """``np.int32`` for the index arrays of ``mesh`` refined by ``s`` when every id they
     hold fits it (bounded by the largest table: the refined mesh's point and edge counts,
-    before the tables are chosen), else ``np.int64``: nothing can overflow."""
+    before the tables are chosen), else ``np.int64``: nothing can overflow. In ``soup``
+    mode no edge ids are written (the refined mesh numbers its edges afresh)."""
     n_div = 1 if soup else s.edge_division
     n_edges, m = (0 if soup else len(mesh.edges)), mesh.n_triangles
     own = max(len(t.names) - 3 if soup else len(t.interior_nodes) for t in s.tables)
     inner = max(t.n_inner for t in s.tables)
     points = mesh.n_points + (n_div - 1) * n_edges + m * own
-    edges = n_div * n_edges + m * inner
+    edges = 0 if soup else n_div * n_edges + m * inner
     return np.int32 if max(points, edges, mesh.n_points, m) < INT32_MAX else np.int64
 
 
@@ -243,7 +245,7 @@ def refine_once(
         own_nodes = list(range(3, len(t.names))) if soup else list(t.interior_nodes)
         if own_nodes:
             first = plan.first("own", slice(0, m), rows) + plan.first_own
-            abc = _rows(lab, slice(0, m))[0][rows]
+            abc = lab.corners(rows) if isinstance(lab, Codes) else lab.abc[rows]
             for j, node in enumerate(own_nodes):
                 interp.add_at(first + j, abc, t.weights[node][None, :])
     out = {"triangles": np.empty((plan.total["kids"], 3), dtype=idx),
