@@ -308,17 +308,36 @@ def local_child(argv: list[str]) -> None:
     """In the subprocess: rounds of an AdaptiveMesh on a mesh with data, marking the
     lowest ``frac`` of the centroids' x each round; per round the tracemalloc peak
     beyond what the process held before it (the first round: before the hierarchy
-    was made, so its making counts), what it kept, and the sizes the model uses."""
+    was made, so its making counts), what it kept, the sizes the model uses, and the
+    children the check measured one by one (``checked``) with the check's own peak.
+    A round refused (a child too flat to refine) ends the rounds."""
     import tracemalloc
 
     import numpy as np
 
     sys.path.insert(0, str(SRC))
-    from tripart import _memory
+    import tripart.hierarchy as hierarchy
+    from tripart import _memory, _robust
     from tripart.hierarchy import AdaptiveMesh
 
     kind, size, family, frac, rounds = argv[0], int(argv[1]), argv[2], float(argv[3]), int(argv[4])
     mesh = with_mix_b(make_mesh(kind, size))
+    check = {"rows": 0, "extra": 0}
+    real_check, real_refined = AdaptiveMesh._check_children, hierarchy.check_refined
+
+    def counted(before, after, parent, **kw):  # the children measured one by one
+        check["rows"] += len(after.triangles)
+        return real_refined(before, after, parent, **kw)
+
+    def checked(self, st, lv):  # the check's own peak, beyond what is held at its start
+        before_pk = tracemalloc.get_traced_memory()[1]
+        start = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        real_check(self, st, lv)
+        pk = tracemalloc.get_traced_memory()[1]
+        check.update(extra=pk - start, peak=pk, before=before_pk)  # before: the round's so far
+
+    hierarchy.check_refined, AdaptiveMesh._check_children = counted, checked
     tracemalloc.start()
     res, h, held = [], None, tracemalloc.get_traced_memory()[0]
     for r in range(1, rounds + 1):
@@ -328,52 +347,102 @@ def local_child(argv: list[str]) -> None:
         mask = x <= np.quantile(x, frac)
         out = _memory.local_round_counts(m, mask, family)
         tracemalloc.reset_peak()
+        check.update(rows=0, extra=0, before=0, peak=held)
         if h is None:
             h = AdaptiveMesh(mesh, family)
             build = tracemalloc.get_traced_memory()[0] - held  # the forest's room, mostly
-        h.refine(mask)
+        try:
+            h.refine(mask)
+        except ValueError:  # a child too flat to refine at double precision: refused
+            break
         leaf = h.mesh
         cur, pk = tracemalloc.get_traced_memory()
+        pk = max(pk, check["before"])  # the check reset the peak
         res.append({"round": r, "roots": mesh.n_triangles, "triangles": out.triangles,
                     "actual": leaf.n_triangles, "points": out.points, "nodes": h._forest.n_nodes,
                     "bound": _memory.forest_nodes(mesh.n_triangles, out.triangles, family),
                     "peak": pk - held, "kept": cur - held, "build": build,
-                    "point_bytes": _memory.forest_point_bytes(mesh, out)})  # fmt: skip
+                    "point_bytes": _memory.forest_point_bytes(mesh, out),
+                    "checked": check["rows"], "check_extra": check["extra"],
+                    "check_peak": check["peak"] - held,
+                    "unsafe": int(_robust._screen(m).sum()) if m.dim == 2 else 0})  # fmt: skip
         del leaf
     print(json.dumps(res))
+
+
+def local_rows(kind: str, size: int, family: str, frac: float, rounds: int) -> list[dict]:
+    """:func:`local_child`'s rounds, from a fresh process (the rounds before a refusal:
+    nearly flat meshes reach triangles too flat to refine)."""
+    cmd = [sys.executable, __file__, "--local-child", kind, str(size), family, str(frac),
+           str(rounds)]  # fmt: skip
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    return [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
+
+
+#: ``--local`` cases: input (kind, size), the fraction marked, rounds (bisect: one more);
+#: the ``flat`` ones (every triangle too flat for the screen: every child measured) fit
+#: LOCAL_FLAT_BYTES
+LOCAL_CASES = (("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
+               ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2))  # fmt: skip
+LOCAL_FLAT_CASES = (("flat", 0, 1.0, 2), ("flat", 1, 1.0, 1), ("flat", 2, 1.0, 1),
+                    ("flat", 2, 0.3, 1))  # fmt: skip
 
 
 def local(tmp: Path) -> None:
     """Print HIERARCHY_BYTES: per family and dimension, the largest bytes the making of
     the hierarchy holds per input triangle (the forest's room), and the largest peak
     bytes per forest node (the bound of :func:`tripart._memory.forest_nodes`) beyond it
-    over first and later rounds (3-D checks every new child, 2-D screens most out)."""
-    cases = [("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
-             ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2)]  # fmt: skip
+    over first and later rounds (3-D checks every new child, 2-D screens most out),
+    plus a constant: 2 MB and what the whole command (``tripart refine --local``, in
+    :func:`child`) holds beyond the same first round of :func:`local_child` on 59,682
+    triangles (imports on first use, the marks). Then LOCAL_FLAT_BYTES: per child of
+    the check in flight, the most that rounds on nearly flat meshes (every child
+    measured one by one) need over the 2-D line, plus 3 %."""
+    sys.path.insert(0, str(SRC))
+    from tripart import _robust, _threads
+
+    src = make_input(tmp, "2d", 1, "b")  # the mesh of local_child("2d", 1): mix b
+    cli = measure("local", src, "vtu")["measured"]
+    flat_rows: list[tuple[int, float, float]] = []  # (children in flight, line, peak)
     for family in ("trisect", "bisect"):
-        rows = []
-        for kind, size, frac, rounds in cases:
-            if family == "bisect":
-                rounds += 1  # quarters grow slower than sevenths
-            cmd = [sys.executable, __file__, "--local-child", kind, str(size), family,
-                   str(frac), str(rounds)]  # fmt: skip
-            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-            rows += [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
+        extra = 1 if family == "bisect" else 0  # quarters grow slower than sevenths
+        rows = [r for k, n, f, rounds in LOCAL_CASES for r in local_rows(k, n, family, f,
+                                                                         rounds + extra)]
         const = 2e6
+        if family == "trisect":
+            first = rows[0]  # 2d-1 x1.0, round 1: the command's own run of it
+            overhead = max(0.0, cli - first["peak"])
+            print(f"# the command's round on 59,682: {cli / 2**20:.1f} MiB, "
+                  f"{overhead / 2**20:.1f} MiB over the hierarchy's alone")  # fmt: skip
         table = {}
         for d in (2, 3):
             of_d = [r for r in rows if r["case"].startswith(f"{d}d")]
             room = max(r["build"] / r["roots"] for r in of_d)  # bytes per input triangle
             per = max((r["peak"] - r["point_bytes"] - const - room * r["roots"]) / r["bound"]
                       for r in of_d)  # fmt: skip
-            table[d] = f"({per * 1.1:.1f}, {room * 1.1:.1f}, {const:.3g})"  # 10 %: a CLI
-            # round holds a little more (its file's reader), and the fit has two terms
+            # 10 %: a CLI round holds a little more, and the fit has two terms
+            table[d] = (round(per * 1.1, 1), round(room * 1.1, 1), float(f"{const + overhead:.3g}"))
         for r in rows:
             print(f"# {family} {r['case']} round {r['round']}: {r['actual']:,} triangles "
                   f"(estimated {r['triangles']:,}), {r['nodes']:,} nodes (bound {r['bound']:,}), "
                   f"peak {r['peak'] / 2**20:.1f} MiB, kept {r['kept'] / 2**20:.1f} MiB, "
                   f"{(r['peak'] - r['point_bytes']) / r['bound']:.0f} B per node")  # fmt: skip
-        print(f'    "{family}": {{2: {table[2]}, 3: {table[3]}}},')
+        body = ", ".join(f"{d}: ({t[0]}, {t[1]}, {t[2]:.3g})" for d, t in table.items())
+        print(f'    "{family}": {{{body}}},')
+        per, room, const2 = table[2]
+        for k, n, f, rounds in LOCAL_FLAT_CASES:
+            for r in local_rows(k, n, family, f, rounds + extra):
+                line = per * r["bound"] + room * r["roots"] + r["point_bytes"] + const2
+                rows_in = r["checked"]
+                flight = min(rows_in, _threads.default_workers(rows_in) * _robust.BLOCK)
+                flat_rows.append((flight, line, r["peak"]))
+                print(f"# {family} {r['case']} round {r['round']}: {r['checked']:,} children "
+                      f"measured ({flight:,} in flight), peak {r['peak'] / 2**20:.1f} MiB, "
+                      f"the 2-D line {line / 2**20:.1f} MiB")  # fmt: skip
+    per_flight = max((1.03 * pk - line) / flight for flight, line, pk in flat_rows)
+    ratios = [round((line + per_flight * flight) / pk, 3) for flight, line, pk in flat_rows]
+    print(f"# flat: prediction / peak {ratios}")
+    print(f"LOCAL_FLAT_BYTES = {per_flight:.1f}")
 
 
 def study_child(argv: list[str]) -> None:

@@ -232,10 +232,14 @@ def test_predicted_peak_of_refine_and_write(inputs, fmt, kind, size):
 
 
 @needs_linux
-@pytest.mark.parametrize(("phase", "kind", "size"), [("local", "2d", 2), ("cli", "flat", 1)])
+@pytest.mark.parametrize(("phase", "kind", "size"), [
+    ("local", "2d", 2), ("local", "2d", 1), ("local", "flat", 1), ("local", "flat", 2),
+    ("cli", "flat", 1),
+])  # fmt: skip
 def test_predicted_peak_of_a_local_round_and_of_flat_triangles(inputs, phase, kind, size):
-    """A first ``--local`` round; global refinement of a mesh whose every triangle is too
-    flat for the rounding bound (every child measured)."""
+    """A first ``--local`` round (59,682 and 417,774 output triangles; on nearly flat
+    triangles too, every child measured one by one); global refinement of a mesh whose
+    every triangle is too flat for the rounding bound (every child measured)."""
     bench, make = inputs
     r = peak_run(bench, phase, make(kind, size), "vtu")
     assert "error" not in r, r["error"]

@@ -18,7 +18,9 @@ mesh's actual arrays, every point, cell and line data array with its dtype
 A round of ``tripart refine --local`` runs on :class:`tripart.AdaptiveMesh`, whose
 forest keeps every node ever made: :func:`predict_local` bounds its nodes from the
 round's output size (:func:`forest_nodes`) and charges :data:`HIERARCHY_BYTES` per
-node and per input triangle (the forest's room to grow), plus the forest's points.
+node and per input triangle (the forest's room to grow), plus the forest's points,
+and in 2-D, when the screen cannot clear the round's triangles, the check of their
+children in flight (:data:`LOCAL_FLAT_BYTES`).
 
 The factors are measured, not guessed: ``benchmarks/memory_factors.py`` measures
 the peak of live memory (tracemalloc, which numpy reports its arrays to) per phase,
@@ -410,14 +412,32 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 #: to grow, made for the input), and the peak of making it (first round) or not (later
 #: rounds), refining, and building the leaf mesh, less the forest's points
 #: (:func:`forest_point_bytes`) and that room, over the bound :func:`forest_nodes`.
+#: The constant: 2 MB, plus what the whole command held beyond the same first round
+#: alone on 59,682 triangles (2.8 MB: imports on first use, the marks; without it the
+#: command's round there came to 0.991 of the prediction, under).
 #: The forest keeps, per node, its vertices, longest edge, edges, parent, level, root,
 #: first child (39 bytes: int32 ids) and about 1.5 edges of 28 bytes (ends,
 #: parent, children, points, owners); the round adds its on/off flags,
-#: the leaves and the closure's work arrays; in 3-D the check of every new child.
+#: the leaves and the closure's work arrays; in 3-D the check of every new child
+#: (2-D: the screen; the children it does not clear, :data:`LOCAL_FLAT_BYTES`).
 HIERARCHY_BYTES = {
-    "trisect": {2: (184.4, 452.8, 2e6), 3: (418.1, 465.7, 2e6)},
-    "bisect": {2: (169.9, 452.8, 2e6), 3: (334.5, 465.7, 2e6)},
+    "trisect": {2: (184.4, 453.1, 4.79e6), 3: (422.0, 465.6, 4.79e6)},
+    "bisect": {2: (169.9, 453.1, 4.79e6), 3: (334.5, 465.6, 4.79e6)},
 }
+#: 2-D rounds whose triangles the screen (:func:`tripart._robust._safe_parents`) cannot
+#: clear: their children are measured one by one (:func:`tripart._robust.check_refined`,
+#: blocks of ``BLOCK`` children per thread, beside the kids, parent and position arrays
+#: of :meth:`tripart.AdaptiveMesh._check_children`): bytes per child in flight on top of
+#: the 2-D line of HIERARCHY_BYTES, the most any round on nearly flat meshes needed
+#: (the delaunay example refined 0 to 2 levels, y scaled by 1e-13; 4,872 to 954,912
+#: children measured, both families, every triangle marked, and 30 % with bisection),
+#: plus 3 % (``benchmarks/memory_factors.py --local``; the prediction then 1.03 to 1.65
+#: times those peaks, 1.11 to 1.16 on trisection's rounds of 59,682 and 417,774
+#: children, and 2.0 and 2.65 on the two smallest, 8,526 and 4,872 children, where the
+#: line alone is over the peak). The arrays per child measured (kids, parent, the
+#: check's rows) are not charged apart: up to the 954,912 measured they fit in the
+#: line's 10 %; larger rounds are not measured.
+LOCAL_FLAT_BYTES = 312.1
 
 
 def forest_nodes(roots: int, triangles: int, family: str) -> int:
@@ -438,6 +458,29 @@ def forest_point_bytes(mesh: TriMesh, out: Counts) -> int:
     return 2 * out.points * (8 * mesh.dim + _row_bytes(mesh.point_data, floats_only=True))
 
 
+def local_flat_check_bytes(mesh: TriMesh, out: Counts, family: str, roots: int) -> int:
+    """2-D: the check of a round's children that the screen does not clear, measured one
+    by one (:meth:`tripart.AdaptiveMesh.refine` checks the children of every node it
+    refines or cuts whose triangle :func:`tripart._robust._safe_parents` cannot clear):
+    :data:`LOCAL_FLAT_BYTES` per child in flight, 0 when the screen clears every
+    triangle of ``mesh`` (the round's leaf mesh; one pass over it). The children
+    measured: at most the largest pattern's children per triangle the screen does not
+    clear, and at most the round's leaves plus the forest's non-root nodes (the
+    children of the nodes refined, and the closure triangles, old ones included)."""
+    if mesh.dim != 2:
+        return 0  # 3-D: every new child checked, in HIERARCHY_BYTES
+    from . import _robust, _threads
+    from ._forest import FAMILIES
+
+    unsafe = int(_robust._screen(mesh).sum())
+    if not unsafe:
+        return 0
+    most = max(get_scheme(name).tables[0].n_children for name in FAMILIES[family][1].values())
+    nodes = forest_nodes(roots, out.triangles, family)
+    rows = min(most * unsafe, out.triangles + nodes - int(roots))
+    return int(LOCAL_FLAT_BYTES * min(rows, _threads.default_workers(rows) * _robust.BLOCK))
+
+
 def predict_local(
     mesh: TriMesh, out: Counts, file_format: str | None = None, family: str = "trisect",
     roots: int | None = None,
@@ -452,6 +495,7 @@ def predict_local(
     per, room, const = HIERARCHY_BYTES[family][mesh.dim]
     nodes = forest_nodes(roots, out.triangles, family)
     refine = int(per * nodes + room * roots + forest_point_bytes(mesh, out) + const)
+    refine += local_flat_check_bytes(mesh, out, family, roots)
     write = 0
     if file_format is not None:
         write = mesh_bytes(mesh, out) + _after(mesh, out, file_format)
