@@ -379,13 +379,13 @@ def local_rows(kind: str, size: int, family: str, frac: float, rounds: int) -> l
     return [dict(r, case=f"{kind}-{size} x{frac}") for r in json.loads(out.splitlines()[-1])]
 
 
-#: ``--local`` cases: input (kind, size), the fraction marked, rounds (bisect: one more);
-#: the ``flat`` ones (every triangle too flat for the screen: every child measured) fit
-#: LOCAL_FLAT_BYTES
+#: ``--local`` cases: input (kind, size), the fraction marked, rounds (bisect: one more,
+#: but on flat-3); the ``flat`` ones (every triangle too flat for the screen: every
+#: child measured) fit LOCAL_FLAT_BYTES
 LOCAL_CASES = (("2d", 1, 1.0, 2), ("2d", 2, 1.0, 1), ("2d", 2, 0.3, 3), ("2d", 2, 0.1, 3),
                ("3d", 2, 1.0, 2), ("3d", 3, 0.5, 2))  # fmt: skip
 LOCAL_FLAT_CASES = (("flat", 0, 1.0, 2), ("flat", 1, 1.0, 1), ("flat", 2, 1.0, 1),
-                    ("flat", 2, 0.3, 1))  # fmt: skip
+                    ("flat", 2, 0.3, 1), ("flat", 3, 1.0, 1))  # fmt: skip
 
 
 def local(tmp: Path) -> None:
@@ -395,15 +395,18 @@ def local(tmp: Path) -> None:
     over first and later rounds (3-D checks every new child, 2-D screens most out),
     plus a constant: 2 MB and what the whole command (``tripart refine --local``, in
     :func:`child`) holds beyond the same first round of :func:`local_child` on 59,682
-    triangles (imports on first use, the marks). Then LOCAL_FLAT_BYTES: per child of
-    the check in flight, the most that rounds on nearly flat meshes (every child
-    measured one by one) need over the 2-D line, plus 3 %."""
+    triangles (imports on first use, the marks). Then LOCAL_FLAT_BYTES: bytes per
+    child measured and per child of the check in flight that rounds on nearly flat
+    meshes (every child measured one by one) need over the 2-D line: a linear program,
+    the smallest largest ratio of prediction to peak with every prediction at least
+    1.03 times its peak (the rounds where the line alone is over that left out of the
+    largest ratio)."""
     sys.path.insert(0, str(SRC))
     from tripart import _robust, _threads
 
     src = make_input(tmp, "2d", 1, "b")  # the mesh of local_child("2d", 1): mix b
     cli = measure("local", src, "vtu")["measured"]
-    flat_rows: list[tuple[int, float, float]] = []  # (children in flight, line, peak)
+    flat_rows: list[tuple[int, int, float, float]] = []  # (children, in flight, line, peak)
     for family in ("trisect", "bisect"):
         extra = 1 if family == "bisect" else 0  # quarters grow slower than sevenths
         rows = [r for k, n, f, rounds in LOCAL_CASES for r in local_rows(k, n, family, f,
@@ -431,18 +434,27 @@ def local(tmp: Path) -> None:
         print(f'    "{family}": {{{body}}},')
         per, room, const2 = table[2]
         for k, n, f, rounds in LOCAL_FLAT_CASES:
-            for r in local_rows(k, n, family, f, rounds + extra):
+            for r in local_rows(k, n, family, f, rounds + extra * (n < 3)):  # 2.9M, 1.7M
                 line = per * r["bound"] + room * r["roots"] + r["point_bytes"] + const2
                 rows_in = r["checked"]
                 flight = min(rows_in, _threads.default_workers(rows_in) * _robust.BLOCK)
-                flat_rows.append((flight, line, r["peak"]))
+                flat_rows.append((rows_in, flight, line, r["peak"]))
                 print(f"# {family} {r['case']} round {r['round']}: {r['checked']:,} children "
                       f"measured ({flight:,} in flight), peak {r['peak'] / 2**20:.1f} MiB, "
                       f"the 2-D line {line / 2**20:.1f} MiB")  # fmt: skip
-    per_flight = max((1.03 * pk - line) / flight for flight, line, pk in flat_rows)
-    ratios = [round((line + per_flight * flight) / pk, 3) for flight, line, pk in flat_rows]
+    from scipy.optimize import linprog
+
+    over, under = [], []  # (a, b, t): a per child, b per child in flight, t the largest ratio
+    for n, flight, line, pk in flat_rows:
+        over.append(([-n, -flight, 0.0], line - 1.03 * pk))  # line + a n + b f >= 1.03 peak
+        if line < 1.03 * pk:
+            under.append(([n, flight, -pk], -line))  # ... <= t peak
+    a_ub, b_ub = zip(*over, *under)
+    per_child, per_flight, _ = linprog([0, 0, 1], A_ub=a_ub, b_ub=b_ub).x  # x >= 0
+    ratios = [round(float((line + per_child * n + per_flight * f) / pk), 3)
+              for n, f, line, pk in flat_rows]  # fmt: skip
     print(f"# flat: prediction / peak {ratios}")
-    print(f"LOCAL_FLAT_BYTES = {per_flight:.1f}")
+    print(f"LOCAL_FLAT_BYTES = ({per_child:.1f}, {per_flight:.1f})")
 
 
 def study_child(argv: list[str]) -> None:

@@ -421,23 +421,24 @@ def local_round_counts(mesh: TriMesh, marked: np.ndarray, family: str) -> Counts
 #: the leaves and the closure's work arrays; in 3-D the check of every new child
 #: (2-D: the screen; the children it does not clear, :data:`LOCAL_FLAT_BYTES`).
 HIERARCHY_BYTES = {
-    "trisect": {2: (184.4, 453.1, 4.79e6), 3: (422.0, 465.6, 4.79e6)},
+    "trisect": {2: (184.4, 453.1, 4.79e6), 3: (418.1, 465.6, 4.79e6)},
     "bisect": {2: (169.9, 453.1, 4.79e6), 3: (334.5, 465.6, 4.79e6)},
 }
 #: 2-D rounds whose triangles the screen (:func:`tripart._robust._safe_parents`) cannot
 #: clear: their children are measured one by one (:func:`tripart._robust.check_refined`,
 #: blocks of ``BLOCK`` children per thread, beside the kids, parent and position arrays
-#: of :meth:`tripart.AdaptiveMesh._check_children`): bytes per child in flight on top of
-#: the 2-D line of HIERARCHY_BYTES, the most any round on nearly flat meshes needed
-#: (the delaunay example refined 0 to 2 levels, y scaled by 1e-13; 4,872 to 954,912
-#: children measured, both families, every triangle marked, and 30 % with bisection),
-#: plus 3 % (``benchmarks/memory_factors.py --local``; the prediction then 1.03 to 1.65
-#: times those peaks, 1.11 to 1.16 on trisection's rounds of 59,682 and 417,774
-#: children, and 2.0 and 2.65 on the two smallest, 8,526 and 4,872 children, where the
-#: line alone is over the peak). The arrays per child measured (kids, parent, the
-#: check's rows) are not charged apart: up to the 954,912 measured they fit in the
-#: line's 10 %; larger rounds are not measured.
-LOCAL_FLAT_BYTES = 312.1
+#: of :meth:`tripart.AdaptiveMesh._check_children`): (bytes per child measured, per
+#: child in flight) on top of the 2-D line of HIERARCHY_BYTES, fitted to rounds on
+#: nearly flat meshes (the delaunay example refined 0 to 3 levels, y scaled by 1e-13;
+#: 4,872 to 2,924,418 children measured, both families, every triangle marked, and 30 %
+#: with bisection) by a linear program: the smallest largest ratio of prediction to
+#: peak with every prediction at least 1.03 times its peak (``benchmarks/
+#: memory_factors.py --local``). The prediction is then 1.03 to 1.64 times those peaks
+#: (trisection's rounds of 59,682 to 2,924,418 children 1.03 to 1.15), and 2.0 and 2.65
+#: on the two smallest, 8,526 and 4,872 children, where the line alone is over the
+#: peak. A per-child-in-flight figure alone (312 bytes) came to 0.988 of the peak on
+#: 2,924,418 children: the check's arrays per child outgrow the line's 10 %.
+LOCAL_FLAT_BYTES = (14.4, 294.9)
 
 
 def forest_nodes(roots: int, triangles: int, family: str) -> int:
@@ -462,8 +463,9 @@ def local_flat_check_bytes(mesh: TriMesh, out: Counts, family: str, roots: int) 
     """2-D: the check of a round's children that the screen does not clear, measured one
     by one (:meth:`tripart.AdaptiveMesh.refine` checks the children of every node it
     refines or cuts whose triangle :func:`tripart._robust._safe_parents` cannot clear):
-    :data:`LOCAL_FLAT_BYTES` per child in flight, 0 when the screen clears every
-    triangle of ``mesh`` (the round's leaf mesh; one pass over it). The children
+    :data:`LOCAL_FLAT_BYTES` per child measured and per child in flight, 0 when the
+    screen clears every triangle of ``mesh`` (the round's leaf mesh; one pass over
+    it: a child of a triangle it clears is taken as cleared too). The children
     measured: at most the largest pattern's children per triangle the screen does not
     clear, and at most the round's leaves plus the forest's non-root nodes (the
     children of the nodes refined, and the closure triangles, old ones included)."""
@@ -478,7 +480,9 @@ def local_flat_check_bytes(mesh: TriMesh, out: Counts, family: str, roots: int) 
     most = max(get_scheme(name).tables[0].n_children for name in FAMILIES[family][1].values())
     nodes = forest_nodes(roots, out.triangles, family)
     rows = min(most * unsafe, out.triangles + nodes - int(roots))
-    return int(LOCAL_FLAT_BYTES * min(rows, _threads.default_workers(rows) * _robust.BLOCK))
+    per_child, per_flight = LOCAL_FLAT_BYTES
+    flight = min(rows, _threads.default_workers(rows) * _robust.BLOCK)
+    return int(per_child * rows + per_flight * flight)
 
 
 def predict_local(
