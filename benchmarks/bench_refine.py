@@ -20,9 +20,10 @@ Memory: before every timed run the script touches and frees ``--prefault`` GB
 (default 3), so that every method, tripart's and its peers', starts on memory
 the machine has already backed. On the virtual machines this is developed on,
 memory left free for about two seconds is handed back to the host (free page
-reporting), and touching it again costs up to ten times as much as reusing it
-(1.2 GB: 2 to 4.5 s fresh, 0.25 s reused); which method meets more fresh
-memory then depends on what ran before it. ``--prefault 0`` times the methods
+reporting), and touching it again took 5 to 18 times as long as reusing memory
+just freed (1.2 GB: 2.1 to 4.6 s fresh, 0.23 to 0.38 s reused, one
+measurement); which method meets more fresh memory then depends on what ran
+before it. ``--prefault 0`` times the methods
 as they come.
 
     python benchmarks/bench_refine.py                 # full run (several minutes)
