@@ -221,6 +221,8 @@ def to_meshio(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) ->
     physicals = {}
     by_kind = [(k, groups(len(k[1]), k[2], next_tag=1)) for k in kinds]
     grouped = any(plist for _, gs in by_kind for _, plist, _ in gs)
+    # one group of triangles and no lines: every node is on that one entity (no scatter)
+    one = len(by_kind) == 1 and len(by_kind[0][1]) == 1 and len(mesh.triangles) > 0
     for (ctype, conn, cdata, dim), gs in by_kind:
         for rows, plist, t in gs:
             # meshio cannot read a Gmsh 4.1 file where only some entities have a group
@@ -243,12 +245,16 @@ def to_meshio(mesh: TriMesh, points: np.ndarray, lines: np.ndarray, fmt: str) ->
                     data.setdefault(key, []).append(
                         pick(src) if src is not None else _fill(other, len(rows))
                     )
-            dim_tags[pick(conn).ravel()] = (dim, t)
-    used = np.zeros(len(points), bool)
-    for _, conn in cells:
-        used[conn.ravel()] = True
-    dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
-    _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
+            if one:
+                dim_tags[:] = (dim, t)
+            else:
+                dim_tags[pick(conn).ravel()] = (dim, t)
+    if not one:
+        used = np.zeros(len(points), bool)
+        for _, conn in cells:
+            used[conn.ravel()] = True
+        dim_tags[~used] = (2, int(tags["gmsh:geometrical"][0][0]))
+        _cover_entities(dim_tags, cells, tags["gmsh:geometrical"])
     field = {k: v for k, v in mesh.field_data.items() if np.asarray(v).shape == (2,)}
     out = meshio.Mesh(
         points, cells, point_data={**mesh.point_data, "gmsh:dim_tags": dim_tags},
