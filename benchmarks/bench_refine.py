@@ -7,8 +7,9 @@ mesh (structured and random Delaunay, 1e5 and 1e6 triangles by default) it
 prints seconds (median of ``--repeat`` runs, each on a fresh mesh object, with
 the fastest and slowest), output triangles per second, the ratio against
 scikit-fem (median of the per-run ratios, and their range), peak traced
-memory (of one extra, untimed run) over the size of the output arrays, and the time over the bandwidth
-bound: writing the output arrays once (``np.empty`` + fill).
+memory (of one extra, untimed run) over the size of the output arrays, and
+the time over the bandwidth bound: writing the output arrays once
+(``np.empty`` + fill).
 
 Then, for 7T-LE, two levels against ``refined(2)``, and each level on its own
 (the second on the first's output, its topology handed on), so that no level

@@ -188,24 +188,12 @@ class Codes:
         """The canonical corners ``abc (r, 3)`` (of ``dtype``) of triangles ``rows`` (a
         slice or an index array), piece by piece: no edges, no ``flipped``, and no
         temporary larger than a piece."""
-        m = len(self.code)
-        if isinstance(rows, slice):
-            start, stop, step = rows.indices(m)
-            r = len(range(start, stop, step))
-
-            def sel(a: int, b: int) -> slice:
-                stop = start + b * step  # -1 past the first row, walking backwards
-                return slice(start + a * step, stop if stop >= 0 else None, step)
-        else:
-            rows = np.asarray(rows)
-            r = len(rows)
-
-            def sel(a: int, b: int) -> np.ndarray:
-                return rows[a:b]
-
+        ids = range(*rows.indices(len(self.code))) if isinstance(rows, slice) else np.asarray(rows)
+        r = len(ids)
         abc = np.empty((r, 3), self.dtype)
         for a in range(0, r, PIECE):  # a loop over pieces
             b = min(a + PIECE, r)
-            at = sel(a, b)
+            at = ids[a:b]  # a piece's ids: a range is made an index array a piece at a time
+            at = np.arange(at.start, at.stop, at.step) if isinstance(at, range) else at
             _corners(self.tri[at], self.code[at], abc[a:b])
         return abc

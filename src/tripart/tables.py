@@ -44,7 +44,6 @@ NAMED_POINTS: dict[str, tuple[float, float, float]] = {
 }
 
 
-
 def exact_weights(name: str) -> tuple[Fraction, Fraction, Fraction]:
     """Exact barycentric weights on ``(A, B, C)`` of a node name: a named point
     (:data:`NAMED_POINTS`), or a lattice point written ``"i:j:k"`` (whole numbers
