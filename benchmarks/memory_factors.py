@@ -11,6 +11,7 @@ the guard must find room for. Each factor is the largest measured one, plus 3 %.
 
     python benchmarks/memory_factors.py              # refine, summary, every writer
     python benchmarks/memory_factors.py vtu gmsh     # the same, some writers
+    python benchmarks/memory_factors.py --refine     # only refinement and the summary
     python benchmarks/memory_factors.py --writers    # only the writers
     python benchmarks/memory_factors.py --writer-tables OUT...  # the tables again, from its output
     python benchmarks/memory_factors.py --local      # rounds of AdaptiveMesh
@@ -699,7 +700,72 @@ def measure(phase: str, src: str, fmt: str, levels: int = 1, *extra: str) -> dic
     return got
 
 
-RUNS = (("2d", 1), ("2d", 2), ("3d", 2), ("3d", 3))
+def refine_tables(tmp: Path) -> None:
+    """Print REFINE_BYTES, CHECK_BYTES_3D and SUMMARY_BYTES from the phases measured
+    apart (:data:`RUNS`, each :data:`REPEAT` times, the largest peak kept). The
+    refinement's working arrays are its peak less the output arrays as
+    :func:`tripart._memory.mesh_bytes` counts them. 2-D: a line through the two sizes.
+    3-D: ``per triangle * T + per child in flight * R + constant``, ``R`` the children
+    of the certified check in flight (``T`` up to two threads' blocks, then
+    constant), the least sum of predicted over measured with every peak on or under
+    it (a linear program); the per-row figures times 1.05 (the check's peak on two
+    threads varies by 4 % from run to run), the constant plus 0.5 MB. Run it on a quiet
+    machine: under load the two threads' blocks overlap less and the 3-D peaks come
+    out low (109,760 triangles: 17.8 to 23.3 MiB against 30.4 quiet)."""
+    import numpy as np
+    from scipy.optimize import linprog
+
+    sys.path.insert(0, str(SRC))
+    from tripart import _memory, io
+
+    rows = []
+    for kind, size, mix in RUNS:
+        src = make_input(tmp, kind, size, mix)
+        got = [measure("phases", src, "vtu") for _ in range(REPEAT)]
+        mesh = io.read(src)
+        out = _memory.predict_counts(mesh, "7t-le", 1)
+        held = _memory.mesh_bytes(mesh, out, _memory.index_bytes(out))
+        rows.append({"dim": mesh.dim, "T": out.triangles, "R": got[0]["check_rows"],
+                     "work": max(r["refine"] for r in got) - held,
+                     "summary": max(r["summary"] for r in got), "S": got[0]["summary_rows"]})
+        print(f"# {kind} {size} {mix}: {out.triangles:,} triangles, working arrays "
+              + ", ".join(f"{(r['refine'] - held) / 2**20:.2f}" for r in got) + " MiB",
+              flush=True)  # fmt: skip
+    two = [r for r in rows if r["dim"] == 2]
+    per2 = (two[1]["work"] - two[0]["work"]) / (two[1]["T"] - two[0]["T"])
+    const2 = max(0.0, *(r["work"] - per2 * r["T"] for r in two))
+    three = [r for r in rows if r["dim"] == 3]
+    x = np.array([[r["T"], r["R"], 1.0] for r in three])
+    y = np.array([float(r["work"]) for r in three])
+    cost = (x / y[:, None]).sum(axis=0)
+    lp = linprog(cost, A_ub=-x, b_ub=-y, bounds=(0, None))
+    if not lp.success:
+        raise RuntimeError(f"no refinement line fits these peaks: {lp.message}")
+    per3, check, const3 = lp.x
+    print(
+        f"REFINE_BYTES = {{2: ({per2 * 1.03:.1f}, {const2 + 1e6:.3g}), "
+        f"3: ({per3 * 1.05:.1f}, {const3 + 5e5:.3g})}}; CHECK_BYTES_3D = {check * 1.05:.1f}"
+    )
+    for r in three:
+        pred = per3 * 1.05 * r["T"] + check * 1.05 * r["R"] + const3 + 5e5
+        print(f"#   3-D {r['T']:,}: working arrays {r['work'] / 2**20:.2f} MiB, "
+              f"predicted {pred / r['work']:.3f} times")  # fmt: skip
+    # the summary: chunks in flight (threads x chunk), not the mesh, set its peak
+    per = {d: max(r["summary"] / r["S"] for r in rows if r["dim"] == d) for d in (2, 3)}
+    print(
+        f"SUMMARY_BYTES = {{2: ({per[2] * 1.03:.1f}, 1e+06), 3: ({per[3] * 1.03:.1f}, "
+        "1e+06)}  # measured "
+        + ", ".join(f"{r['summary'] / 2**20:.1f} MiB for {r['S']:,} in flight" for r in rows)
+    )
+
+
+#: the inputs of the refinement and summary factors, (kind, size, mix): 59,682 and
+#: 417,774 triangles in 2-D; 15,680, 109,760 and 768,320 in 3-D, both mixes of data
+RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("3d", 1, "a"), ("3d", 2, "a"), ("3d", 3, "a"),
+        ("3d", 1, "b"), ("3d", 2, "b"), ("3d", 3, "b"))
+#: runs of each phase measurement (the peak of the check on two threads varies: the
+#: largest is kept)
+REPEAT = 3
 #: the inputs of ``--writers``, (kind, size, mix, variant of :func:`variants`), written
 #: refined once: 59,682 and 417,774 triangles in 2-D, 15,680 and 109,760 in 3-D, each
 #: with both mixes of data, and the smaller bare (variant 3), which tells the bytes per
@@ -711,7 +777,7 @@ MARGIN = 0.06
 
 
 KNOWN = ("--child", "--writers-child", "--local-child", "--study-child", "--flat-child",
-         "--shape-child", "--local", "--blocks", "--shapes", "--study", "--flat",
+         "--shape-child", "--refine", "--local", "--blocks", "--shapes", "--study", "--flat",
          "--writer-tables", "--writers", "--check")
 
 
@@ -725,7 +791,8 @@ def main(argv: list[str]) -> None:
     children = {"--child": child, "--writers-child": writers_child, "--local-child": local_child,
                 "--study-child": study_child, "--flat-child": flat_child,
                 "--shape-child": shape_child}  # fmt: skip
-    in_folder = {"--local": local, "--blocks": blocks, "--shapes": shapes}
+    in_folder = {"--refine": refine_tables, "--local": local, "--blocks": blocks,
+                 "--shapes": shapes}
     if cmd in children:
         children[cmd](rest)
         return
@@ -771,32 +838,7 @@ def main(argv: list[str]) -> None:
                           f"{r['measured'] / 2**20:7.1f} MiB, predicted "
                           f"{r['predicted_peak'] / 2**20:7.1f} MiB, ratio {ratio:.3f}")  # fmt: skip
             return
-        srcs = [make_input(Path(tmp), k, n) for k, n in RUNS]
-        base = [measure("phases", src, "vtu") for src in srcs]
-        tri = [r["triangles"] for r in base]
-        y = [r["refine"] - r["out_bytes"] for r in base]
-        per2 = (y[1] - y[0]) / (tri[1] - tri[0])  # 2-D: two sizes
-        const = max(0.0, y[0] - per2 * tri[0], y[1] - per2 * tri[1])
-        # 3-D: y = a t + b r, r the children of the certified check in flight
-        (t1, t2), (y1, y2) = tri[2:4], y[2:4]
-        r1, r2 = (r["check_rows"] for r in base[2:4])
-        a = (y2 - y1 * r2 / r1) / (t2 - t1 * r2 / r1)
-        b = (y1 - a * t1) / r1
-        print(
-            f"REFINE_BYTES = {{2: ({per2 * 1.03:.1f}, {const + 1e6:.3g}), "
-            f"3: ({a * 1.03:.1f}, {const + 1e6:.3g})}}; CHECK_BYTES_3D = {b * 1.03:.0f}  # "
-            + ", ".join(f"{v / 2**20:.1f} MiB for {t:,}" for v, t in zip(y, tri))
-        )
-        # the summary: chunks in flight (threads x chunk), not the mesh, set its peak
-        rows = [r["summary_rows"] for r in base]
-        per = {d: max(r["summary"] / n for r, n, d2 in zip(base, rows, (2, 2, 3, 3)) if d2 == d)
-               for d in (2, 3)}  # fmt: skip
-        print(
-            f"SUMMARY_BYTES = {{2: ({per[2] * 1.03:.1f}, 1e+06), 3: ({per[3] * 1.03:.1f}, "
-            "1e+06)}  # measured "
-            + ", ".join(f"{r['summary'] / 2**20:.1f} MiB for {n:,} in flight"
-                        for r, n in zip(base, rows))  # fmt: skip
-        )
+        refine_tables(Path(tmp))
         writers(formats, Path(tmp))
 
 

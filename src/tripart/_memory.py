@@ -49,20 +49,24 @@ from .partitions import Scheme, get_scheme
 
 #: working arrays of one refinement level beyond the output and the level's input, by
 #: dimension: (bytes per output triangle, constant bytes), measured by
-#: benchmarks/memory_factors.py (labelling, edge numbering, parent map; 3-D: 4.5, 31.2
-#: and 60.4 MiB for 15,680, 109,760 and 768,320 triangles). 2-D: after the engine's
-#: int32 index arrays the phase alone measured 1.5 and 10.4 MiB for 59,682 and 417,774
-#: (26.8 bytes per triangle, half the old 56.5), but with that figure the whole
-#: command's peak at 417,774 came 4 % over the prediction (abaqus, cgns: the phase
-#: misses arrays the command holds beside it), so 2-D takes the 3-D figure, which
-#: puts those at about 1.08. The 3-D figure predates the int32 change (the 3-D fit
-#: re-measured after it went 5 % under at 768,320). They depend on the engine.
-REFINE_BYTES = {2: (39.3, 1.03e6), 3: (39.3, 1.03e6)}
+#: ``benchmarks/memory_factors.py --refine`` (labelling, edge numbering, parent map;
+#: 3-D: beside the certified check below). 2-D: 2.19 and 15.18 MiB for 59,682 and
+#: 417,774 triangles, a line through both, its slope plus 3 % and its constant plus 1 MB
+#: (39.2 and 1.02e6; the figures of the run before, a hair above, kept). 3-D: 4.43,
+#: 30.37 and 54.93 MiB for 15,680, 109,760 and 768,320 triangles (the largest of four
+#: runs of the phase alone and four of the whole command per size, two mixes of data, on
+#: a quiet machine: under load the two threads' check blocks overlap less, and 109,760
+#: measured as little as 17.8 MiB), the least line on or over all three with the check's
+#: children in flight (:func:`_check`: every child up to two threads' blocks, then two
+#: blocks) as a second term, its two per-row figures plus 5 % (the peak at 109,760
+#: varies by 4 % from run to run) and its constant plus 0.5 MB: then 1.16, 1.07 and 1.06
+#: times those peaks. They depend on the engine.
+REFINE_BYTES = {2: (39.3, 1.03e6), 3: (32.3, 6.07e5)}
 #: the certified check of the children on 3-D surfaces (``tripart._robust``): blocks of
 #: ``BLOCK`` children, one per thread at a time, cost this many bytes per child in
-#: flight (measured with the 3-D figures above; 2-D meshes pass a cheap screen, in
+#: flight (fitted with the 3-D figures above; 2-D meshes pass a cheap screen, in
 #: REFINE_BYTES, unless their triangles are nearly flat)
-CHECK_BYTES_3D = 270.0
+CHECK_BYTES_3D = 271.4
 
 #: 2-D children whose input triangle is too flat for the rounding bound to clear them are
 #: measured one by one (:func:`tripart._robust.check_refined`): (bytes per child
