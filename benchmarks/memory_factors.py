@@ -243,7 +243,7 @@ def fit(rows: list[dict], key: str, margin: float) -> dict[int, tuple[float, ...
     own (the Gmsh 4.1 writer's data fields in 2-D); else one figure for both and
     no such constant (they cannot be told apart). The per-value figures times
     ``1 + margin``; per dimension the constants that put every measured peak, bare and
-    with data, under the line, plus 1 MB."""
+    with data, under the line, plus :data:`PAD`."""
     import numpy as np
     from scipy.optimize import linprog
 
@@ -282,7 +282,7 @@ def fit(rows: list[dict], key: str, margin: float) -> dict[int, tuple[float, ...
                 resid = r[key] - per_mesh * r["mesh_values"] - per_data * r["data_values"]
                 over[r["data_values"] > 0].append(resid)
         bare = max(over[False] if apart and len(over[False]) > 1 else over[True] + over[False])
-        out[d] = (per_mesh, per_data, bare + 1e6, max(0.0, max(over[True]) - bare))
+        out[d] = (per_mesh, per_data, bare + PAD, max(0.0, max(over[True]) - bare))
     return out
 
 
@@ -774,6 +774,12 @@ WRITER_RUNS = (("2d", 1, "a"), ("2d", 2, "a"), ("2d", 1, "b"), ("2d", 2, "b"), (
                ("3d", 1, "a"), ("3d", 2, "a"), ("3d", 1, "b"), ("3d", 2, "b"), ("3d", 1, "a", 3))
 #: margin on the slope of every writer factor
 MARGIN = 0.06
+#: bytes added to the constant of every writer factor: a writer's peak repeats to the
+#: byte or nearly from run to run (one thread), so the slope's margin covers sizes
+#: between those measured and the pad only what a run adds beside it (0.25 MB; the
+#: tables measured before took 1 MB, which is 20 % of a 5 MB read-back on 15,680
+#: triangles)
+PAD = 2.5e5
 
 
 KNOWN = ("--child", "--writers-child", "--local-child", "--study-child", "--flat-child",

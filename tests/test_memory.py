@@ -177,20 +177,20 @@ def inputs(tmp_path_factory):
     return memory_factors, make
 
 
-#: (format, input, its size): vtu on 417,774 and 768,320 output triangles in every run
-#: (each case is a subprocess of seconds); TRIPART_MEMORY_ALL=1 runs every writer on
-#: 59,682 (2-D) and 109,760 (3-D) triangles, the factors' smaller and larger sizes, and
-#: on 417,774 (2-D) the writers whose read-back stops past ``READ_BACK_MAX`` triangles
-#: and the HDF5 ones (tracemalloc slows the ASCII writers: every writer at that size
-#: takes half an hour)
+#: (format, input, its size): vtu on 417,774, 15,680 and 768,320 output triangles in
+#: every run (each case is a subprocess of seconds); TRIPART_MEMORY_ALL=1 runs every
+#: writer on 59,682 (2-D), 15,680 and 109,760 (3-D) triangles, the factors' sizes, and on
+#: 417,774 (2-D) the writers whose read-back stops past ``READ_BACK_MAX`` triangles and
+#: the HDF5 ones (tracemalloc slows the ASCII writers: every writer at that size takes
+#: half an hour)
 ALL = bool(os.environ.get("TRIPART_MEMORY_ALL"))
-CASES = [("vtu", "2d", 2), ("vtu", "3d", 3)]
+CASES = [("vtu", "2d", 2), ("vtu", "3d", 1), ("vtu", "3d", 3)]
 BIG_2D = ("abaqus", "cgns", "dolfin-xml", "exodus", "h5m", "hmf", "med", "nastran", "xdmf")
 if ALL:
     from tripart import io as _io
 
     CASES += [(f, k, n) for f in _io.writer_names() if f not in ("tetgen", "flac3d")
-              for k, n in (("2d", 1), ("3d", 2))]  # fmt: skip
+              for k, n in (("2d", 1), ("3d", 1), ("3d", 2)) if (f, k, n) not in CASES]  # fmt: skip
     CASES += [(f, "2d", 2) for f in BIG_2D]
 
 

@@ -181,19 +181,28 @@ WRITER_FACTORS: dict[str, dict[int, tuple[float, float, float, float]]] = {
 #: fitted per dimension: 59,682 triangles in 2-D (two mixes of data), 15,680 and 109,760
 #: in 3-D; ``exodus`` re-measured as above (with a bare mesh, and before its write alone,
 #: so that, like a command's one write, it imports netCDF4: the run before measured it
-#: after, 0.6 MiB less). Not measured: tetgen and flac3d, which store volume cells only
-#: and are refused
+#: after, 0.6 MiB less). In 3-D, ``abaqus``, ``avsucd``, ``dolfin-xml``, ``mdpa``,
+#: ``nastran``, ``netgen``, ``obj``, ``permas`` and ``tecplot`` (the ones whose read-back,
+#: not the refinement, set a command's peak on 15,680 triangles) were re-measured the
+#: same way, each with both mixes and a bare mesh at both sizes: mesh and data values
+#: priced apart, the constant plus 0.25 MB (``memory_factors.PAD``: a writer's peak
+#: repeats from run to run; the 1 MB of the others came to 20 % of these 5 MB
+#: read-backs). Not measured: tetgen and flac3d, which store volume cells only and are
+#: refused
 READBACK_FACTORS: dict[str, dict[int, tuple[float, float, float, float]]] = {
-    # 20.3, 20.3; 5.0, 36.6 MiB, all data
-    "abaqus": {2: (39.4, 39.4, 1e+06, 0), 3: (43.9, 43.9, 1e+06, 0)},
+    # 2-D 20.3, 20.3 MiB (all data); 3-D re-measured: 5.0 (a), 5.0 (a3), 5.0 (b), 36.6 (a), 36.6 (b)
+    # MiB; predicted 1.07 to 1.16 times
+    "abaqus": {2: (39.4, 39.4, 1e+06, 0), 3: (78.8, 4.7, 2.5e+05, 0)},
     # 4.8, 4.8; 1.1, 7.5 MiB, all data, no lines
     "ansys": {2: (9.4, 9.4, 1e+06, 0), 3: (9.0, 9.0, 1e+06, 0)},
-    # 19.7, 19.7; 5.0, 35.3 MiB, all data
-    "avsucd": {2: (38.2, 38.2, 1e+06, 0), 3: (42.2, 42.2, 1e+06, 0)},
+    # 2-D 19.7, 19.7 MiB (all data); 3-D re-measured: 5.5 (a), 5.0 (a3), 5.0 (b), 35.9 (a), 35.4 (b)
+    # MiB; predicted 1.04 to 1.16 times
+    "avsucd": {2: (38.2, 38.2, 1e+06, 0), 3: (78.2, 1.8, 2.5e+05, 1.84e+05)},
     # 2.1, 2.1; 0.4, 2.5 MiB, all data
     "cgns": {2: (4.1, 4.1, 1e+06, 0), 3: (3.1, 3.1, 1e+06, 0)},
-    # 25.9, 26.5; 7.4, 51.0 MiB, all data
-    "dolfin-xml": {2: (51.4, 51.4, 1e+06, 0), 3: (62.0, 62.0, 1e+06, 0)},
+    # 2-D 25.9, 26.5 MiB (all data); 3-D re-measured: 7.4 (a), 2.5 (a3), 8.1 (b), 51.4 (a), 52.0 (b)
+    # MiB; predicted 1.03 to 1.16 times
+    "dolfin-xml": {2: (51.4, 51.4, 1e+06, 0), 3: (39.5, 85.6, 2.5e+05, 3.24e+05)},
     # 2-D 5.0 (a), 4.2 (a3), 4.4 (b); 3-D 1.6 (a), 1.5 (a3), 1.5 (b), 7.4 (a), 6.1 (b) MiB;
     # predicted 1.18 to 1.78 times
     "exodus": {2: (17.2, 3.2, 1e+06, 0), 3: (15.1, 0.0, 1.46e+06, 1.94e+05)},
@@ -201,30 +210,37 @@ READBACK_FACTORS: dict[str, dict[int, tuple[float, float, float, float]]] = {
     "h5m": {2: (11.1, 11.1, 1e+06, 0), 3: (9.2, 9.2, 1e+06, 0)},
     # 4.9, 4.6; 1.0, 6.7 MiB, all data
     "hmf": {2: (9.4, 9.4, 1e+06, 0), 3: (8.2, 8.2, 1e+06, 0)},
-    # 17.3, 17.2; 4.3, 30.1 MiB, all data
-    "mdpa": {2: (33.5, 33.5, 1e+06, 0), 3: (36.0, 36.0, 1e+06, 0)},
+    # 2-D 17.3, 17.2 MiB (all data); 3-D re-measured: 4.2 (a), 4.2 (a3), 4.2 (b), 30.2 (a), 30.2 (b)
+    # MiB; predicted 1.07 to 1.16 times
+    "mdpa": {2: (33.5, 33.5, 1e+06, 0), 3: (66.0, 2.6, 2.5e+05, 0)},
     # 4.8, 4.6; 1.0, 6.7 MiB, all data
     "med": {2: (9.4, 9.4, 1e+06, 0), 3: (8.1, 8.1, 1e+06, 0)},
     # 4.2, 4.2; 1.2, 8.0 MiB, all data
     "medit": {2: (8.1, 8.1, 1e+06, 0), 3: (10.1, 10.1, 1e+06, 0)},
-    # 22.4, 22.4; 5.6, 39.6 MiB, all data, positive
-    "nastran": {2: (43.5, 43.5, 1e+06, 0), 3: (47.2, 47.2, 1e+06, 0)},
-    # 16.5, 16.5; 4.1, 28.9 MiB, all data
-    "netgen": {2: (32.1, 32.1, 1e+06, 0), 3: (34.4, 34.4, 1e+06, 0)},
+    # 2-D 22.4, 22.4 MiB (all data, positive); 3-D re-measured: 5.6 (a all data, positive), 5.6 (a3
+    # all data, positive), 5.6 (b all data, positive), 39.6 (a all data, positive), 39.6 (b all
+    # data, positive) MiB; predicted 1.07 to 1.11 times
+    "nastran": {2: (43.5, 43.5, 1e+06, 0), 3: (88.8, 0.3, 2.5e+05, 0)},
+    # 2-D 16.5, 16.5 MiB (all data); 3-D re-measured: 4.1 (a), 4.1 (a3), 4.1 (b), 28.9 (a), 28.9 (b)
+    # MiB; predicted 1.07 to 1.12 times
+    "netgen": {2: (32.1, 32.1, 1e+06, 0), 3: (65.0, 0.0, 2.5e+05, 0)},
     # 2.9, 2.9; 0.6, 4.1 MiB, all data
     "neuroglancer": {2: (5.7, 5.7, 1e+06, 0), 3: (4.9, 4.9, 1e+06, 0)},
-    # 17.8, 17.8; 4.5, 31.4 MiB, all data
-    "obj": {2: (34.6, 34.6, 1e+06, 0), 3: (37.4, 37.4, 1e+06, 0)},
-    # 13.0, 13.0; 3.2, 22.8 MiB, all data
-    "permas": {2: (25.2, 25.2, 1e+06, 0), 3: (27.3, 27.3, 1e+06, 0)},
+    # 2-D 17.8, 17.8 MiB (all data); 3-D re-measured: 4.5 (a), 4.5 (a3), 4.5 (b), 31.4 (a), 31.4 (b)
+    # MiB; predicted 1.07 to 1.12 times
+    "obj": {2: (34.6, 34.6, 1e+06, 0), 3: (70.5, 0.2, 2.5e+05, 0)},
+    # 2-D 13.0, 13.0 MiB (all data); 3-D re-measured: 3.2 (a), 3.2 (a3), 3.2 (b), 22.8 (a), 22.7 (b)
+    # MiB; predicted 1.08 to 1.17 times
+    "permas": {2: (25.2, 25.2, 1e+06, 0), 3: (50.2, 1.6, 2.5e+05, 0)},
     # 5.1, 4.2; 1.2, 8.1 MiB, all data
     "ply": {2: (10.0, 10.0, 1e+06, 0), 3: (9.7, 9.7, 1e+06, 0)},
     # 14.5, 14.5 MiB, no lines
     "su2": {2: (28.3, 28.3, 1e+06, 0)},
     # 25.7, 25.7 MiB, all data
     "svg": {2: (49.8, 49.8, 1e+06, 0)},
-    # 38.8, 38.8; 9.4, 65.9 MiB, all data, no lines
-    "tecplot": {2: (75.7, 75.7, 1e+06, 0), 3: (78.6, 78.6, 1e+06, 0)},
+    # 2-D 38.8, 38.8 MiB (all data, no lines); 3-D re-measured: 9.4 (a), 7.2 (a3), 9.4 (b), 66.0
+    # (a), 66.0 (b) MiB; predicted 1.06 to 1.09 times
+    "tecplot": {2: (75.7, 75.7, 1e+06, 0), 3: (113.5, 39.4, 2.5e+05, 0)},
     # 2.1, 2.1; 0.4, 2.6 MiB, point data
     "ugrid": {2: (6.0, 6.0, 1e+06, 0), 3: (4.4, 4.4, 1e+06, 0)},
     # 2.5, 4.9; 0.5, 3.4 MiB, all data
