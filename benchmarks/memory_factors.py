@@ -548,35 +548,56 @@ def study() -> None:
 
 
 #: ``--blocks`` cases: input (kind, size), levels, blocks; each with one block at a time
-BLOCK_CASES = (("2d", 1, 1, 4), ("2d", 2, 2, 64), ("2d", 2, 2, 16), ("2d", 2, 2, 4),
-               ("3d", 2, 1, 4), ("3d", 2, 2, 64), ("3d", 2, 2, 16), ("3d", 3, 1, 4))  # fmt: skip
+BLOCK_CASES = (("2d", 1, 1, 4), ("2d", 2, 1, 4), ("2d", 2, 2, 64), ("2d", 2, 2, 16),
+               ("2d", 2, 2, 4), ("3d", 2, 1, 4), ("3d", 2, 2, 64), ("3d", 2, 2, 16),
+               ("3d", 3, 1, 4))  # fmt: skip
+
+
+def minimax_line(x, y, low: float):
+    """Non-negative ``c`` with ``x @ c >= low * y`` and the largest ``(x @ c) / y`` the
+    smallest: a linear program in ``(c, t)``."""
+    import numpy as np
+    from scipy.optimize import linprog
+
+    n, k = x.shape
+    cost = np.r_[np.zeros(k), 1.0]
+    a_ub = np.r_[np.c_[-x, np.zeros(n)], np.c_[x, -y]]
+    b_ub = np.r_[-low * y, np.zeros(n)]
+    got = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=(0, None))
+    if not got.success:
+        raise RuntimeError(f"no line fits these peaks: {got.message}")
+    return np.where(x.any(axis=0), got.x[:k], 0.0)  # a column of zeros prices nothing
 
 
 def blocks(tmp: Path) -> None:
-    """Print BLOCK_FACTORS: per output and dimension, a non-negative least-squares fit of
-    the whole command's peak (one block at a time) to the largest block's values, its
-    children in flight in the check, the points XDMF gathers at once, and a constant,
-    scaled to be over every measured peak, plus 3 % (XDMF: and 1 MB for h5py, which
-    a first write imports; small runs vary by 0.8 MB)."""
+    """Print BLOCK_FACTORS: per output and dimension, the whole command's peak (one
+    block at a time, the larger of two runs) as a line in the largest block's values,
+    its rows in flight on the threads (3-D: the check's children; 2-D: without that
+    term the line was 1.19 times the smallest peak), the points XDMF gathers at once,
+    and a constant: a linear program (:func:`minimax_line`), every prediction at least
+    1.03 times its peak and the largest ratio the smallest (a least-squares fit,
+    scaled to be over every peak, was 1.44 times the smallest 2-D peak: the large
+    blocks set it), then for XDMF 1 MB for h5py, which a first write imports (small
+    runs vary by 0.8 MB). In 3-D the larger of two runs still varies by 6 % from one
+    run of this to the next: the table in ``_memory.py`` takes the largest of three."""
     import numpy as np
-    from scipy.optimize import nnls
 
     print("BLOCK_FACTORS = {")
     for out in ("pvtu", "xdmf"):
         rows: dict[int, list] = {2: [], 3: []}
         for kind, size, levels, n in BLOCK_CASES:
-            r = measure("blocks", make_input(tmp, kind, size, "b"), out, levels, str(n), "1")
+            src = make_input(tmp, kind, size, "b")
+            runs = [measure("blocks", src, out, levels, str(n), "1") for _ in range(2)]
+            r = max(runs, key=lambda r: r["measured"])  # two threads: the larger peak
             print(f"# {out} {kind}-{size}, {levels} level(s), {n} blocks: {r['block']:,} "
-                  f"triangles in the largest, {r['measured'] / 2**20:.1f} MiB")  # fmt: skip
-            rows[r["dim"]].append((r["values"], r["flight"] if r["dim"] == 3 else 0,
-                                   r["gather"], 1.0, r["measured"]))  # fmt: skip
+                  f"triangles in the largest, {r['measured'] / 2**20:.1f} MiB "
+                  + json.dumps([r["values"], r["flight"], r["gather"], r["measured"]]),
+                  flush=True)  # fmt: skip
+            rows[r["dim"]].append((r["values"], r["flight"], r["gather"], 1.0, r["measured"]))
         fits = []
         for d in (2, 3):
             a = np.array(rows[d])
-            used = [k for k in range(4) if a[:, k].any()]  # 2-D: no check in flight
-            x = np.zeros(4)
-            x[used] = nnls(a[:, used], a[:, 4])[0]  # no negative bytes
-            x *= 1.03 / (a[:, :4] @ x / a[:, 4]).min()
+            x = minimax_line(a[:, :4], a[:, 4], 1.03)
             print(f"# {out} {d}-D: prediction / measured {np.round(a[:, :4] @ x / a[:, 4], 3)}")
             x[3] += 1e6 if out == "xdmf" else 0.0  # h5py, imported by a first write
             fits.append(f"{d}: ({x[0]:.1f}, {x[1]:.1f}, {x[2]:.3f}, {x[3]:.3g})")

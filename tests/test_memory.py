@@ -269,11 +269,15 @@ def test_flat_check_is_predicted_only_for_flat_triangles():
     assert got > per_row * out.triangles + per_input * mesh.n_triangles
 
 
+BLOCK_CASES = [("pvtu", 1), ("xdmf", 2), ("pvtu", 2)][: 3 if ALL else 1]
+
+
 @needs_linux
-@pytest.mark.parametrize(("out", "size"), [("pvtu", 1), ("xdmf", 2)][: 2 if ALL else 1])
+@pytest.mark.parametrize(("out", "size"), BLOCK_CASES)
 def test_predicted_peak_of_a_blocks_run(inputs, out, size):
-    """One block at a time (two: a bound, their peaks need not meet); XDMF with
-    TRIPART_MEMORY_ALL=1, on 417,774 triangles (on 59,682 its peak varies by 20 %)."""
+    """One block at a time (two: a bound, their peaks need not meet) of four, 59,682
+    output triangles; with TRIPART_MEMORY_ALL=1 417,774 too, to XDMF (on 59,682 the 1 MB
+    for h5py puts it at 1.31) and pvtu (the least-squares fit before went under there)."""
     bench, make = inputs
     r = peak_run(bench, "blocks", make("2d", size), out, "4", "1")
     assert "error" not in r, r["error"]

@@ -603,18 +603,24 @@ def predict_regions(samples: int, resolution: int | None = None) -> Prediction:
 
 
 #: ``tripart refine --blocks``: per output (``pvtu`` pieces or one ``xdmf``) and
-#: dimension, (bytes per value of the largest block, per child of its check in flight,
-#: per byte of the points XDMF gathers at once (:func:`xdmf_gather_bytes`), constant
-#: bytes), one block at a time (``--block-workers 1``): a non-negative least-squares
-#: fit to the whole command's live peak (the input read before) over blocks of 12,005
-#: to 731,080 output triangles, one and two levels, 4 to 64 blocks, scaled to be over
-#: every measured peak, plus 3 %, and for XDMF 1 MB for h5py, which a first write
-#: imports (small runs vary by 0.8 MB) (``benchmarks/memory_factors.py --blocks``; the
-#: prediction then 1.03 to 1.06 times the peak for pvtu in 2-D, 1.03 to 1.15 in 3-D,
-#: XDMF 1.03 to 1.15 in 2-D, 1.03 to 1.40 in 3-D, where this linear model fits worst)
+#: dimension, (bytes per value of the largest block, per row of it in flight on the
+#: threads (3-D: the check's children), per byte of the points XDMF gathers at once
+#: (:func:`xdmf_gather_bytes`), constant bytes), one block at a time (``--block-workers
+#: 1``): a linear program over the whole command's live peak (the input read before),
+#: the largest of four runs per case (three runs of ``benchmarks/memory_factors.py
+#: --blocks``: in 3-D the check's two blocks make the peak vary by 6 %), on blocks of
+#: 12,005 to 731,080 output triangles, one and two levels, 4 to 64 blocks: every
+#: prediction at least 1.03 times its peak and the largest ratio the smallest, then for
+#: XDMF 1 MB for h5py, which a first write imports (small runs vary by 0.8 MB). The
+#: fit is then 1.03 to 1.14 times the peak for pvtu (2-D and 3-D), XDMF 1.04 to
+#: 1.31 in 2-D (1.31 on the smallest, 3.4 MiB, where the 1 MB weighs) and 1.04 to 1.37
+#: in 3-D, where this linear model fits worst (XDMF's gathered lines come on top: the
+#: whole prediction 1.095 on 417,774 triangles in four blocks). The fit before (least squares; 2-D
+#: without rows in flight; 417,774 triangles in four blocks at one level not among its
+#: cases) came to 0.944 of that case's pvtu peak, under, and 1.2001 of its XDMF one.
 BLOCK_FACTORS = {
-    "pvtu": {2: (27.8, 0.0, 0.0, 1.07e6), 3: (23.7, 169.2, 0.0, 9.09e5)},
-    "xdmf": {2: (17.4, 0.0, 0.994, 1.47e6), 3: (43.0, 0.0, 0.567, 4.81e6)},
+    "pvtu": {2: (25.4, 65.2, 0.0, 1.22e5), 3: (15.1, 246.7, 0.0, 6.66e5)},
+    "xdmf": {2: (12.7, 29.8, 1.009, 1.18e6), 3: (31.7, 0.0, 0.686, 4.28e6)},
 }
 
 
