@@ -7,7 +7,8 @@ data, and measures the peak of live memory with tracemalloc (numpy reports its
 arrays to it) over one phase, beyond what the process held before it. Live memory,
 not RSS: memory the allocator keeps after a free is already counted as used (in
 ``MemAvailable`` and in a cgroup's usage) and is reused, so the live peak is what
-the guard must find room for. Each factor is the largest measured one, plus 3 %.
+the guard must find room for. Each factor is fitted on or over every measured peak,
+with a margin (3 to 10 %, said in each table's comment in ``_memory.py``).
 
     python benchmarks/memory_factors.py              # refine, summary, every writer
     python benchmarks/memory_factors.py vtu gmsh     # the same, some writers
