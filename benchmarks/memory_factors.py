@@ -729,13 +729,12 @@ def refine_tables(tmp: Path) -> None:
     :func:`tripart._memory.mesh_bytes` counts them. 2-D: a line through the two sizes.
     3-D: ``per triangle * T + per child in flight * R + constant``, ``R`` the children
     of the certified check in flight (``T`` up to two threads' blocks, then
-    constant), the least sum of predicted over measured with every peak on or under
-    it (a linear program); the per-row figures times 1.05 (the check's peak on two
+    constant), on or over every peak with the largest ratio the smallest
+    (:func:`minimax_line`); the per-row figures times 1.05 (the check's peak on two
     threads varies by 4 % from run to run), the constant plus 0.5 MB. Run it on a quiet
     machine: under load the two threads' blocks overlap less and the 3-D peaks come
     out low (109,760 triangles: 17.8 to 23.3 MiB against 30.4 quiet)."""
     import numpy as np
-    from scipy.optimize import linprog
 
     sys.path.insert(0, str(SRC))
     from tripart import _memory, io
@@ -758,12 +757,7 @@ def refine_tables(tmp: Path) -> None:
     const2 = max(0.0, *(r["work"] - per2 * r["T"] for r in two))
     three = [r for r in rows if r["dim"] == 3]
     x = np.array([[r["T"], r["R"], 1.0] for r in three])
-    y = np.array([float(r["work"]) for r in three])
-    cost = (x / y[:, None]).sum(axis=0)
-    lp = linprog(cost, A_ub=-x, b_ub=-y, bounds=(0, None))
-    if not lp.success:
-        raise RuntimeError(f"no refinement line fits these peaks: {lp.message}")
-    per3, check, const3 = lp.x
+    per3, check, const3 = minimax_line(x, np.array([float(r["work"]) for r in three]), 1.0)
     print(
         f"REFINE_BYTES = {{2: ({per2 * 1.03:.1f}, {const2 + 1e6:.3g}), "
         f"3: ({per3 * 1.05:.1f}, {const3 + 5e5:.3g})}}; CHECK_BYTES_3D = {check * 1.05:.1f}"
