@@ -187,8 +187,10 @@ def test_full_disk_removes_a_new_folder(tmp_path, monkeypatch, capsys):
     _full_disk_after(monkeypatch, 1)
     out = tmp_path / "new" / "report"
     assert main(["paper", "-o", str(out), *TINY]) == 1
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "No space left on device" in err
+    err = capsys.readouterr().err  # the lines of the steps done, then the error
+    phase = re.compile(r"tripart paper: [\w-]+: step \d+/\d+ \(\d+\.\d\d s\)$")
+    errors = [line for line in err.splitlines() if not phase.match(line)]
+    assert len(errors) == 1 and "No space left on device" in errors[0], err
     assert not out.exists() and (tmp_path / "new").is_dir()
 
 

@@ -22,7 +22,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from ..io import atomic as _files
 from ..io.atomic import TERMINATING
@@ -89,44 +89,115 @@ def human_bytes(n: float) -> str:
     return f"{n:.1f} GiB"  # pragma: no cover
 
 
+#: seconds between updates of the bar within a phase (on a terminal)
+TICK = 0.5
+
+
 class Phases:
     """Phase lines ``tripart COMMAND: PHASE: DETAILS (S s)`` on stderr, and a bar.
 
     ``lines``: print the phase lines (``False`` for small jobs, where they are
-    noise); ``quiet``: print nothing. The bar shows only on a terminal.
+    noise); ``quiet``: print nothing. The bar shows only on a terminal (stderr a
+    tty), and moves within a phase: every ``tick`` seconds (:data:`TICK`) a thread
+    shows the seconds the phase has run and, for a phase given ``watch`` (the
+    write), the bytes ``watch()`` counts so far. Off a terminal there is no bar and
+    no carriage return: one line per phase, as it ends.
     """
 
-    def __init__(self, command: str, total: int, lines: bool = True, quiet: bool = False):
+    def __init__(self, command: str, total: int, lines: bool = True, quiet: bool = False,
+                 tick: float | None = None):  # fmt: skip
         self.command = command
         self.lines = lines and not quiet
         self.times: dict[str, float] = {}
+        self.tick = TICK if tick is None else tick
+        #: set after each update of the bar within a phase (tests wait for it)
+        self.ticked = threading.Event()
         self._bar = None
+        self._lock = threading.Lock()  # a tick and the end of its phase, one at a time
+        self._running: tuple[str, float, threading.Event, bool] | None = None
         if not quiet and sys.stderr.isatty():
             from tqdm import tqdm
 
-            self._bar = tqdm(total=total, file=sys.stderr, leave=False, unit="phase")
+            self._bar = tqdm(total=total, file=sys.stderr, leave=False, unit="phase",
+                             bar_format="{desc} {n_fmt}/{total_fmt} phases |{bar}| "
+                             "[{elapsed}{postfix}]")  # fmt: skip
 
-    @contextlib.contextmanager
-    def phase(self, name: str) -> Iterator[list[str]]:
-        """Time the block; the details it appends to the yielded list go in its line."""
-        details: list[str] = []
+    def start(self, name: str, watch: Callable[[], int] | None = None,
+              line: bool = True) -> None:  # fmt: skip
+        """Begin phase ``name`` (ending the one running, if any); ``watch``: bytes
+        written so far, shown on the bar; ``line=False``: a step shown on the bar
+        only (no line, no time, not counted), such as a quality summary."""
+        if self._running is not None:
+            self.end()
+        stop = threading.Event()
+        self._running = (name, time.perf_counter(), stop, line)
         if self._bar is not None:
-            self._bar.set_description_str(f"{self.command}: {name}")
-        start = time.perf_counter()
-        yield details
-        seconds = time.perf_counter() - start
+            self._bar.set_description_str(f"{self.command}: {name}", refresh=False)
+            self._bar.set_postfix_str("", refresh=True)
+            threading.Thread(target=self._ticks, args=(name, watch, stop), daemon=True,
+                             name=f"tripart {name} progress").start()  # fmt: skip
+
+    def _ticks(self, name: str, watch: Callable[[], int] | None, stop: threading.Event) -> None:
+        begun = time.perf_counter()
+        while not stop.wait(self.tick):
+            seconds = time.perf_counter() - begun
+            text = f"{seconds:.{1 if seconds < 10 else 0}f} s in this phase"
+            if watch is not None:
+                with contextlib.suppress(OSError):
+                    text += f", {human_bytes(watch())} so far"
+            with self._lock:
+                if stop.is_set() or self._bar is None:
+                    return
+                self._bar.set_postfix_str(text)
+            self.ticked.set()
+
+    def end(self, details: str = "") -> None:
+        """End the running phase; its line ``... : DETAILS (S s)`` on stderr."""
+        if self._running is None:
+            return
+        name, begun, stop, line = self._running
+        self._running = None
+        with self._lock:
+            stop.set()
+        if not line:
+            return
+        seconds = time.perf_counter() - begun
         self.times[name] = round(seconds, 4)
-        text = f"tripart {self.command}: {name}: {'; '.join(details)} ({seconds:.2f} s)"
+        text = f"tripart {self.command}: {name}: {details} ({seconds:.2f} s)"
         if self._bar is not None:
+            self._bar.set_postfix_str("", refresh=False)
             self._bar.update(1)
             if self.lines:
                 self._bar.write(text, file=sys.stderr)
         elif self.lines:
             print(text, file=sys.stderr, flush=True)
 
+    @contextlib.contextmanager
+    def phase(self, name: str, watch: Callable[[], int] | None = None,
+              line: bool = True) -> Iterator[list[str]]:  # fmt: skip
+        """Time the block (see :meth:`start`); the details it appends to the yielded
+        list go in its line. An exception ends it without a line."""
+        details: list[str] = []
+        self.start(name, watch, line)
+        try:
+            yield details
+        except BaseException:
+            self._stop()
+            raise
+        self.end("; ".join(details))
+
+    def _stop(self) -> None:
+        """Stop the running phase's updates, without a line."""
+        if self._running is not None:
+            with self._lock:
+                self._running[2].set()
+            self._running = None
+
     def close(self) -> None:
+        self._stop()
         if self._bar is not None:
             self._bar.close()
+            self._bar = None
 
 
 class Pieces:

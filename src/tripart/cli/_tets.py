@@ -84,7 +84,7 @@ def describe(q: TetSummary) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """``tripart refine IN --scheme 8t-le|8t-red``; see :mod:`tripart.cli.refine`."""
-    from .refine import big, check_output, print_report, write_phase
+    from .refine import big, check_output, print_report, quality, write_phase
 
     why = unavailable(args)
     if why:
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         fmt = io.output_format(args.output, args.format, volume=True)
         memory = check_fits(predict_tet_refine(mesh, args.levels, fmt), "this refinement",
                             REFUSAL, args.force)  # fmt: skip
-        before = None if args.no_summary else summary(mesh)
+        before = quality(args, mesh, phases, summary)
         out, root = mesh, np.arange(mesh.n_tets)
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                 root = root[step]
                 _check_children(out, root, scheme.name, level)
                 info.append(f"{scheme.name}, {out.n_tets} tets, {out.n_points} points")
-        after = None if args.no_summary else summary(out)
+        after = quality(args, out, phases, summary)
         written = write_phase(args, out, phases)
     finally:
         phases.close()

@@ -8,7 +8,8 @@ from typing import Any
 
 from ..paper.report import PaperSettings, paper_steps, parse_triangle, write_paper
 from ._common import DEFAULT_MAX_TRIANGLES, check_folder, positive_int, whole_number
-from .study import budget, progress_bar
+from ._progress import Phases
+from .study import budget
 
 #: (resolution, samples, levels) by default and with --quick
 DEFAULTS = (300, 1_000_000, 3)
@@ -27,6 +28,8 @@ regions R_R and R_N; the paper's claims qualified and its slips flagged; the
 refinement study on three meshes; P1 finite-element errors per scheme. Every
 number is computed in the run or quoted from the paper with its location.
 A rerun removes the files of the last run that it no longer writes.
+On stderr: one line per step with its seconds as it ends, and on a terminal
+a bar that shows the seconds of the running step.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
 (about two minutes on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
@@ -88,13 +91,20 @@ def run(args: argparse.Namespace) -> int:
         **kwargs,
     )
     steps = paper_steps(settings)
-    with progress_bar(len(steps), "paper", False) as bar:
+    phases = Phases("paper", total=len(steps), quiet=getattr(args, "quiet", False))
+    running = iter(steps)
 
-        def step(name: str) -> None:
-            bar.set_postfix_str(f"{name} done")
-            bar.update(1)
+    def step(name: str) -> None:  # called as each step ends: end its phase, begin the next
+        phases.end(f"step {len(phases.times) + 1}/{len(steps)}")
+        following = next(running, None)
+        if following is not None:
+            phases.start(following)
 
+    try:
+        phases.start(next(running))
         files = write_paper(args.output, settings, progress=step)
+    finally:
+        phases.close()
     html, md = files[1], files[0]
     if args.json:
         print(json.dumps({"html": str(html), "markdown": str(md), "files": list(map(str, files))}))

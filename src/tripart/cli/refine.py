@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 from .. import io
 from ..io.adapters import COMPRESSIBLE
+from ..io.atomic import temp_bytes
 from ..io.vtu import parse_compression
 from .memory import REFUSAL, check_fits, predict_refine
 from ..refinement.local import FAMILY_TABLES
@@ -68,8 +69,9 @@ Output is binary wherever the format has it (.vtu raw appended data unless
 --compression, .msh Gmsh 4.1 binary, .stl, .vtk, .ply), written under a
 temporary name and renamed when complete (.xdmf: both the .xdmf and its .h5).
 On jobs of 100,000 triangles or more (or on a terminal) one line per phase
-(read, refine level k, write) goes to stderr with sizes and seconds, and a
-progress bar on a terminal; --quiet silences all but errors. Ctrl-C, SIGTERM
+(read, refine level k, write) goes to stderr with sizes and seconds as it ends;
+on a terminal also a bar that shows the seconds of the running phase and, while
+writing, the bytes on disk so far; --quiet silences all but errors. Ctrl-C, SIGTERM
 and the other termination signals leave no file behind (exit 128 + signal).
 """
 
@@ -199,13 +201,13 @@ def run(args: argparse.Namespace) -> int:
         fmt = io.output_format(args.output, args.format)
         memory = check_fits(predict_refine(mesh, scheme, args.levels, fmt, args.soup),
                             "this refinement", REFUSAL, args.force)  # fmt: skip
-        before = None if args.no_summary else summary(mesh)
+        before = quality(args, mesh, phases)
         out, steps = mesh, refine_levels(mesh, scheme, args.levels, soup=args.soup)
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
                 out = next(steps).mesh  # each level hands its topology to the next
                 info.append(f"{scheme.name}, {out.n_triangles} triangles, {out.n_points} points")
-        after = None if args.no_summary else summary(out)
+        after = quality(args, out, phases)
         written = write_phase(args, out, phases)
     finally:
         phases.close()
@@ -274,8 +276,20 @@ def read_phase(
     return mesh, name
 
 
+def quality(args: argparse.Namespace, mesh, phases: Phases, of: Callable = summary):
+    """``of(mesh)``, the quality summary (``None`` with ``--no-summary``), shown on the
+    progress bar as a step of its own (no phase line: its time is not a phase's)."""
+    if args.no_summary:
+        return None
+    with phases.phase("quality summary", line=False):
+        return of(mesh)
+
+
 def write_phase(args: argparse.Namespace, out: TriMesh, phases: Phases):
-    with phases.phase("write") as info:
+    """Write ``out`` to ``-o``; on a terminal the bar shows the bytes written so far (the
+    size of this process's temporary files in the output folder, for every format)."""
+    folder = os.path.dirname(os.path.abspath(args.output))
+    with phases.phase("write", watch=lambda: temp_bytes(folder)) as info:
         written = io.write_files(out, args.output, args.format, args.compression)
         size = sum(os.path.getsize(f) for f in written.files)
         info.append(f"{written.names()} ({written.format}, {human_bytes(size)})")
@@ -295,18 +309,19 @@ def run_local(args: argparse.Namespace) -> int:
     try:
         mesh, name = read_phase(args, phases, lambda m: m.n_triangles)
         marker = make_marker(mesh, args)
-        before = None if args.no_summary else summary(mesh)
+        before = quality(args, mesh, phases)
         with contextlib.redirect_stdout(io_.StringIO()) if args.quiet or args.json else _nothing():
             if not (args.quiet or args.json):
                 print(f"input:   {name}")
                 print(f"refine:  local, {args.family} family, {args.rounds} round(s)")
                 if before:
                     print(f"before:  {before.format()}")
+            phases.start(f"{args.rounds} local round(s)", line=False)  # on the bar only
             out, memory = local_rounds(
                 mesh, marker, args.rounds, args.family,
                 io.output_format(args.output, args.format), args.max_triangles, args.force,
             )  # fmt: skip
-        after = None if args.no_summary else summary(out)
+        after = quality(args, out, phases)
         written = write_phase(args, out, phases)
     finally:
         phases.close()

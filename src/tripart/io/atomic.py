@@ -239,3 +239,15 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+def temp_bytes(folder: str | os.PathLike) -> int:
+    """Bytes in this process's temporary files in ``folder`` now: how much of a write
+    (:func:`atomic_paths`, by any writer) is on disk so far, for a progress display."""
+    prefix, total = temp_prefix(), 0
+    with os.scandir(os.fspath(folder)) as entries:
+        for entry in entries:
+            if entry.name.startswith(prefix):
+                with contextlib.suppress(OSError):  # renamed or removed meanwhile
+                    total += entry.stat(follow_symlinks=False).st_size
+    return total
