@@ -173,6 +173,63 @@ def test_paper_and_test_commands():
     assert "about 2 minutes" in tests
 
 
+def test_the_readme_command_on_your_file_runs_once_the_file_is_there(tmp_path, monkeypatch,
+                                                                     capsys):  # fmt: skip
+    """``tripart refine mesh.msh ...  # mesh.msh: your file`` runs as written once a
+    file of that name is there: the pentagon as a Gmsh file, with its boundary groups."""
+    import tripart
+
+    (argv,) = [a for p, a, _ in COMMANDS if p == README and a[0] == "refine"
+               and not on_built_in_data(a)]  # fmt: skip
+    args = build_parser().parse_args(argv)
+    monkeypatch.chdir(tmp_path)
+    mesh = example("pentagon")
+    tripart.io.write(mesh, args.input)
+    assert main(argv) == 0
+    assert f"wrote:   {args.output} (" in capsys.readouterr().out
+    fine = tripart.io.read(args.output)
+    assert fine.n_triangles == mesh.n_triangles * 7**args.levels  # 7T-LE, the default
+    assert len(fine.lines) == len(mesh.lines) * 3**args.levels  # each edge in three a level
+
+
+def test_the_commands_in_the_readme_text_run():
+    """Every ``tripart ...`` in the README's text (not a block) runs, ``COMMAND`` taken
+    as each command, and prints what the text says; the only ones that do not run
+    are a command's bare name (``tripart refine``), which needs its arguments."""
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    spans = re.findall(r"`(tripart [^`]*)`", text(README))
+    assert {"tripart examples", "tripart schemes", "tripart COMMAND --help"} <= set(spans)
+    for span in spans:
+        words = shlex.split(span)[1:]
+        for argv in ([[c if w == "COMMAND" else w for w in words] for c in sub.choices]
+                     if "COMMAND" in words else [words]):  # fmt: skip
+            with contextlib.redirect_stdout(io.StringIO()) as printed, \
+                    contextlib.redirect_stderr(io.StringIO()):  # fmt: skip
+                code = main(argv)
+            if code != 0:
+                assert len(argv) == 1 and argv[0] in sub.choices, f"{span!r} does not run"
+                continue
+            out = printed.getvalue()
+            if argv == ["schemes"]:  # "prints this list from the registry"
+                assert all(re.search(rf"^{re.escape(n)} ", out, re.M) for n in SCHEMES)
+            if argv == ["examples"]:  # "lists the built-in meshes"
+                assert all(re.search(rf"^{n} ", out, re.M) for n in EXAMPLES)
+            if "--help" in argv:
+                assert out.startswith(f"usage: tripart {argv[0]}"), span
+
+
+def test_the_test_options_the_readme_names():
+    """``python -m pytest -n 0`` for one worker (two by default), CI's ``mypy src/tripart``."""
+    tomllib = pytest.importorskip("tomllib")
+    options = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"][
+        "ini_options"]["addopts"].split()  # fmt: skip
+    assert options[options.index("-n") + 1] == "2"
+    tests = section(README, "Run the tests")
+    assert "two\nworker processes (`python -m pytest -n 0` for one)" in tests
+    assert "CI also runs `mypy src/tripart`" in tests
+    assert re.search(r"^mypy src/tripart$", (ROOT / ".ci" / "run").read_text(), re.M)
+
+
 def test_the_test_extra_is_what_the_readme_says():
     tomllib = pytest.importorskip("tomllib")
     extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
