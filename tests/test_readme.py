@@ -211,9 +211,9 @@ def test_the_commands_in_the_readme_text_run():
                 continue
             out = printed.getvalue()
             if argv == ["schemes"]:  # "prints this list from the registry"
-                assert all(re.search(rf"^{re.escape(n)} ", out, re.M) for n in SCHEMES)
+                assert all(re.search(rf"^{re.escape(n)} ", out, re.MULTILINE) for n in SCHEMES)
             if argv == ["examples"]:  # "lists the built-in meshes"
-                assert all(re.search(rf"^{n} ", out, re.M) for n in EXAMPLES)
+                assert all(re.search(rf"^{n} ", out, re.MULTILINE) for n in EXAMPLES)
             if "--help" in argv:
                 assert out.startswith(f"usage: tripart {argv[0]}"), span
 
@@ -227,7 +227,7 @@ def test_the_test_options_the_readme_names():
     tests = section(README, "Run the tests")
     assert "two\nworker processes (`python -m pytest -n 0` for one)" in tests
     assert "CI also runs `mypy src/tripart`" in tests
-    assert re.search(r"^mypy src/tripart$", (ROOT / ".ci" / "run").read_text(), re.M)
+    assert re.search(r"^mypy src/tripart$", (ROOT / ".ci" / "run").read_text(), re.MULTILINE)
 
 
 def test_the_test_extra_is_what_the_readme_says():
