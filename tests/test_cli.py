@@ -126,11 +126,27 @@ def test_schemes_lists_the_registry(capsys):
     code, out, _ = run(capsys, "schemes")
     assert code == 0
     lines = out.splitlines()
-    assert [line.split()[0] for line in lines] == list(SCHEMES)
-    for line, s in zip(lines, SCHEMES.values()):
+    entries = SCHEMES.entries()  # the triangle schemes, then the tetrahedron schemes
+    assert [line.split()[0] for line in lines] == [s.name for s in entries]
+    assert [s.name for s in entries if s.dim == 3] == ["le", "8t-le", "8t-red"]
+    assert list(SCHEMES.of_dim(2)) == [s.name for s in entries if s.dim == 2]
+    for line, s in zip(lines, entries, strict=True):
         assert ("conforming" in line) == s.conforming
-        assert ("soup only" in line) == (not s.conforming)
+        assert ("soup only" in line) == (not s.conforming and s.dim == 2)
+        assert ("cells only" in line) == (not s.conforming and s.dim == 3)
+        assert f"{'triangles' if s.dim == 2 else 'tetrahedra'} (dim {s.dim})" in line
         assert s.summary in line
+
+
+def test_schemes_json_gives_the_dimension(capsys):
+    code, out, _ = run(capsys, "schemes", "--json")
+    assert code == 0
+    records = json.loads(out)
+    assert [(r["name"], r["dim"]) for r in records] == [(s.name, s.dim) for s in SCHEMES.entries()]
+    by = {(r["name"], r["dim"]): r for r in records}
+    assert by["8t-le", 3]["cells"] == "tetrahedra" and by["8t-le", 3]["conforming"]
+    assert by["le", 3]["max_children"] == 2 and not by["le", 3]["conforming"]
+    assert by["le", 2]["cells"] == "triangles" and by["7t-le", 2]["max_children"] == 7
 
 
 def test_examples_lists_them(capsys):

@@ -36,7 +36,7 @@ from meshes import (
 from scipy.optimize import linear_sum_assignment
 
 from tripart import CONFORMING
-from tripart import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 from tripart import partition
 
 AREA_RTOL = 1e-12

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from tripart import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 from tripart.cli import build_parser, main
 from tripart.examples import EXAMPLES, example
 from tripart.quality import summary

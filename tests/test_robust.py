@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tripart import CONFORMING
-from tripart import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 from tripart import TriMesh
 from tripart import io
 from tripart import refine

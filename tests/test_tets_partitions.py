@@ -145,7 +145,7 @@ def test_le_bisects_the_longest_edge_and_shapes_broadcast():
 def test_bad_tetrahedra_say_what():
     with pytest.raises(ValueError, match="zero volume"):
         tripart.partition("8t-le", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]])
-    with pytest.raises(ValueError, match="unknown tetrahedron scheme '7t-le'"):
+    with pytest.raises(ValueError, match="'7t-le' has dimension 2: it partitions triangles"):
         tripart.partition("7t-le", KUHN)
     with pytest.raises(ValueError, match="non-finite"):
         tripart.partition("8t-red", [[0, 0, np.inf], [1, 0, 0], [0, 1, 0], [0, 0, 1]])

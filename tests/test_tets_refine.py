@@ -184,7 +184,7 @@ def test_refusals_and_bad_faces():
     mesh = kuhn_cubes(1)
     with pytest.raises(ValueError, match="'le' cannot refine a mesh conformingly"):
         tripart.refine(mesh, "le")
-    with pytest.raises(ValueError, match="unknown tetrahedron scheme '7t-le'"):
+    with pytest.raises(ValueError, match="'7t-le' has dimension 2: it partitions triangles"):
         tripart.refine(mesh, "7t-le")
     with pytest.raises(ValueError, match="soup mode"):
         tripart.refine(mesh, "8t-le", soup=True)

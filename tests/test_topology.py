@@ -20,7 +20,7 @@ from meshes import (
 
 import tripart.core.edges as edges_module
 from tripart import CONFORMING
-from tripart import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 from tripart import TriMesh
 from tripart import partition
 from tripart import refine

@@ -74,7 +74,7 @@ def draw_partition(
     """
     from matplotlib.collections import PolyCollection
 
-    s = get_scheme(scheme)
+    s = get_scheme(scheme, dim=2)
     tri = np.asarray(triangle, dtype=float)
     kids = partition(s, tri)[..., :2]
     _, cls = unique_classes(apex(kids))

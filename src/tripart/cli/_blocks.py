@@ -20,7 +20,7 @@ from ..refinement.blocks.distributed import (
     ClusterError, limit_heap_growth, predicted_disk_bytes, refine_blocks,
 )  # fmt: skip
 from ..refinement.uniform import predicted_triangles
-from ..partitions import SCHEMES
+from ..partitions import TRI_SCHEMES
 from ..analysis.quality import summary
 from . import DataError
 from . import UsageError
@@ -77,7 +77,7 @@ def _check_args(args: argparse.Namespace) -> Path:
         )
     if out.suffix == ".xdmf" and args.scheduler:
         raise UsageError("--scheduler writes .pvtu pieces; .xdmf output is for one machine")
-    scheme = SCHEMES[args.scheme]
+    scheme = TRI_SCHEMES[args.scheme]
     if not scheme.conforming:
         raise UsageError(f"scheme {scheme.name!r} cannot refine conformingly: {scheme.refusal}")
     parent = out.absolute().parent
@@ -122,7 +122,7 @@ def run_blocks(args: argparse.Namespace) -> int:
     from .refine import big, read_phase
 
     folder = _check_args(args)
-    scheme = SCHEMES[args.scheme]
+    scheme = TRI_SCHEMES[args.scheme]
     phases = Phases("refine", total=3, quiet=args.quiet)
     pieces = None
     try:

@@ -20,7 +20,7 @@ from .. import io
 from ..analysis.tet_quality import TetSummary, tet_summary
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
-from ..partitions import SCHEMES
+from ..partitions import TRI_SCHEMES
 from ..partitions.tets import TET_SCHEMES
 from ..refinement.tets import _check_children, refine_tets_once
 from ..refinement.uniform import MAX_PREDICTED
@@ -30,7 +30,7 @@ from ._progress import Phases, human_bytes
 from .memory import check_fits, predict_tet_counts, predict_tet_refine
 
 #: schemes of tetrahedra only: ``--scheme`` with one of them refines a tetrahedral mesh
-SCHEMES_3D = [name for name in TET_SCHEMES if name not in SCHEMES]
+SCHEMES_3D = [name for name in TET_SCHEMES if name not in TRI_SCHEMES]
 #: the way out of a refusal (``--blocks`` does not take tetrahedra)
 REFUSAL = "nothing written; run anyway with --force"
 

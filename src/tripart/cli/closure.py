@@ -6,7 +6,7 @@ import argparse
 import json
 import warnings
 
-from ..partitions import SCHEMES
+from ..partitions import TRI_SCHEMES
 from ..analysis.shapes import ATOL, closure
 from ._common import positive_int, scheme_name
 from ._numbers import finite_float
@@ -25,7 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_triangle_arguments(p)
     p.add_argument(
-        "--scheme", required=True, type=scheme_name, choices=tuple(SCHEMES), help="the partition"
+        "--scheme", required=True, type=scheme_name, choices=tuple(TRI_SCHEMES),
+        help="the partition"
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--cap", type=positive_int, default=10_000, help="stop after this many classes")

@@ -103,7 +103,7 @@ class Prediction:
 def predict_counts(mesh: TriMesh, scheme: str | Scheme, levels: int, soup: bool = False) -> Counts:
     """Output sizes of ``levels`` levels of global refinement, by the tables (exact for
     schemes whose tables agree in children and points; else upper bounds)."""
-    s = get_scheme(scheme)
+    s = get_scheme(scheme, dim=2)
     k = 1 if soup else s.edge_division
     c = max(t.n_children for t in s.tables)
     interior = max(len(t.interior_nodes) for t in s.tables)
@@ -177,7 +177,8 @@ def predict_blocks(mesh: TriMesh, plan: object, at_once: int, out: str | os.Path
     from ..refinement.blocks.distributed import piece_sizes
 
     n_points, n_tri = piece_sizes(mesh, plan)  # type: ignore[arg-type]
-    k = get_scheme(plan.scheme).edge_division ** plan.levels  # type: ignore[attr-defined]
+    scheme = get_scheme(plan.scheme, dim=2)  # type: ignore[attr-defined]
+    k = scheme.edge_division ** plan.levels  # type: ignore[attr-defined, union-attr]
     n_lines = k * np.array([len(x) for x in plan.lines] if plan.lines  # type: ignore[attr-defined]
                            else [0] * len(n_tri))  # fmt: skip
     per_point, per_tri, per_line = (mesh_bytes(mesh, Counts(*map(int, e)), 4) for e in np.eye(3))

@@ -16,7 +16,7 @@ from ..io.vtu import parse_compression
 from .memory import REFUSAL, check_fits, predict_refine
 from ..refinement.local import FAMILY_TABLES
 from ..core.mesh import TriMesh
-from ..partitions import SCHEMES
+from ..partitions import TRI_SCHEMES
 from ..analysis.quality import summary
 from ..refinement.uniform import predicted_triangles, refine_levels
 from . import UsageError
@@ -90,10 +90,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="allow OUT to be the input file IN (replaced, atomically, only when complete)",
     )  # fmt: skip
     p.add_argument(
-        "-s", "--scheme", default="7t-le", choices=list(SCHEMES) + _tets.SCHEMES_3D,
+        "-s", "--scheme", default="7t-le", choices=list(TRI_SCHEMES) + _tets.SCHEMES_3D,
         metavar="SCHEME", type=scheme_name,
         help="partition scheme (see 'tripart schemes'); conforming ones: "
-        + ", ".join(n for n, s in SCHEMES.items() if s.conforming) + "; for tetrahedra: "
+        + ", ".join(n for n, s in TRI_SCHEMES.items() if s.conforming) + "; for tetrahedra: "
         + ", ".join(_tets.SCHEMES_3D) + " (default: %(default)s)",
     )  # fmt: skip
     p.add_argument(
@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(
             "--mark-box, --mark-file, --mark-cells, --tag-key and --rounds need --local"
         )
-    scheme = SCHEMES[args.scheme]
+    scheme = TRI_SCHEMES[args.scheme]
     if not args.soup and not scheme.conforming:
         raise UsageError(f"scheme {scheme.name!r} needs --soup: {scheme.refusal}")
     check_output(args)

@@ -11,7 +11,7 @@ from .. import io
 from .memory import study_budget
 from ..examples import EXAMPLES, example
 from ..core.mesh import TriMesh
-from ..partitions import CONFORMING, SCHEMES
+from ..partitions import CONFORMING, TRI_SCHEMES
 from ..study.run import run_study
 from . import DataError
 from . import UsageError
@@ -77,11 +77,12 @@ def parse_schemes(text: str) -> list[str]:
     if not names:
         raise UsageError("--schemes: no scheme given")
     for name in names:
-        if name not in SCHEMES:
-            raise UsageError(f"--schemes: unknown scheme {name!r}; known: {', '.join(SCHEMES)}")
-        if not SCHEMES[name].conforming:
+        if name not in TRI_SCHEMES:
+            raise UsageError(f"--schemes: unknown scheme {name!r}; known: {', '.join(TRI_SCHEMES)}")
+        if not TRI_SCHEMES[name].conforming:
             raise UsageError(
-                f"--schemes: {name!r} cannot refine a mesh conformingly: {SCHEMES[name].refusal}"
+                f"--schemes: {name!r} cannot refine a mesh conformingly: "
+                f"{TRI_SCHEMES[name].refusal}"
             )
     if len(set(names)) != len(names):
         raise UsageError(f"--schemes: a scheme is repeated in {text!r}")

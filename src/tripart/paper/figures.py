@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core.geometry import areas, canonical_vertices, squared_edge_lengths
 from ..core.mesh import TriMesh
-from ..partitions import SCHEMES, T7_LE, partition
+from ..partitions import TRI_SCHEMES, T7_LE, partition
 from ..analysis.plot import draw_diagram, new_figure
 from ..refinement.uniform import refine
 from ..analysis.shapes import B_MAX, MAPS, apex, apex_angles, canonical_triangle, chain, triangle
@@ -86,7 +86,7 @@ def _aspect(pts: dict) -> float:
 def child_area_check(xyz: np.ndarray) -> dict:
     """Areas of the 7T-LE children over the parent for triangles ``xyz (m, 3, 2)``, by
     child role (corners, t1 pair, tn1 pair), and the largest deviation from 1/9, 2/9."""
-    kids, parent = SCHEMES["7t-le"].apply(np.asarray(xyz, dtype=float))
+    kids, parent = TRI_SCHEMES["7t-le"].apply(np.asarray(xyz, dtype=float))
     frac = (areas(kids) / areas(np.asarray(xyz, dtype=float))[parent]).reshape(len(xyz), 7)
     want = np.array([1, 1, 1, 1, 1, 2, 2]) / 9  # table order: corners, t1 x 2, tn1 x 2
     return {"triangles": len(xyz), "max_deviation": float(np.abs(frac - want).max()),
@@ -299,7 +299,7 @@ def coincidence(resolution: int, meshes: dict[str, np.ndarray]) -> tuple[object,
     from ..analysis.shapes import half_diagram_grid
 
     grid = half_diagram_grid(resolution)
-    d7 = SCHEMES["7t-d"]
+    d7 = TRI_SCHEMES["7t-d"]
     same = d7.select(squared_edge_lengths(canonical_triangle(grid.points))) == 0
     fig = new_figure((8.5, 5.2))
     ax = fig.add_subplot()

@@ -10,7 +10,7 @@ import numpy as np
 
 from .document import Document
 from ..io.atomic import write_text_atomic
-from ..partitions import CONFORMING, SCHEMES, partition
+from ..partitions import CONFORMING, TRI_SCHEMES, partition
 from ..analysis.plot import integer_ticks, save_figure
 from ..analysis.shapes import MAPS, Sweep, apex, apex_angles, chain, closure, regions, sweep
 from ..analysis.shapes.classes import unique_classes
@@ -59,7 +59,7 @@ def gallery(doc: Document, out: Path, data: dict) -> None:
 
     doc.h2("Partitions (the paper's Figs. 1, 2, 6 and 14, and tripart's extensions)", "gallery")
     doc.p(
-        f"Every partition in the registry ({len(SCHEMES)} schemes), drawn on one obtuse and "
+        f"Every partition in the registry ({len(TRI_SCHEMES)} schemes), drawn on one obtuse and "
         "one acute triangle. Children are numbered in table order and filled by similarity "
         "class: children with the same colour are similar. The paper draws LE and 4T-LE "
         "(Fig. 1), the 3T partitions (Fig. 2), 7T-LE against 7T-D (Fig. 6) and the "
@@ -69,21 +69,21 @@ def gallery(doc: Document, out: Path, data: dict) -> None:
         "refinement) and the conforming hybrids `hybrid-bisect` and `hybrid-trisect`."
     )
     rows = {name: [name, PAPER_ITEM.get(name, "extension"),
-                   "yes" if s.conforming else "soup only"] for name, s in SCHEMES.items()}
+                   "yes" if s.conforming else "soup only"] for name, s in TRI_SCHEMES.items()}
     for kind, verts in GALLERY.items():
         tri = np.array(verts, dtype=float)
         aspect = np.ptp(tri[:, 1]) / np.ptp(tri[:, 0])
         fig = new_figure((15, 3 * (2.6 * aspect + 0.45) + 0.5))
         axs = fig.subplots(3, 5).ravel()
         counts = {}
-        for ax, name in zip(axs, SCHEMES, strict=False):
+        for ax, name in zip(axs, TRI_SCHEMES, strict=False):
             kids = partition(name, tri)
             k = len(unique_classes(apex(kids))[0])
             counts[name] = (len(kids), k)
             draw_partition(name, tri, ax, title=f"{name}: {len(kids)} children, {_n(k, 'class')}")
             ax.title.set_fontsize(10)
             ax.set_axis_off()
-        for ax in axs[len(SCHEMES) :]:
+        for ax in axs[len(TRI_SCHEMES) :]:
             ax.set_axis_off()
         fig.suptitle(f"Every partition on the {kind} triangle {_angles(apex(tri))}")
         save_figure(fig, out / f"gallery-{kind}.png", dpi=REPORT_DPI)

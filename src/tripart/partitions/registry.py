@@ -13,20 +13,22 @@ tables; nothing else in tripart knows what 7T-LE is.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import MappingProxyType
+from typing import ClassVar, Literal, overload
 
 import numpy as np
 
-from ..core.geometry import ZERO_AREA_RTOL, areas, canonical_vertices, squared_edge_lengths
+from ..core.geometry import canonical_vertices, squared_edge_lengths
 from .kernel import apply_tables
 from .delaunay7 import Delaunay7
 from .tables import CANONICAL_EDGES, NAMED_POINTS, Table
-from .tets import partition_tets
+from .tets import TET_SCHEMES, TetScheme
 
-__all__ = ["CANONICAL_EDGES", "CONFORMING", "NAMED_POINTS", "SCHEMES", "Scheme", "Table",
-           "get_scheme", "partition"]  # fmt: skip
+__all__ = ["CANONICAL_EDGES", "CONFORMING", "NAMED_POINTS", "SCHEMES", "TRI_SCHEMES", "Registry",
+           "Scheme", "Table", "get_scheme"]  # fmt: skip
 
 def _t(*triples: str) -> Table:
     return Table.from_names([tuple(t.split()) for t in triples])
@@ -106,6 +108,9 @@ class Scheme:
     selector: Selector | None = None
     #: why the scheme cannot be used for conforming global refinement, if it cannot
     refusal: str | None = field(default=None)
+    #: the dimension of the cells it partitions: 2, triangles (a
+    #: :class:`~tripart.partitions.tets.TetScheme` has 3)
+    dim: ClassVar[int] = 2
 
     def select(self, sq: np.ndarray) -> np.ndarray:
         """Table index for each triangle from canonical squared lengths.
@@ -215,7 +220,8 @@ _NOT_ALL = (
 )
 _D7 = Delaunay7.build(T7_LE)
 
-SCHEMES: dict[str, Scheme] = {
+#: the triangle schemes by name: the registry's view of dimension 2, ``SCHEMES.of_dim(2)``
+TRI_SCHEMES: dict[str, Scheme] = {
     s.name: s
     for s in (
         Scheme("le", "longest-edge bisection: join M to C (2 children)", (LE,), refusal=_NOT_ALL),
@@ -270,114 +276,178 @@ SCHEMES: dict[str, Scheme] = {
     )
 }  # fmt: skip
 
-#: the schemes usable for conforming global refinement (:doc:`/design/partitions`)
-CONFORMING = tuple(name for name, s in SCHEMES.items() if s.conforming)
+AnyScheme = Scheme | TetScheme
+_CELLS = {2: "triangles", 3: "tetrahedra"}
 
 
-def get_scheme(name: str | Scheme) -> Scheme:
-    """Look a scheme up by name.
+class Registry(Mapping[str, AnyScheme]):
+    """Every scheme by name, each with the dimension of the cells it partitions.
+
+    The triangle schemes (:attr:`Scheme.dim` 2) come first, then the tetrahedron
+    schemes (:attr:`~tripart.partitions.tets.TetScheme.dim` 3). One name, ``le``
+    (longest-edge bisection), names a scheme of each dimension: ``SCHEMES["le"]``
+    and iteration give the triangle one, as before the tetrahedra joined;
+    :meth:`of_dim` and :func:`get_scheme` with ``dim`` reach either, and
+    :func:`tripart.refine` and :func:`partition` pick by the cells they are given.
 
     Parameters
     ----------
-    name : str or Scheme
-        A name of :data:`tripart.SCHEMES`; a :class:`Scheme` is returned as is.
+    views : dict of int to dict of str to scheme
+        The schemes of each dimension, by name, in registry order.
+
+    Examples
+    --------
+    >>> import tripart
+    >>> list(tripart.SCHEMES)[-3:], tripart.SCHEMES["8t-le"].dim, tripart.SCHEMES["le"].dim
+    (['hybrid-paper', '8t-le', '8t-red'], 3, 2)
+    >>> [(s.name, s.dim) for s in tripart.SCHEMES.entries() if s.name == "le"]
+    [('le', 2), ('le', 3)]
+    """
+
+    def __init__(self, views: dict[int, Mapping[str, AnyScheme]]) -> None:
+        self._views = {d: MappingProxyType(dict(v)) for d, v in views.items()}
+
+    def __getitem__(self, name: str) -> AnyScheme:
+        for view in self._views.values():  # dimension 2 first
+            if name in view:
+                return view[name]
+        raise KeyError(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(dict.fromkeys(n for v in self._views.values() for n in v))
+
+    def __len__(self) -> int:
+        return len(dict.fromkeys(n for v in self._views.values() for n in v))
+
+    def __repr__(self) -> str:
+        return f"Registry({', '.join(f'{s.name} ({s.dim})' for s in self.entries())})"
+
+    @property
+    def dims(self) -> tuple[int, ...]:
+        """The dimensions of the registered schemes, ``(2, 3)``."""
+        return tuple(self._views)
+
+    def of_dim(self, dim: int) -> Mapping[str, AnyScheme]:
+        """The schemes of one dimension by name, read-only.
+
+        Parameters
+        ----------
+        dim : int
+            2 for the triangle schemes, 3 for the tetrahedron schemes.
+
+        Returns
+        -------
+        Mapping
+            Name to scheme, in registry order (``of_dim(3)`` holds the schemes of
+            :data:`tripart.partitions.tets.TET_SCHEMES`).
+
+        Raises
+        ------
+        ValueError
+            For a dimension with no schemes.
+
+        Examples
+        --------
+        >>> import tripart
+        >>> list(tripart.SCHEMES.of_dim(3))
+        ['le', '8t-le', '8t-red']
+        """
+        if dim not in self._views:
+            raise ValueError(f"no schemes of dimension {dim!r}; the dimensions are 2 and 3")
+        return self._views[dim]
+
+    def entries(self) -> tuple[AnyScheme, ...]:
+        """Every scheme, dimension 2 then 3 (``le`` twice: once for each)."""
+        return tuple(s for v in self._views.values() for s in v.values())
+
+
+#: every scheme, triangles (dimension 2) and tetrahedra (dimension 3): see :class:`Registry`
+SCHEMES = Registry({2: TRI_SCHEMES, 3: TET_SCHEMES})
+
+#: the triangle schemes usable for conforming global refinement (:doc:`/design/partitions`);
+#: the tetrahedron ones are ``8t-le`` and ``8t-red`` (:doc:`/design/tetrahedra`)
+CONFORMING = tuple(name for name, s in TRI_SCHEMES.items() if s.conforming)
+
+
+def _wrong_dim(s: AnyScheme, dim: int) -> ValueError:
+    other = ", ".join(SCHEMES.of_dim(dim))
+    return ValueError(
+        f"scheme {s.name!r} has dimension {s.dim}: it partitions {_CELLS[s.dim]}, not "
+        f"{_CELLS[dim]} (schemes of dimension {dim}: {other})"
+    )
+
+
+@overload
+def get_scheme(name: Scheme, dim: Literal[2] | None = None) -> Scheme: ...
+@overload
+def get_scheme(name: TetScheme, dim: Literal[3] | None = None) -> TetScheme: ...
+@overload
+def get_scheme(name: str | Scheme | TetScheme, dim: Literal[2]) -> Scheme: ...
+@overload
+def get_scheme(name: str | Scheme | TetScheme, dim: Literal[3]) -> TetScheme: ...
+@overload
+def get_scheme(name: str | Scheme | TetScheme, dim: int | None = None) -> AnyScheme: ...
+
+
+def get_scheme(name: str | Scheme | TetScheme, dim: int | None = None) -> AnyScheme:
+    """Look a scheme up by name, of any dimension or of one.
+
+    Parameters
+    ----------
+    name : str, Scheme or TetScheme
+        A name of :data:`tripart.SCHEMES`; a scheme object is returned as is
+        (once its dimension is checked).
+    dim : {None, 2, 3}, default None
+        The dimension of the cells to partition: 2 for triangles, 3 for
+        tetrahedra; ``None`` takes the name's scheme of :data:`tripart.SCHEMES`
+        (the triangle one for ``le``, which names one of each).
 
     Returns
     -------
-    Scheme
-        The registered scheme.
+    Scheme or TetScheme
+        The registered scheme (a :class:`~tripart.partitions.tets.TetScheme` has
+        ``dim == 3``).
 
     Raises
     ------
     ValueError
-        For an unknown name; the message lists the known names.
+        For an unknown name (the message lists the known names), or a scheme of
+        the other dimension than ``dim`` (the message names its dimension).
     TypeError
-        For neither a name nor a :class:`Scheme`.
+        For neither a name nor a scheme.
 
     Examples
     --------
     >>> import tripart
     >>> tripart.get_scheme("4t-le").summary
     "Rivara's 4T longest-edge partition: M joined to C, Mac, Mbc"
+    >>> tripart.get_scheme("8t-le").dim, tripart.get_scheme("le", dim=3).max_children
+    (3, 2)
+    >>> tripart.get_scheme("8t-red", dim=2)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: scheme '8t-red' has dimension 3: it partitions tetrahedra, not triangles ...
     >>> tripart.get_scheme("5t-le")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     ValueError: unknown scheme '5t-le'; known schemes: le, 3t-le, 3t-se, 4t-le, ...
     """
-    if isinstance(name, Scheme):
+    if dim is not None and dim not in SCHEMES.dims:
+        raise ValueError(f"dim must be 2 (triangles) or 3 (tetrahedra), got {dim!r}")
+    if isinstance(name, (Scheme, TetScheme)):
+        if dim is not None and name.dim != dim:
+            raise _wrong_dim(name, dim)
         return name
     if not isinstance(name, str):
         raise TypeError(f"a scheme is a name or a Scheme, got {type(name).__name__}: {name!r}")
-    try:
-        return SCHEMES[name]
-    except KeyError:
-        raise ValueError(f"unknown scheme {name!r}; known schemes: {', '.join(SCHEMES)}") from None
-
-
-def partition(scheme: str | Scheme, triangle: np.ndarray) -> np.ndarray:
-    """Children of one triangle, or of an array of triangles, under ``scheme``.
-
-    A tetrahedron ``(4, 3)`` or ``(..., 4, 3)`` gets its children ``(..., c, 4, 3)``
-    under a scheme of :data:`tripart.partitions.tets.TET_SCHEMES` (``le``, ``8t-le``,
-    ``8t-red``).
-
-    For a scheme with several tables (``7t-d``, the hybrids) every triangle
-    must get the same number of children; otherwise use :meth:`Scheme.apply`,
-    which also returns the parent of each child.
-
-    Parameters
-    ----------
-    scheme : str or Scheme
-        A name of :data:`tripart.SCHEMES` or a :class:`Scheme`.
-    triangle : array_like, shape ``(3, d)`` or ``(..., 3, d)``
-        One triangle, or an array of triangles, ``d`` = 2 or 3.
-
-    Returns
-    -------
-    numpy.ndarray, shape ``(c, 3, d)`` or ``(..., c, 3, d)``
-        The ``c`` children of each triangle, with its orientation.
-
-    Raises
-    ------
-    ValueError
-        For an unknown scheme, a wrong shape, a non-finite coordinate, a
-        zero-area triangle, or triangles that get different numbers of
-        children under a scheme with several tables.
-
-    Examples
-    --------
-    >>> partition("7t-le", [[0, 0], [3, 0], [1, 1]]).shape
-    (7, 3, 2)
-    >>> partition("4t-le", np.zeros((5, 2, 3, 2)) + [[0, 0], [3, 0], [1, 1]]).shape
-    (5, 2, 4, 3, 2)
-    """
-    tri = np.asarray(triangle, dtype=float)
-    if tri.ndim >= 2 and tri.shape[-2] == 4:  # tetrahedra: the 3-D registry
-        if isinstance(scheme, Scheme):
-            raise ValueError(f"scheme {scheme.name!r} partitions triangles, not tetrahedra")
-        return partition_tets(scheme, tri)
-    if tri.ndim < 2 or tri.shape[-2] != 3 or tri.shape[-1] not in (2, 3):
-        raise ValueError(
-            f"a triangle is a (3, 2) or (3, 3) array (or (..., 3, d) for many), got shape "
-            f"{tri.shape}"
-        )
-    flat = tri.reshape(-1, 3, tri.shape[-1])
-    bad = ~np.isfinite(flat).all(axis=(1, 2))
-    where = (lambda i: "") if tri.ndim == 2 else (lambda i: f" (triangle {i} of the array)")
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"the triangle has a non-finite coordinate: {flat[i].tolist()}{where(i)}")
-    flat_ = areas(flat) <= ZERO_AREA_RTOL * squared_edge_lengths(flat).max(axis=1)
-    if flat_.any():
-        i = int(np.flatnonzero(flat_)[0])
-        raise ValueError(f"the triangle has zero area: {flat[i].tolist()}{where(i)}")
-    s = get_scheme(scheme)
-    children, parent = s.apply(flat)
-    counts = np.bincount(parent, minlength=len(flat))
-    if len(flat) and counts.min() != counts.max():
-        raise ValueError(
-            f"scheme {s.name!r} gives these triangles different numbers of "
-            "children; use Scheme.apply for a flat list with parents"
-        )
-    c = int(counts[0]) if len(flat) else s.max_children
-    return children.reshape(tri.shape[:-2] + (c, 3, tri.shape[-1]))
+    if dim is None:
+        if name in SCHEMES:
+            return SCHEMES[name]
+        raise ValueError(f"unknown scheme {name!r}; known schemes: {', '.join(SCHEMES)}")
+    view = SCHEMES.of_dim(dim)
+    if name in view:
+        return view[name]
+    if name in SCHEMES:
+        raise _wrong_dim(SCHEMES[name], dim)
+    what = "scheme {!r}; known schemes" if dim == 2 else "tetrahedron scheme {!r}; known"
+    raise ValueError(f"unknown {what.format(name)}: {', '.join(view)}")

@@ -211,7 +211,37 @@ def select_red(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class TetScheme:
     """A named partition of tetrahedra: tables, the rule that picks one per tetrahedron,
-    and whether the tetrahedra are labelled by their longest edge first."""
+    and whether the tetrahedra are labelled by their longest edge first.
+
+    The schemes of dimension 3 of the one registry :data:`tripart.SCHEMES` (beside the
+    triangle schemes, :class:`tripart.Scheme`, of dimension 2); :data:`TET_SCHEMES` is
+    their view by name, ``SCHEMES.of_dim(3)``.
+
+    Parameters
+    ----------
+    name : str
+        Name in the registry (``"le"``, ``"8t-le"``, ``"8t-red"``).
+    summary : str
+        One line for humans.
+    tables : tuple of TetTable
+        The partitions of the labelled tetrahedron ``A B C D``.
+    selector : callable, optional
+        ``(abcd (m, 4, 3), sq (m, 6), key (m, 6))`` to a table index per
+        tetrahedron; ``None`` for a single table.
+    longest_first : bool, default True
+        Label ``A B`` as the longest edge first (``False`` for red refinement).
+    refusal : str, optional
+        Why the scheme cannot refine a mesh conformingly, if it cannot.
+    dim : int, default 3
+        The dimension of the cells it partitions (3: tetrahedra).
+
+    Examples
+    --------
+    >>> import tripart
+    >>> s = tripart.get_scheme("8t-le")
+    >>> s.dim, s.conforming, len(s.tables), s.min_children, s.max_children
+    (3, True, 9, 8, 8)
+    """
 
     name: str
     summary: str
@@ -223,11 +253,18 @@ class TetScheme:
 
     @property
     def conforming(self) -> bool:
+        """Whether the scheme can refine a mesh conformingly (no :attr:`refusal`)."""
         return self.refusal is None
 
     @cached_property
     def max_children(self) -> int:
+        """The largest number of children of a table."""
         return max(t.n_children for t in self.tables)
+
+    @cached_property
+    def min_children(self) -> int:
+        """The smallest number of children of a table."""
+        return min(t.n_children for t in self.tables)
 
     def label(self, sq: np.ndarray, key: np.ndarray):
         """``perm, edge_map, flipped`` (see :func:`label_tets`); the identity when the
@@ -289,12 +326,19 @@ TET_SCHEMES: dict[str, TetScheme] = {
 
 
 def get_tet_scheme(name: object) -> TetScheme:
-    """Look a tetrahedron scheme up by name; a ``ValueError`` lists the known names (for
-    any other name or object, a triangle scheme among them)."""
+    """Look a tetrahedron scheme up by name: ``tripart.get_scheme(name, dim=3)``.
+
+    A ``ValueError`` names the dimension of a triangle scheme (a name or a
+    :class:`tripart.Scheme`) and lists the known names for any other name or object.
+    """
     if isinstance(name, TetScheme):
         return name
     if isinstance(name, str) and name in TET_SCHEMES:
         return TET_SCHEMES[name]
+    from .registry import SCHEMES, Scheme, get_scheme  # the registry imports this module
+
+    if isinstance(name, Scheme) or (isinstance(name, str) and name in SCHEMES):
+        get_scheme(name, dim=3)  # raises: the scheme has dimension 2
     what = repr(name) if isinstance(name, str) else repr(getattr(name, "name", name))
     raise ValueError(f"unknown tetrahedron scheme {what}; known: {', '.join(TET_SCHEMES)}")
 

@@ -34,6 +34,7 @@ from .labelling import Codes, Labelling, label
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
 from ..partitions import Scheme, get_scheme
+from ..partitions.tets import TetScheme
 
 __all__ = [
     "Labelling", "RefineResult", "label", "predicted_triangles", "refine", "refine_levels",
@@ -319,7 +320,7 @@ def refine_once(
 
 def refine(
     mesh: TriMesh | TetMesh,
-    scheme: str | Scheme = "7t-le",
+    scheme: str | Scheme | TetScheme = "7t-le",
     levels: int = 1,
     soup: bool = False,
     workers: int | None = None,
@@ -345,10 +346,12 @@ def refine(
 
     Parameters
     ----------
-    mesh : TriMesh
-        The mesh to refine, ``(m, 3)`` triangles over 2-D or 3-D points.
-    scheme : str or Scheme, default ``"7t-le"``
-        A name of the registry (:data:`tripart.SCHEMES`) or a :class:`Scheme`.
+    mesh : TriMesh or TetMesh
+        The mesh to refine, ``(m, 3)`` triangles over 2-D or 3-D points, or tetrahedra.
+    scheme : str, Scheme or TetScheme, default ``"7t-le"``
+        A name of the registry (:data:`tripart.SCHEMES`) or a :class:`Scheme`, of the
+        dimension of the mesh's cells: a triangle scheme (dimension 2) for a
+        :class:`TriMesh`, a tetrahedron scheme (dimension 3) for a :class:`TetMesh`.
     levels : int, default 1
         Levels of refinement, ``>= 0`` (0 returns ``mesh`` itself).
     soup : bool, default False
@@ -366,7 +369,8 @@ def refine(
     Raises
     ------
     ValueError
-        For an unknown scheme name, a scheme that cannot refine conformingly
+        For an unknown scheme name, a scheme of the other dimension (the message
+        names its dimension), a scheme that cannot refine conformingly
         (without ``soup``), ``levels < 0``, ``workers < 1`` or a fractional
         count, or a child that is inverted or too flat for double precision
         (the message names the input triangle it lies in).
@@ -398,9 +402,9 @@ def refine(
     if isinstance(mesh, TetMesh):  # tetrahedra: the 3-D tables
         from .tets import refine_tets
 
-        return refine_tets(mesh, scheme, levels, soup=soup, workers=workers)
+        return refine_tets(mesh, get_scheme(scheme, dim=3), levels, soup=soup, workers=workers)
     check_mesh(mesh)
-    s = get_scheme(scheme)
+    s = get_scheme(scheme, dim=2)
     result = RefineResult(mesh, np.arange(mesh.n_triangles), s.name, 0)
     for result in refine_levels(mesh, s, levels, soup, workers):
         pass
@@ -422,7 +426,7 @@ def refine_levels(
     naming the input triangle it lies in.
     """
     check_mesh(mesh)
-    s = get_scheme(scheme)
+    s = get_scheme(scheme, dim=2)
     levels = check_count(levels, "levels", 0)
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
@@ -462,7 +466,7 @@ def predicted_triangles(mesh: TriMesh, scheme: str | Scheme, levels: int) -> int
     Saturates at :data:`MAX_PREDICTED` (2**63), so a huge ``levels`` costs nothing: the
     power is only computed when its logarithm says it stays below that.
     """
-    m, c, levels = mesh.n_triangles, get_scheme(scheme).max_children, int(levels)
+    m, c, levels = mesh.n_triangles, get_scheme(scheme, dim=2).max_children, int(levels)
     if m == 0 or levels == 0:
         return m
     if math.log2(m) + levels * math.log2(c) >= 63:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.mesh import TriMesh
-from ..partitions import CONFORMING, SCHEMES, get_scheme
+from ..partitions import CONFORMING, TRI_SCHEMES, get_scheme
 from ..analysis.quality import eta
 from ..refinement.uniform import refine_once
 
@@ -71,7 +71,7 @@ def child_area_fractions(scheme: str, xyz: np.ndarray) -> np.ndarray:
     partitioned by a single-table ``scheme``."""
     from ..core.geometry import areas
 
-    kids, parent = get_scheme(scheme).apply(np.asarray(xyz, dtype=float))
+    kids, parent = get_scheme(scheme, dim=2).apply(np.asarray(xyz, dtype=float))
     frac = areas(kids) / areas(np.asarray(xyz, dtype=float))[parent]
     return frac.reshape(len(xyz), -1)
 
@@ -133,7 +133,7 @@ def solve_at_level(scheme: str, level: int, mesh: TriMesh | None = None) -> tupl
     ``mesh``): one level past a study's cap, to see where its fitted rate goes."""
     current = mesh or initial_mesh()
     for _ in range(level):
-        current = refine_once(current, SCHEMES[scheme]).mesh
+        current = refine_once(current, TRI_SCHEMES[scheme]).mesh
     return solve_errors(current)
 
 
@@ -175,7 +175,7 @@ def fem_study(
     mesh = mesh or initial_mesh()
     out: dict[str, dict] = {}
     for name in schemes:
-        s = SCHEMES[name]
+        s = TRI_SCHEMES[name]
         current, rows, etas = mesh, list[tuple[int, float, float]](), list[float]()
         while True:
             # a level has about n_triangles / 2 vertices; 'max_children' bounds its growth

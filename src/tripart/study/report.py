@@ -158,7 +158,7 @@ def plot_meshes(result: StudyResult, fig: Figure | None = None) -> Figure:
 
     window = _detail_window(result.initial)
     panels = [("initial", result.initial)]
-    panels += [(s, refine_once(result.initial, get_scheme(s)).mesh) for s in result.levels]
+    panels += [(s, refine_once(result.initial, get_scheme(s, dim=2)).mesh) for s in result.levels]
     cols = min(4, len(panels))
     rows = -(-len(panels) // cols)
     fig = fig or new_figure((3.6 * cols, 3.4 * rows + 0.3))

@@ -124,7 +124,7 @@ def run_study(
     for each of the ``len(schemes) * levels`` steps, computed or skipped, so a
     progress bar of that many steps ends full.
     """
-    resolved = [get_scheme(n) for n in (CONFORMING if schemes is None else schemes)]
+    resolved = [get_scheme(n, dim=2) for n in (CONFORMING if schemes is None else schemes)]
     names = [s.name for s in resolved]
     if not names:
         raise ValueError("no schemes given")

@@ -137,7 +137,7 @@ def closure(
     >>> c.size, c.complete, c.generation.tolist()
     (2, True, [0, 1])
     """
-    sch = get_scheme(scheme)
+    sch = get_scheme(scheme, dim=2)
     if int(cap) != cap or cap < 1:
         raise ValueError(f"cap must be a positive integer, got {cap!r}")
     known = apex(triangle(check_apexes(np.asarray(t0, dtype=float).reshape(-1, 2), "t0")))

@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ...partitions import SCHEMES, Scheme, Table
+from ...partitions import TRI_SCHEMES, Scheme, Table
 from .apex import apex_xy, canonical_triangle
 
 
@@ -74,7 +74,7 @@ class NewClassMap:
 
     @cached_property
     def _table(self) -> Table:
-        return SCHEMES[self.scheme].tables[self.table]
+        return TRI_SCHEMES[self.scheme].tables[self.table]
 
     @cached_property
     def index(self) -> int:
@@ -202,7 +202,7 @@ def get_map(scheme: str | Scheme | NewClassMap) -> NewClassMap:
     if isinstance(scheme, NewClassMap):
         return scheme
     if isinstance(scheme, Scheme):  # the registry's own scheme only: the maps are its tables
-        if SCHEMES.get(scheme.name) is not scheme:
+        if TRI_SCHEMES.get(scheme.name) is not scheme:
             raise ValueError(f"no new-triangle map for scheme {scheme.name!r} (not the registry's)")
         scheme = scheme.name
     if not isinstance(scheme, str):

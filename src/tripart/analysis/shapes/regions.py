@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.geometry import angles, squared_edge_lengths
-from ...partitions import SCHEMES
+from ...partitions import TRI_SCHEMES
 from .apex import B_MAX, HALF_DIAGRAM_AREA, canonical_triangle, in_half_diagram, min_angle
 from .maps import N4, N7
 
@@ -125,7 +125,7 @@ def tn1_smallest_vertex(ab: np.ndarray) -> np.ndarray:
 def hybrid_zone(ab: np.ndarray) -> np.ndarray:
     """Index into :data:`HYBRID_ZONES` chosen by the ``hybrid-paper`` scheme's selector."""
     abc = canonical_triangle(np.asarray(ab, dtype=float)).reshape(-1, 3, 2)
-    zone = SCHEMES["hybrid-paper"].select(squared_edge_lengths(abc))
+    zone = TRI_SCHEMES["hybrid-paper"].select(squared_edge_lengths(abc))
     return zone.reshape(np.shape(ab)[:-1])
 
 

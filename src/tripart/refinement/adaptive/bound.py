@@ -137,7 +137,7 @@ def bound_table(apexes: np.ndarray, family: str, cap: int = CAP) -> dict[str, fl
     out = {names[0b111]: float(angles(tri).min())}
     for code, name in names.items():
         if code != 0b111:
-            kids, _ = get_scheme(name).apply(tri)
+            kids, _ = get_scheme(name, dim=2).apply(tri)
             out[name] = float(angles(kids).min())
     out["classes"] = float(len(classes))
     return out

@@ -82,7 +82,7 @@ def family_patterns(family: str) -> tuple[int, dict[int, Table]]:
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; use one of: {', '.join(FAMILIES)}")
     n_div, names = FAMILIES[family]
-    tables = {code: get_scheme(name).tables[0] for code, name in names.items()}
+    tables = {code: get_scheme(name, dim=2).tables[0] for code, name in names.items()}
     for code, t in tables.items():  # what the forest's numbering relies on
         split = tuple(n_div if code >> k & 1 else 1 for k in range(3))
         if t.n_div != n_div or t.edge_divisions != split or t.interior_nodes:  # pragma: no cover

@@ -171,7 +171,7 @@ def plan_blocks(mesh: TriMesh, scheme: str | Scheme, levels: int, blocks: int) -
     ``ValueError`` for ``blocks < 1``, a negative ``levels``, or a
     scheme that cannot refine conformingly or in blocks.
     """
-    s = get_scheme(scheme)
+    s = get_scheme(scheme, dim=2)
     blocks = check_count(blocks, "blocks", 1)
     levels = check_count(levels, "levels", 0)
     if not s.conforming:
