@@ -22,7 +22,7 @@ from tripart import io
 from tripart import refine
 from tripart.io.skfem import FACET
 from tripart.cli import main
-from tripart.partitions import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 
 CONFORMING = [name for name, s in SCHEMES.items() if s.conforming]
 

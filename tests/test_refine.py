@@ -25,7 +25,7 @@ from meshes import (
 )
 
 from tripart import CONFORMING
-from tripart import SCHEMES
+from tripart.partitions import TRI_SCHEMES as SCHEMES  # the triangle schemes: SCHEMES.of_dim(2)
 from tripart import TriMesh
 from tripart.refinement import uniform as global_refinement
 from tripart import refine

@@ -32,6 +32,7 @@ ordinary point data, with a warning.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -52,10 +53,14 @@ def _fill(like: np.ndarray, n: int) -> np.ndarray:
     return np.full((n,) + like.shape[1:], value, dtype=like.dtype)
 
 
-def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
-    """The ``skfem:b:`` cell data that are valid facet masks (an integer 0..7 a triangle)."""
+def _masks(
+    cell_data: Mapping[str, np.ndarray], n_facets: int = 3, cell: str = "triangle"
+) -> dict[str, np.ndarray]:
+    """The ``skfem:b:`` cell data that are valid facet masks (an integer ``0 .. 2**n_facets
+    - 1`` a cell: 0..7 a triangle, 0..15 a tetrahedron)."""
     out = {}
-    for key, val in mesh.cell_data.items():
+    top = 1 << n_facets
+    for key, val in cell_data.items():
         if not key.startswith(BOUNDARY):
             continue
         v = np.asarray(val)
@@ -63,11 +68,11 @@ def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
         ok = v.ndim == 1 and real
         if ok and not np.issubdtype(v.dtype, np.integer):  # Gmsh and others store doubles
             ok = bool(np.all(np.isfinite(v))) and np.array_equal(v, np.round(v))
-        ok = ok and (len(v) == 0 or (v.min() >= 0 and v.max() < 8))
+        ok = ok and (len(v) == 0 or (v.min() >= 0 and v.max() < top))
         if not ok:
             warnings.warn(
                 f"cell data {key!r} looks like a scikit-fem facet mask but is not one "
-                "(an integer 0..7 per triangle); it is carried as per-cell data",
+                f"(an integer 0..{top - 1} per {cell}); it is carried as per-cell data",
                 stacklevel=4,
             )
             continue
@@ -75,21 +80,31 @@ def _masks(mesh: TriMesh) -> dict[str, np.ndarray]:
     return out
 
 
-def decode(mesh: TriMesh) -> TriMesh:
-    """Facet masks as tagged line cells; point indicators with a counterpart dropped."""
-    masks = _masks(mesh)
-    subdomains = {k for k in mesh.cell_data if k.startswith(SUBDOMAIN)}
+def point_indicators(
+    point_data: Mapping[str, np.ndarray], cell_data: Mapping[str, np.ndarray],
+    masks: Mapping[str, np.ndarray],
+) -> list[str]:  # fmt: skip
+    """The point data indicators to drop on reading and recompute on writing: those with
+    a facet mask or a subdomain counterpart (the others warn: they are interpolated)."""
+    subdomains = {k for k in cell_data if k.startswith(SUBDOMAIN)}
     recompute = [
-        k for k in mesh.point_data
+        k for k in point_data
         if (k.startswith(BOUNDARY) and k in masks) or (k.startswith(SUBDOMAIN) and k in subdomains)
     ]  # fmt: skip
-    for key in mesh.point_data:
+    for key in point_data:
         if key.startswith((BOUNDARY, SUBDOMAIN)) and key not in recompute:
             warnings.warn(
                 f"point data {key!r} is a scikit-fem indicator without its cell data; "
                 "it is interpolated like other point data",
-                stacklevel=4,
+                stacklevel=5,
             )
+    return recompute
+
+
+def decode(mesh: TriMesh) -> TriMesh:
+    """Facet masks as tagged line cells; point indicators with a counterpart dropped."""
+    masks = _masks(mesh.cell_data)
+    recompute = point_indicators(mesh.point_data, mesh.cell_data, masks)
     if not masks and not recompute:
         return mesh
     t = mesh.triangles

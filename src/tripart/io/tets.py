@@ -7,13 +7,16 @@
 data as ``face_data``: physical surfaces, boundary or inner). Triangles that are no
 face of any tetrahedron (a surface beside the volume, not on it) cannot be split
 with the tetrahedra: they are dropped, with a warning that says how many. Other
-cells (lines, vertices) are dropped with a warning that names them.
+cells (lines, vertices) are dropped with a warning that names them. scikit-fem's facet
+masks ``skfem:b:NAME`` of a ``MeshTet.save`` file become tagged faces
+(:mod:`tripart.io.skfem_tets`), split with the tetrahedra.
 
 **Writing.** A ``tetra`` block, then a ``triangle`` block of the faces; a data key
 that only the tetrahedra (or only the faces) have is filled with 0 or NaN on the
 other kind, as for triangles and lines. Gmsh files get blocks by tag group and
 entities as :mod:`tripart.io.gmsh` writes them for triangles: volumes own the
-nodes no face has.
+nodes no face has. The faces read from scikit-fem's facet masks go back into the masks,
+on the refined tetrahedra, for ``MeshTet.load``.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import meshio
 import numpy as np
 
 from . import gmsh as _gmsh
+from . import skfem_tets as _skfem_tets
 from ..core.tetmesh import TET_FACES, TetMesh
 
 #: formats that store surfaces only: refused for a tetrahedral mesh
@@ -75,17 +79,18 @@ def from_meshio(m: meshio.Mesh, entities: dict | None) -> TetMesh:
             )
             faces = np.asarray(faces)[on]
             face_data = {k: np.asarray(v)[on] for k, v in face_data.items()}
-    return TetMesh(
+    return _skfem_tets.decode(TetMesh(
         points, tets,
         point_data={k: v for k, v in m.point_data.items() if k != "gmsh:dim_tags"},
         cell_data=cell_data, faces=faces, face_data=face_data, field_data=dict(m.field_data),
-    )  # fmt: skip
+    ), stored=tets)  # fmt: skip
 
 
 def to_meshio(mesh: TetMesh, file_format: str = "vtu") -> meshio.Mesh:
     """A ``meshio.Mesh`` of ``mesh`` for ``file_format``: tetrahedra, then faces."""
     from .writing import blocks
 
+    mesh = _skfem_tets.encode(mesh)
     kinds = [("tetra", mesh.tets, mesh.cell_data, 3)]
     if len(mesh.faces):
         kinds.append(("triangle", mesh.faces, mesh.face_data, 2))
