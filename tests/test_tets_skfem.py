@@ -198,3 +198,34 @@ def test_a_mask_that_is_not_one_is_carried_per_cell_with_a_warning(tmp_path, bad
     with pytest.warns(UserWarning, match=r"not one \(an integer 0..15 per tetrahedron\)"):
         back = io.read(tmp_path / "bad.vtu")
     assert len(back.faces) == 0 and back.cell_data["skfem:b:x"][0] == bad
+
+
+def west_east() -> tuple[skfem.MeshTet, np.ndarray]:
+    """A cube with the inner plane x = 1/2 named twice, once from each side."""
+    m = skfem.MeshTet().refined(2)
+    mid = m.facets_satisfying(lambda x: x[0] == 0.5)
+    west = (m.p[0][m.t].mean(axis=0)[m.f2t[1, mid]] < 0.5).astype(np.int64)
+    return m.with_boundaries({"west": OrientedBoundary(mid, west),
+                              "east": OrientedBoundary(mid, 1 - west)}), mid  # fmt: skip
+
+
+@pytest.mark.parametrize("scheme", ["8t-le", "8t-red"])
+def test_from_skfem_faces_keep_their_side_in_memory_and_in_files(tmp_path, scheme):
+    m, mid = west_east()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fine = tripart.refine(io.from_skfem(m), scheme).mesh
+    sk = io.to_skfem(fine)
+    cx = sk.p[0][sk.t].mean(axis=0)
+    for name, west in (("west", True), ("east", False)):
+        got = sk.boundaries[name]
+        assert isinstance(got, OrientedBoundary) and len(got) == 4 * len(mid)
+        assert ((cx[sk.f2t[got.ori, got]] < 0.5) == west).all()
+    io.write(fine, tmp_path / "out.vtu")  # and in a file: masks on the same side
+    out = meshio.read(tmp_path / "out.vtu")
+    assert [c.type for c in out.cells] == ["tetra"]
+    p, t = out.points, out.cells[0].data
+    for name, west in (("west", True), ("east", False)):
+        cell = np.flatnonzero(out.cell_data[f"skfem:b:{name}"][0])
+        assert len(cell) == 4 * len(mid)  # one flagged facet per child tet here
+        assert ((p[t[cell]][..., 0].mean(axis=1) < 0.5) == west).all()

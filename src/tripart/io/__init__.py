@@ -4,7 +4,8 @@
 first use) take any format meshio knows. Beside them: atomic files
 (:mod:`.atomic`), the per-format adapters (:mod:`.formats`), tripart's own VTU
 and XDMF writers (:mod:`.vtu`, :mod:`.xdmf`), Gmsh tags and entities
-(:mod:`.gmsh`, :mod:`.gmsh_entities`), scikit-fem's facet masks (:mod:`.skfem`) and
+(:mod:`.gmsh`, :mod:`.gmsh_entities`), scikit-fem's facet masks (:mod:`.skfem`,
+:mod:`.skfem_tets`) and
 its meshes in memory (:func:`to_skfem`, :func:`from_skfem` in :mod:`.skfem_mesh`),
 partitioned ``.pvtu`` output (:mod:`.pieces`) and per-facet cell data
 (:mod:`.celldata`).
@@ -21,8 +22,9 @@ as the faces with their data, and a TetMesh is written as tetrahedra and
 triangles (:mod:`.tets`).
 
 **Data about facets and groups.** scikit-fem's facet masks ``skfem:b:NAME``
-are read as tagged lines, split with the mesh, and written back as masks of
-the children (``tripart.io.skfem``). Every Gmsh physical group of every entity is
+are read as tagged lines (faces, in a ``MeshTet`` file), split with the mesh, and
+written back as masks of the children (``tripart.io.skfem``,
+``tripart.io.skfem_tets``). Every Gmsh physical group of every entity is
 kept: ``gmsh:physical`` is the first (0: none; no key when the file has no
 groups), ``gmsh:physical:TAG`` marks each further one, read from a Gmsh 4.1
 file's ``$Entities`` or from Gmsh 2.2's repeated elements, and written back

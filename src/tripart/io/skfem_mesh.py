@@ -19,6 +19,7 @@ import numpy as np
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
 from .skfem import BOUNDARY, FACET, SUBDOMAIN, _directions, _on_left
+from .skfem_tets import positive_side, toward
 
 #: Gmsh's physical tags, named by ``field_data`` entries ``name: [tag, dim]``
 _PHYSICAL = "gmsh:physical"
@@ -32,7 +33,9 @@ def from_skfem(m: Any) -> TriMesh | TetMesh:
     ``skfem:b:NAME`` = 1, every subdomain cell data ``skfem:s:NAME`` = 1 (0
     elsewhere). A triangle mesh's boundary lines are directed so that the
     triangle on the boundary's side (``m.f2t[ori, facet]``; the first one
-    without orientation) lies on their left, so refinement keeps the side, and
+    without orientation) lies on their left, a tetrahedral mesh's faces oriented
+    so that the tetrahedron on that side lies on the positive side of their normal
+    (:mod:`tripart.io.skfem_tets`), so refinement keeps the side, and
     :func:`tripart.io.write` stores them as scikit-fem's facet masks.
 
     Parameters
@@ -96,8 +99,10 @@ def from_skfem(m: Any) -> TriMesh | TetMesh:
     facet, side = key // 2, key % 2
     vertices = np.asarray(m.facets).T[facet].astype(np.int64)
     data = {BOUNDARY + name: np.isin(key, k).astype(np.int8) for name, k in names.items()}
-    if tets:
-        return TetMesh(points, cells, cell_data=cell_data, faces=vertices, face_data=data)
+    if tets:  # faces toward the tetrahedron on the boundary's side, as files give them
+        faces = toward(points, vertices, cells[f2t[side, facet]])
+        data[FACET] = np.ones(len(faces), np.int8)
+        return TetMesh(points, cells, cell_data=cell_data, faces=faces, face_data=data)
     base = TriMesh(points, cells, validate=False)
     lines = _directions(base, f2t[side, facet], vertices[:, 0], vertices[:, 1])
     data[FACET] = np.ones(len(lines), np.int8)
@@ -117,9 +122,10 @@ def to_skfem(mesh: TriMesh | TetMesh, sort_t: bool = False) -> Any:
       ``KEY:VALUE`` per nonzero value, named by ``field_data`` for
       ``gmsh:physical`` (``{name: [tag, dim]}``).
 
-    Boundaries are sorted arrays of facet indices. The lines :func:`from_skfem`
-    made keep their side: where it is the second triangle of a facet
-    (``m.f2t[1]``), the boundary is a ``skfem.generic_utils.OrientedBoundary``.
+    Boundaries are sorted arrays of facet indices. The lines (faces)
+    :func:`from_skfem` or :func:`tripart.io.read` made keep their side: where it
+    is the second cell of a facet (``m.f2t[1]``), the boundary is a
+    ``skfem.generic_utils.OrientedBoundary``.
 
     Parameters
     ----------
@@ -176,6 +182,10 @@ def to_skfem(mesh: TriMesh | TetMesh, sort_t: bool = False) -> Any:
     ori = np.zeros(len(fid), dtype=np.int64)
     if isinstance(mesh, TriMesh) and FACET in fdata:
         ori = _sides(mesh, np.asarray(m.f2t), fid, np.asarray(fdata[FACET]) == 1)
+    elif FACET in fdata:  # a face names the tetrahedron on its positive side
+        f2t, at = np.asarray(m.f2t), np.flatnonzero((np.asarray(fdata[FACET]) == 1) & (fid >= 0))
+        at = at[f2t[1, fid[at]] >= 0]  # a facet of one tetrahedron has one side
+        ori[at] = positive_side(mesh.points, facets[at], cells[f2t[1, fid[at]]])
     boundaries = {}
     for name, on in _tags(fdata, BOUNDARY, mesh, dim - 1):
         on = on & (fid >= 0)

@@ -48,6 +48,22 @@ def _side(points: np.ndarray, faces: np.ndarray, apex: np.ndarray) -> np.ndarray
     return np.einsum("mi,mi->m", np.cross(b - a, c - a), points[apex] - a)
 
 
+def toward(points: np.ndarray, faces: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """``faces (k, 3)``, each turned where needed so that its tetrahedron of ``tets (k, 4)``
+    (the one on the boundary's side) lies on the positive side of its normal."""
+    faces = np.array(faces, dtype=np.int64).reshape(-1, 3)
+    apex = np.asarray(tets, dtype=np.int64).sum(axis=1) - faces.sum(axis=1)
+    turn = _side(points, faces, apex) < 0
+    faces[turn] = faces[turn][:, [0, 2, 1]]
+    return faces
+
+
+def positive_side(points: np.ndarray, faces: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Whether each tetrahedron of ``tets (k, 4)`` lies on the positive side of its face."""
+    faces, tets = np.asarray(faces, dtype=np.int64), np.asarray(tets, dtype=np.int64)
+    return _side(points, faces, tets.sum(axis=1) - faces.sum(axis=1)) > 0
+
+
 def decode(mesh: TetMesh, stored: np.ndarray | None = None) -> TetMesh:
     """Facet masks as marked faces, oriented toward their flagged tetrahedron; point
     indicators with a cell data counterpart dropped (see the module docstring).
@@ -66,9 +82,7 @@ def decode(mesh: TetMesh, stored: np.ndarray | None = None) -> TetMesh:
     flagged = np.flatnonzero(any_bit)
     row, j = np.nonzero((any_bit[flagged, None] >> np.arange(4)) & 1)
     cell = flagged[row]  # one face per flagged (tetrahedron, local facet)
-    new = np.take_along_axis(s[cell], FACETS[j], axis=1)
-    turn = _side(mesh.points, new, s[cell, 3 - j]) < 0
-    new[turn] = new[turn][:, [0, 2, 1]]
+    new = toward(mesh.points, np.take_along_axis(s[cell], FACETS[j], axis=1), s[cell])
     k_old, k_new = len(mesh.faces), len(new)
     face_data = {
         key: np.concatenate([val, _fill(val, k_new)]) for key, val in mesh.face_data.items()
@@ -155,4 +169,4 @@ def encode(mesh: TetMesh) -> TetMesh:
     )  # fmt: skip
 
 
-__all__ = ["FACETS", "decode", "encode"]
+__all__ = ["FACETS", "decode", "encode", "positive_side", "toward"]
