@@ -5,6 +5,7 @@ physical volumes, three physical surfaces, one of them inside); gmsh itself and 
 read back what tripart wrote, and count the elements per group.
 """
 
+import itertools
 import json
 import warnings
 
@@ -305,3 +306,36 @@ def test_chunked_summary_is_the_summary(box, monkeypatch):
     parts = _tets.summary(m)
     for key, value in vars(whole).items():
         assert getattr(parts, key) == pytest.approx(value, rel=1e-14), key
+
+
+def test_cli_on_a_volume_with_a_surface_apart_says_what_it_does(tmp_path, capsys):
+    """The triangles on the volume are refined with it; the others are dropped, and the
+    one warning line on stderr says how many and why; the rest of the run is as usual."""
+    m = kuhn_cubes(1)
+    p = np.vstack([m.points, [[5, 5, 5], [6, 5, 5], [5, 6, 5]]])
+    on = m.boundary_faces[:2]
+    path, out = tmp_path / "mixed.vtu", tmp_path / "out.vtu"
+    tri = np.vstack([on, [[8, 9, 10]]])
+    meshio.write(path, meshio.Mesh(p, [("tetra", m.tets), ("triangle", tri)]))
+    code, text, err = _run(capsys, "refine", path, "-o", out, "-s", "8t-le")
+    assert code == 0, err
+    (line,) = err.strip().splitlines()
+    assert line.startswith("tripart: warning: 1 of 3 triangles are no face of the tetrahedra")
+    assert "they are dropped" in line
+    assert "48 tets, 8 triangles" in text
+    back = meshio.read(out)
+    tets, tri = back.cells_dict["tetra"], back.cells_dict["triangle"]
+    faces = {tuple(sorted(f)) for t in tets.tolist() for f in itertools.combinations(t, 3)}
+    assert len(tri) == 4 * len(on) and all(tuple(sorted(f)) in faces for f in tri.tolist())
+    used = np.unique(np.concatenate([tets.ravel(), tri.ravel()]))
+    assert np.abs(back.points[used]).max() <= 1  # no cell of the surface apart (at x >= 5)
+
+
+def test_cli_tets_and_no_faces_write_no_triangles(tmp_path, capsys):
+    src, out = tmp_path / "cubes.vtu", tmp_path / "fine.vtu"
+    meshio.write(src, meshio.Mesh(kuhn_cubes(2).points, [("tetra", kuhn_cubes(2).tets)]))
+    code, text, err = _run(capsys, "refine", src, "-o", out, "-s", "8t-red", "--levels", "2")
+    assert code == 0 and err == ""
+    back = meshio.read(out)
+    assert [(c.type, len(c.data)) for c in back.cells] == [("tetra", 48 * 64)]
+    assert isinstance(io.read(out), tripart.TetMesh) and len(io.read(out).faces) == 0

@@ -250,3 +250,30 @@ def test_tagged_inner_faces_split_like_the_tets(scheme):
     assert len(r.mesh.faces) == 16 * len(inner) and "ids" not in r.mesh.point_data
     assert all(counts.get(tuple(sorted(f))) == 2 for f in r.mesh.faces.tolist())
     assert (np.bincount(r.mesh.face_data["k"]) == 16).all()
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_workers_1_and_2_give_identical_results(scheme):
+    """Every array of the result, data and faces included, whatever ``workers`` is; a
+    bad count is refused as for triangles."""
+    m = delaunay(400, seed=11)
+    bf = m.boundary_faces
+    rng = np.random.default_rng(3)
+    m = tripart.TetMesh(m.points, m.tets, point_data={"u": rng.random(m.n_points)},
+                        cell_data={"c": np.arange(m.n_tets)}, faces=bf,
+                        face_data={"tag": np.arange(len(bf))})  # fmt: skip
+    runs = [tripart.refine(m, scheme, levels=2, workers=w) for w in (1, 2, None)]
+    one = runs[0]
+    assert one.mesh.n_tets == m.n_tets * 64
+    for other in runs[1:]:
+        assert np.array_equal(one.parent, other.parent)
+        for name in ("points", "tets", "faces"):
+            assert np.array_equal(getattr(one.mesh, name), getattr(other.mesh, name)), name
+        for kind in ("point_data", "cell_data", "face_data"):
+            a, b = getattr(one.mesh, kind), getattr(other.mesh, kind)
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="workers"):
+            tripart.refine(m, scheme, workers=bad)
+    with pytest.raises(TypeError, match="workers"):
+        tripart.refine(m, scheme, workers="2")

@@ -397,11 +397,14 @@ def refine(
     ((7, 3), (9, 2))
 
     A :class:`tripart.TetMesh` is refined by ``8t-le`` or ``8t-red``
-    (:func:`tripart.refinement.tets.refine_tets`).
+    (:func:`tripart.refinement.tets.refine_tets`); ``workers`` is checked as for
+    triangles, and the result is the same for every value of it.
     """
     if isinstance(mesh, TetMesh):  # tetrahedra: the 3-D tables
         from .tets import refine_tets
 
+        if workers is not None:  # checked as for triangles; the result does not depend on it
+            check_count(workers, "workers", 1)
         return refine_tets(mesh, get_scheme(scheme, dim=3), levels, soup=soup, workers=workers)
     check_mesh(mesh)
     s = get_scheme(scheme, dim=2)
