@@ -357,7 +357,13 @@ class Registry(Mapping[str, AnyScheme]):
         return self._views[dim]
 
     def entries(self) -> tuple[AnyScheme, ...]:
-        """Every scheme, dimension 2 then 3 (``le`` twice: once for each)."""
+        """Every scheme, dimension 2 then 3 (``le`` twice: once for each).
+
+        Returns
+        -------
+        tuple of Scheme and TetScheme
+            In registry order, as ``tripart schemes`` lists them.
+        """
         return tuple(s for v in self._views.values() for s in v.values())
 
 
