@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "tripart"
-LAYERS = ("core", "partitions", "refinement", "io", "analysis", "study", "paper", "cli")
+LAYERS = ("core", "partitions", "refinement", "geometry", "io", "analysis", "study", "paper", "cli")
 
 
 def _module(path: Path) -> str:

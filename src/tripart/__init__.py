@@ -7,7 +7,8 @@ imported on first use, so ``import tripart`` stays light.
 The package has one subpackage per layer: :mod:`tripart.core` (the mesh),
 :mod:`tripart.partitions` (tables, kernel, registry), :mod:`tripart.refinement`
 (uniform, local, adaptive, blocks), :mod:`tripart.io` (files),
-:mod:`tripart.analysis` (quality and shapes), :mod:`tripart.study` and
+:mod:`tripart.analysis` (quality and shapes), :mod:`tripart.geometry` (the true
+curves and surfaces new boundary points go to), :mod:`tripart.study` and
 :mod:`tripart.paper` (the study and the paper report) and :mod:`tripart.cli`.
 
 Examples
@@ -56,7 +57,8 @@ NAMES = {
 
 #: submodules available as attributes of the package, imported on first access
 SUBMODULES = {
-    "analysis": "analysis", "cli": "cli", "core": "core", "examples": "examples", "io": "io",
+    "analysis": "analysis", "cli": "cli", "core": "core", "examples": "examples",
+    "geometry": "geometry", "io": "io",
     "paper": "paper", "partitions": "partitions", "plot": "analysis.plot",
     "quality": "analysis.quality", "refinement": "refinement", "shapes": "analysis.shapes",
     "study": "study",

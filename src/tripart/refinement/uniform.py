@@ -323,6 +323,7 @@ def refine(
     levels: int = 1,
     soup: bool = False,
     workers: int | None = None,
+    geometry: object = None,
 ) -> RefineResult:
     """Refine every triangle of ``mesh`` by ``scheme``, ``levels`` times.
 
@@ -356,6 +357,12 @@ def refine(
         cells are dropped with a warning).
     workers : int or None, default None
         Threads, ``>= 1``; ``None`` picks from the size of the mesh.
+    geometry : callable or dict, optional
+        The true geometry (:mod:`tripart.geometry`; a callable ``(points (k, d),
+        tags (k,)) -> points (k, d)``): after each level the new points on the
+        mesh's lines (and on a 3-D surface mesh, all new points) are moved onto
+        it, each by the tag of the line or triangle it was made on; a move that
+        would invert or flatten a child is refused (:doc:`/guide/geometry`).
 
     Returns
     -------
@@ -369,7 +376,8 @@ def refine(
         For an unknown scheme name, a scheme that cannot refine conformingly
         (without ``soup``), ``levels < 0``, ``workers < 1`` or a fractional
         count, or a child that is inverted or too flat for double precision
-        (the message names the input triangle it lies in).
+        (the message names the input triangle it lies in), or one that moving
+        a point onto ``geometry`` would invert (naming the point and where).
     TypeError
         If ``levels`` or ``workers`` is not a number.
 
@@ -398,11 +406,13 @@ def refine(
     if isinstance(mesh, TetMesh):  # tetrahedra: the 3-D tables
         from .tets import refine_tets
 
+        if geometry is not None:
+            raise ValueError("geometry= is for triangle meshes; a TetMesh is refined without")
         return refine_tets(mesh, scheme, levels, soup=soup, workers=workers)
     check_mesh(mesh)
     s = get_scheme(scheme)
     result = RefineResult(mesh, np.arange(mesh.n_triangles), s.name, 0)
-    for result in refine_levels(mesh, s, levels, soup, workers):
+    for result in refine_levels(mesh, s, levels, soup, workers, geometry):
         pass
     return result
 
@@ -413,13 +423,15 @@ def refine_levels(
     levels: int = 1,
     soup: bool = False,
     workers: int | None = None,
+    geometry: object = None,
 ) -> Iterator[RefineResult]:
     """:func:`refine`, level after level: yields the result after each level.
 
     Each level hands its topology to the next, and every level's children are
     checked (:func:`tripart.core.robust.check_refined`): a child that is inverted or
     too flat for double precision stops the refinement with a ``ValueError``
-    naming the input triangle it lies in.
+    naming the input triangle it lies in. With ``geometry``, each level's new boundary
+    points are moved onto it (:func:`tripart.refinement.onto.onto_geometry`).
     """
     check_mesh(mesh)
     s = get_scheme(scheme)
@@ -427,9 +439,19 @@ def refine_levels(
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent, source = np.arange(mesh.n_triangles), mesh
+    if geometry is not None:
+        from .onto import onto_geometry, prepare
+
+        if soup:
+            raise ValueError("geometry= needs conforming refinement (soup shares no points)")
+        geometry, key = prepare(mesh, geometry)
+        source = None  # each level's children come from moved points, not from the input's
     for level in range(levels):
         step = refine_once(mesh, s, soup=soup, workers=workers, topology=level < levels - 1)
         check_refined(mesh, step.mesh, step.parent, root=parent, level=level + 1, source=source)
+        if geometry is not None:
+            moved = onto_geometry(mesh, step.mesh, step.parent, geometry, key, parent, level + 1)
+            step = RefineResult(moved, step.parent, s.name, 1)
         mesh, parent = step.mesh, (
             step.parent if level == 0 else _compose(parent, step.parent, workers=workers)
         )

@@ -18,12 +18,14 @@ the result does not depend on the order of the waves.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 from .forest import Forest, take_rows, unique_ids
+from ...core.mesh import TriMesh
 from ...partitions.kernel import EDGE_SWAP, apply_tables
 
 _EMPTY = np.zeros(0, dtype=np.int64)
@@ -435,3 +437,23 @@ def expand_lines(forest: Forest, esplit: np.ndarray, edge: np.ndarray, start: np
         pt = np.where(first == 0, f.ev[e, 0], np.where(first == n, f.ev[e, 1], inner))
         edge = np.where(sr, f.ekid0[e] + j, edge[rep])
         start, src = np.where(sr, pt, start[rep]), src[rep]
+
+
+def line_edges(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
+    """The input edge of every line of ``mesh`` (``-1``: not an edge, with a warning) and
+    its first vertex."""
+    lines = mesh.lines
+    if len(lines) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    n = np.int64(max(mesh.n_points, 1))
+    key = mesh.edges[:, 0] * n + mesh.edges[:, 1]
+    lk = lines.min(axis=1) * n + lines.max(axis=1)
+    eid = np.searchsorted(key, lk).clip(max=max(len(key) - 1, 0))
+    found = key[eid] == lk if len(key) else np.zeros(len(lines), bool)
+    if not found.all():
+        warnings.warn(
+            f"{int((~found).sum())} line cells are not edges of the triangles "
+            f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
+            stacklevel=3,
+        )
+    return np.where(found, eid, -1), lines[:, 0].copy()

@@ -17,6 +17,7 @@ node is here (a point id) and what a child-edge code is (an edge id).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 
 import numpy as np
@@ -183,6 +184,8 @@ class Forest:
                  tri_edges: np.ndarray, point_data: dict, family: str):  # fmt: skip
         self.n_div, self.patterns = family_patterns(family)
         self.regular = self.patterns[0b111]
+        #: called as ``on_split(edges, first_point)`` once new edge points are written
+        self.on_split: Callable[[np.ndarray, int], None] | None = None
         m = len(triangles)
         pts = np.asarray(points, dtype=np.float64)
         if len(pts) > MAX_ROWS or len(edges) > MAX_ROWS or m > MAX_ROWS:
@@ -358,6 +361,8 @@ class Forest:
             getattr(self, name)[first:] = -1
         self.epts[e] = new
         self.ekid0[e] = first + n * np.arange(k)
+        if self.on_split is not None:  # (before any child is labelled from the points)
+            self.on_split(e, p0)
 
     # -- what the table nodes and child-edge codes are here --------------------------
     def canonical(self, nodes: np.ndarray) -> np.ndarray:

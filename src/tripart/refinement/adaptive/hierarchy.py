@@ -23,8 +23,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .closure import Leaves, State, close, expand_lines, leaf_topology, leaves, reset_split
+from .closure import (
+    Leaves, State, close, expand_lines, leaf_topology, leaves, line_edges, reset_split,
+)  # fmt: skip
 from .forest import ID, Forest, family_patterns, take_rows, unique_ids
+from .onto import Mover
 from ...core.robust import _columns, _safe_parents, check_refined
 from ..local import marked_mask
 from ...core.checks import check_mesh
@@ -64,6 +67,11 @@ class AdaptiveMesh:
         ``"trisect"`` (thirds: regular ``7t-le``, closure ``3t-trisect``,
         ``5t-trisect-se``, ``5t-trisect-me``) or ``"bisect"`` (halves:
         ``4t-le``; ``le``, ``3t-se``, ``3t-le``).
+    geometry : callable or dict, optional
+        The true geometry (:mod:`tripart.geometry`): new edge points on the lines
+        (and on a 3-D surface, all of them) are moved onto it as they are made,
+        and a step whose move would invert a child is refused
+        (:mod:`tripart.refinement.adaptive.onto`, :doc:`/guide/geometry`).
 
     Raises
     ------
@@ -89,7 +97,7 @@ class AdaptiveMesh:
     True
     """
 
-    def __init__(self, mesh: TriMesh, family: str = "trisect"):
+    def __init__(self, mesh: TriMesh, family: str = "trisect", geometry: object = None):
         family_patterns(family)  # checks the name
         if type(mesh).__module__.startswith("skfem."):
             from ...io.skfem_mesh import from_skfem
@@ -119,7 +127,9 @@ class AdaptiveMesh:
                               data, family)  # fmt: skip
         self._m0, self._n0 = mesh.n_triangles, mesh.n_points
         self._state = State.initial(self._forest, self._m0)
-        self._lines = self._line_edges(mesh)
+        self._lines = line_edges(mesh)
+        self._mover = None if geometry is None else Mover(mesh, self._forest, geometry, self._lines[0])
+        self._forest.on_split = self._mover
         m0, n0 = self._m0, self._n0  # the input itself: every triangle a regular leaf
         self._leaves = Leaves(
             np.arange(m0, dtype=ID), np.full(m0, -1, np.int8), mesh.triangles, None, n0,
@@ -276,6 +286,7 @@ class AdaptiveMesh:
         are undone, so the hierarchy is exactly as before (its state, leaves, mesh and
         history change only in :meth:`_commit`, after every check)."""
         mark, screened = self._forest.checkpoint(), self._screened.copy()
+        self._first_node = mark[0]
         try:
             return work()
         except BaseException:
@@ -287,6 +298,8 @@ class AdaptiveMesh:
         before = self._leaves
         n_pts_before = before.n_used
         lv = leaves(self._forest, st, self._m0, self._n0, prev=(before, self._state))
+        if self._mover is not None:  # moved points first: the message names them
+            self._mover.check(self._first_node, lv)
         self._check_children(st, lv)  # raises before anything changes
         self._state, self._prev, self._leaves = st, before, lv
         self._mesh = self._transfer = None
@@ -310,7 +323,7 @@ class AdaptiveMesh:
         fresh = st.refined[:n].copy()
         fresh[:k] &= ~old[:k]
         nodes = np.concatenate([np.flatnonzero(fresh), lv.cut])
-        if self.input.dim == 2:
+        if self.input.dim == 2 and self._mover is None:  # (moved points: no screen)
             if len(self._screened) < n:
                 pad = np.zeros(max(n, 2 * len(self._screened)) - len(self._screened), np.int8)
                 self._screened = np.concatenate([self._screened, pad])
@@ -335,7 +348,8 @@ class AdaptiveMesh:
         parent = np.concatenate([np.repeat(pos[reg], c), np.take(pos, lv.node[green])])
         before = SimpleNamespace(points=f.points, triangles=take_rows(f.tri, nodes))
         check_refined(before, SimpleNamespace(points=f.points, triangles=after), parent,
-                      root=np.take(f.root, nodes), source=self.input)  # fmt: skip
+                      root=np.take(f.root, nodes),
+                      source=self.input if self._mover is None else None)  # fmt: skip
 
     # -- levels, for multigrid -----------------------------------------------------------
     def _level_leaves(self, k: int) -> Leaves:
@@ -438,23 +452,6 @@ class AdaptiveMesh:
         return self._bounds[cap]
 
     # -- building meshes -----------------------------------------------------------------
-    def _line_edges(self, mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
-        lines = mesh.lines
-        if len(lines) == 0:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        n = np.int64(max(mesh.n_points, 1))
-        key = mesh.edges[:, 0] * n + mesh.edges[:, 1]
-        lk = lines.min(axis=1) * n + lines.max(axis=1)
-        eid = np.searchsorted(key, lk).clip(max=max(len(key) - 1, 0))
-        found = key[eid] == lk if len(key) else np.zeros(len(lines), bool)
-        if not found.all():
-            warnings.warn(
-                f"{int((~found).sum())} line cells are not edges of the triangles "
-                f"(first: line {int(np.flatnonzero(~found)[0])}); they are kept unsplit",
-                stacklevel=3,
-            )
-        return np.where(found, eid, -1), lines[:, 0].copy()
-
     def _leaf_mesh(self, lv: Leaves, esplit: np.ndarray) -> TriMesh:
         f = self._forest
         m = self.input
