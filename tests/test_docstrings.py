@@ -1,9 +1,10 @@
 """The public API's docstrings: numpydoc sections, and their examples run as doctests.
 
 The public API is read from the package, never from a list kept here: ``tripart.__all__``,
-``tripart.io.__all__``, ``tripart.shapes.__all__``, ``tripart.plot.__all__``, and the
-public names that ``tripart.quality`` and ``tripart.examples`` define themselves; of
-each class, the public methods and properties it defines (and ``__call__``).
+``tripart.io.__all__``, ``tripart.shapes.__all__``, ``tripart.geometry.__all__``,
+``tripart.plot.__all__``, and the public names that ``tripart.quality`` and
+``tripart.examples`` define themselves; of each class, the public methods and
+properties it defines (and ``__call__``).
 
 Every public function and method must have a docstring that numpydoc parses without a
 warning, with a ``Parameters`` section naming every argument (but ``self``) when it has
@@ -40,7 +41,7 @@ def _modules() -> list[tuple[str, Any, list[str]]]:
     """``(public name, module, names)`` of every public module of the API."""
     out: list[tuple[str, Any, list[str]]] = []
     for name in ("tripart", "tripart.io", "tripart.quality", "tripart.shapes",
-                 "tripart.examples", "tripart.plot"):  # fmt: skip
+                 "tripart.geometry", "tripart.examples", "tripart.plot"):  # fmt: skip
         module = importlib.import_module(name)
         names = getattr(module, "__all__", None)
         out.append((name, module, list(names) if names is not None else _own_names(module)))

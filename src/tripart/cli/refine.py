@@ -104,6 +104,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--soup", action="store_true",
         help="partition triangles independently (accepts every scheme; drops lines)",
     )  # fmt: skip
+    p.add_argument(
+        "--geometry", metavar="MODEL", default=None,
+        help="move the new points on tagged lines (on a 3-D surface mesh: all new points) "
+        "onto the true geometry: a CAD model read by gmsh (.geo, .step, .brep, .iges), "
+        "circle:CX,CY,R or sphere:CX,CY,CZ,R (optionally @TAG,... for the tags that move); "
+        "see the geometry page of the docs",
+    )  # fmt: skip
     local = p.add_argument_group("local refinement")
     local.add_argument(
         "--local", action="store_true",
@@ -176,6 +183,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.max_triangles is None and not wants_blocks(args):
         args.max_triangles = DEFAULT_MAX_TRIANGLES
+    geometry = geometry_option(args)
     if args.scheme in _tets.SCHEMES_3D:  # a tetrahedral mesh (cli/_tets.py)
         return _tets.run(args)
     if wants_blocks(args):  # --blocks / --scheduler: streamed pieces (cli/_blocks.py)
@@ -200,7 +208,8 @@ def run(args: argparse.Namespace) -> int:
         memory = check_fits(predict_refine(mesh, scheme, args.levels, fmt, args.soup),
                             "this refinement", REFUSAL, args.force)  # fmt: skip
         before = None if args.no_summary else summary(mesh)
-        out, steps = mesh, refine_levels(mesh, scheme, args.levels, soup=args.soup)
+        out = mesh
+        steps = refine_levels(mesh, scheme, args.levels, soup=args.soup, geometry=geometry)
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
                 out = next(steps).mesh  # each level hands its topology to the next
@@ -210,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         phases.close()
     mode = "soup" if args.soup else "conforming"
+    if geometry is not None:
+        mode += f", new boundary points onto {args.geometry}"
     report = {
         "input": name, "scheme": scheme.name, "levels": args.levels, "mode": mode,
         "before": before.as_dict() if before else None,
@@ -218,6 +229,22 @@ def run(args: argparse.Namespace) -> int:
     }  # fmt: skip
     return print_report(args, report, written, before.format() if before else None,
                         after.format() if after else None)  # fmt: skip
+
+
+def geometry_option(args: argparse.Namespace):
+    """``--geometry``'s model, read before any work (``UsageError`` in one line when it
+    cannot be read or does not apply); ``None`` without the option."""
+    if args.geometry is None:
+        return None
+    if args.scheme in _tets.SCHEMES_3D or wants_blocks(args) or args.local or args.soup:
+        raise UsageError("--geometry applies to global conforming refinement of triangles, "
+                         "not with --local, --soup, --blocks or tetrahedra")  # fmt: skip
+    from ..geometry import from_spec
+
+    try:
+        return from_spec(args.geometry)
+    except (ValueError, ImportError) as exc:
+        raise UsageError(f"--geometry {exc}") from None
 
 
 def print_report(args: argparse.Namespace, report: dict, written, before: str | None,

@@ -18,11 +18,9 @@ Examples
 """
 
 from .cad import CAD_SUFFIXES, GmshModel, from_gmsh, from_spec
-from .shapes import (
-    ByTag, Circle, Geometry, SignedDistance, Sphere, as_geometry, project, tag_keys,
-)  # fmt: skip
+from .shapes import ByTag, Circle, SignedDistance, Sphere, as_geometry, project, tag_keys
 
 __all__ = [
-    "ByTag", "CAD_SUFFIXES", "Circle", "Geometry", "GmshModel", "SignedDistance", "Sphere",
+    "CAD_SUFFIXES", "ByTag", "Circle", "GmshModel", "SignedDistance", "Sphere",
     "as_geometry", "from_gmsh", "from_spec", "project", "tag_keys",
 ]  # fmt: skip

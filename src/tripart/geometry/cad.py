@@ -20,7 +20,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .shapes import Circle, Sphere
+from .shapes import CALL_DOC, PROJECT_DOC, Circle, Sphere, documented
 
 #: file endings gmsh reads as CAD models here
 CAD_SUFFIXES = (".geo", ".step", ".stp", ".brep", ".iges", ".igs")
@@ -46,7 +46,7 @@ def _opened(path: str) -> Iterator[object]:
         try:
             gmsh.merge(path)
             gmsh.model.geo.synchronize()
-        except Exception as exc:  # gmsh raises Exception with its own message
+        except Exception as exc:  # noqa: BLE001 (gmsh raises Exception, with its message)
             raise ValueError(f"cannot read the CAD model {path}: {exc}") from None
         yield gmsh
     finally:
@@ -138,17 +138,15 @@ class GmshModel:
                              "made from this model?")  # fmt: skip
         return [tag]
 
+    @documented(CALL_DOC)
     def __call__(self, points: np.ndarray, tags: np.ndarray) -> np.ndarray:
-        """The points moved onto the entities of their tags, taken as entity tags of
-        dimension ``d - 1`` (curves for 2-D points, surfaces for 3-D points)."""
         pts = np.asarray(points, dtype=np.float64)
         return self.project(pts, tags, pts.shape[1] - 1, self.tag_keys[0])
 
+    @documented(PROJECT_DOC)
     def project(
         self, points: np.ndarray, tags: np.ndarray, dim: int, key: str | None = None
     ) -> np.ndarray:
-        """The points moved onto their CAD entities (of dimension ``dim``), ``key`` the
-        data array the tags are (``gmsh:geometrical`` or ``gmsh:physical``)."""
         if key not in ("gmsh:geometrical", "gmsh:physical"):
             raise ValueError(
                 "a CAD model needs the mesh's Gmsh tags (gmsh:geometrical or gmsh:physical) "

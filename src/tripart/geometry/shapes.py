@@ -20,6 +20,48 @@ import numpy as np
 #: the Gmsh physical group, else the Gmsh entity (the first present on the mesh is used)
 DEFAULT_KEYS = ("gmsh:physical", "gmsh:geometrical")
 
+#: the docstrings of every geometry's ``__call__`` and ``project`` (one text, kept here)
+_POINTS = """
+        Parameters
+        ----------
+        points : numpy.ndarray, shape ``(k, d)``
+            The points.
+        tags : numpy.ndarray of int, shape ``(k,)``
+            Their tags.
+"""
+_MOVED = """
+        Returns
+        -------
+        numpy.ndarray, shape ``(k, d)``
+            The moved points (those of other tags as they were).
+        """
+CALL_DOC = (
+    "The points moved, as refinement moves points on lines (2-D points) or on\n"
+    "        surfaces (3-D points).\n" + _POINTS + _MOVED
+)
+PROJECT_DOC = (
+    "The points moved onto entities of dimension ``dim``, as refinement calls it.\n"
+    + _POINTS
+    + """        dim : int
+            1 for points on lines (curves), 2 on surfaces.
+        key : str, optional
+            The data array the tags come from (``None``: the mesh has none);
+            a CAD model reads ``gmsh:geometrical`` as entities and
+            ``gmsh:physical`` as physical groups.
+"""
+    + _MOVED
+)
+
+
+def documented(doc: str) -> Callable[[Callable], Callable]:
+    """A decorator giving a function the docstring ``doc`` (one text for many methods)."""
+
+    def give(fn: Callable) -> Callable:
+        fn.__doc__ = doc
+        return fn
+
+    return give
+
 
 class Geometry(Protocol):
     """What ``geometry=`` takes: ``(points (k, d), tags (k,)) -> points (k, d)``."""
@@ -139,15 +181,15 @@ class _Shape:
     tags: frozenset[int] | None
     tag_keys = DEFAULT_KEYS
 
+    @documented(CALL_DOC)
     def __call__(self, points: np.ndarray, tags: np.ndarray | None = None) -> np.ndarray:
-        """The points moved onto the shape (those of the chosen tags)."""
         pts = np.asarray(points, dtype=np.float64)
         return self.project(pts, tags, pts.shape[1] - 1)
 
+    @documented(PROJECT_DOC)
     def project(
         self, points: np.ndarray, tags: np.ndarray | None, dim: int, key: str | None = None
     ) -> np.ndarray:
-        """The points moved onto the shape; ``dim`` and ``key`` do not matter here."""
         out = np.array(points, dtype=np.float64)
         sel = _mask(tags, self.tags, len(out))
         if sel.any():
@@ -164,7 +206,9 @@ class _Round(_Shape):
     def __init__(self, center, radius: float, tags: int | Iterable[int] | None, d: int):
         c = np.asarray(center, dtype=np.float64).reshape(-1)
         if c.shape != (d,) or not np.isfinite(c).all():
-            raise ValueError(f"{type(self).__name__} needs a centre of {d} finite numbers, got {center!r}")
+            raise ValueError(
+                f"{type(self).__name__} needs a centre of {d} finite numbers, got {center!r}"
+            )
         if not (np.isfinite(radius) and radius > 0):
             raise ValueError(f"{type(self).__name__} needs a radius > 0, got {radius!r}")
         self.center, self.radius, self.tags = c, float(radius), _tag_set(tags)
@@ -283,7 +327,7 @@ class SignedDistance(_Shape):
     >>> import numpy as np, tripart
     >>> ellipse = tripart.geometry.SignedDistance(lambda p: p[:, 0]**2 / 4 + p[:, 1]**2 - 1)
     >>> x = ellipse(np.array([[1.9, 0.1], [0.1, 0.9]]), np.zeros(2, int))
-    >>> np.abs(x[:, 0]**2 / 4 + x[:, 1]**2 - 1).max() < 1e-12
+    >>> bool(np.abs(x[:, 0]**2 / 4 + x[:, 1]**2 - 1).max() < 1e-12)
     True
     """
 
@@ -369,15 +413,15 @@ class ByTag:
         self.geometries = {int(t): as_geometry(g) for t, g in geometries.items()}
         self.tag_keys = tuple(tag_keys)
 
+    @documented(CALL_DOC)
     def __call__(self, points: np.ndarray, tags: np.ndarray) -> np.ndarray:
-        """The points moved, each by the geometry of its tag."""
         pts = np.asarray(points, dtype=np.float64)
         return self.project(pts, tags, pts.shape[1] - 1)
 
+    @documented(PROJECT_DOC)
     def project(
         self, points: np.ndarray, tags: np.ndarray, dim: int, key: str | None = None
     ) -> np.ndarray:
-        """The points moved, each by the geometry of its tag (:func:`project` of it)."""
         out = np.array(points, dtype=np.float64)
         tags = np.asarray(tags)
         for t, g in self.geometries.items():

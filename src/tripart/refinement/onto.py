@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.mesh import TriMesh
-from ..core.robust import _measure, _measure_rows, _columns, _same_side
+from ..core.robust import _columns, _measure, _measure_rows, _same_side
 from ..geometry import as_geometry, project, tag_keys
 
 
@@ -85,9 +85,7 @@ def moved_points(
     return out
 
 
-def bad_children(
-    points: np.ndarray, children: np.ndarray, parents_xyz: np.ndarray
-) -> np.ndarray:
+def bad_children(points: np.ndarray, children: np.ndarray, parents_xyz: np.ndarray) -> np.ndarray:
     """``(r,)`` bool: children ``(r, 3)`` of ``points`` that are flat, or whose
     certified orientation (2-D) or normal (3-D) differs from that of their parent
     triangle ``parents_xyz (r, 3, d)``."""
@@ -150,9 +148,8 @@ def onto_geometry(
         i = int(np.searchsorted(ids, p))
         t = int(par[j])
         flat = bool(_measure_rows(points, kid[None, :]).flat[0])
-        refuse(int(root[t]) if root is not None else t, level, p, old[i], new[i], int(tags[i]),
-               flat)  # fmt: skip
-    return after._same_topology(
-        TriMesh(points, after.triangles, after.point_data, after.cell_data, after.lines,
-                after.line_data, after.field_data, validate=False)  # fmt: skip
-    )
+        t_in = int(root[t]) if root is not None else t
+        refuse(t_in, level, p, old[i], new[i], int(tags[i]), flat)
+    mesh = TriMesh(points, after.triangles, after.point_data, after.cell_data, after.lines,
+                   after.line_data, after.field_data, validate=False)  # fmt: skip
+    return after._same_topology(mesh)

@@ -438,7 +438,8 @@ def refine_levels(
     levels = check_count(levels, "levels", 0)
     if not soup and not s.conforming:
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
-    parent, source = np.arange(mesh.n_triangles), mesh
+    parent = np.arange(mesh.n_triangles)
+    source: TriMesh | None = mesh
     if geometry is not None:
         from .onto import onto_geometry, prepare
 

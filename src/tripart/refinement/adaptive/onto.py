@@ -66,7 +66,9 @@ class Mover:
     def _grow(self, n: int) -> None:
         if len(self.chord) < n:
             size = max(n, 2 * len(self.chord))
-            self.chord = np.concatenate([self.chord, np.full((size - len(self.chord), self.dim), np.nan)])
+            self.chord = np.concatenate(
+                [self.chord, np.full((size - len(self.chord), self.dim), np.nan)]
+            )
             self.tag = np.concatenate([self.tag, np.zeros(size - len(self.tag), np.int64)])
 
     def __call__(self, e: np.ndarray, p0: int) -> None:
