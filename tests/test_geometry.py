@@ -163,6 +163,7 @@ def test_step_part_cylinder_points_on_the_cylinder(tmp_path):
         cylinder = [
             t for d, t in gmsh.model.getEntities(2) if gmsh.model.getType(d, t) == "Cylinder"
         ]
+        circles = [t for d, t in gmsh.model.getEntities(1) if gmsh.model.getType(d, t) == "Circle"]
         gmsh.option.setNumber("Mesh.MeshSizeMax", 0.4)
         gmsh.model.mesh.generate(2)
         gmsh.write(str(msh))
@@ -181,6 +182,20 @@ def test_step_part_cylinder_points_on_the_cylinder(tmp_path):
     assert np.abs(np.hypot(flat.points[new, 0] - 0.5, flat.points[new, 1] - 0.5) - 0.3).max() > 1e-3
     box = out.points[np.unique(out.triangles[tags != cylinder[0]])]  # the flat faces stay flat
     assert np.isclose(np.minimum(box, 1 - box).min(axis=1), 0, atol=1e-12).all()
+    rims = np.unique(out.lines[np.isin(out.line_data["gmsh:geometrical"], circles)])
+    rims = out.points[rims[rims >= mesh.n_points]]  # on the curves: the cylinder's rims
+    assert len(rims) and np.abs(np.hypot(rims[:, 0] - 0.5, rims[:, 1] - 0.5) - 0.3).max() < 1e-9
+    assert np.isclose(np.minimum(rims[:, 2], 1 - rims[:, 2]), 0, atol=1e-12).all()
+
+
+def test_untagged_lines_on_a_surface_go_onto_the_surface(sphere):
+    path, mesh = sphere
+    with_lines = tripart.TriMesh(mesh.points, mesh.triangles, cell_data=mesh.cell_data,
+                                 lines=mesh.edges[:20])  # fmt: skip
+    out = tripart.refine(with_lines, "7t-le", geometry=geo.from_gmsh(path)).mesh
+    on = np.unique(out.lines)
+    r = np.linalg.norm(out.points[on[on >= mesh.n_points]], axis=1)
+    assert len(r) == 40 and np.abs(r - 1).max() < 1e-9
 
 
 # -- (d) callables, signed distances, refusals, all or nothing ---------------------------

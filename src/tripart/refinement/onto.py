@@ -47,13 +47,19 @@ def _tags(data, key: str | None, n: int) -> np.ndarray:
     return np.asarray(data[key]).reshape(n, -1)[:, 0].astype(np.int64)
 
 
+def has_curves(mesh: TriMesh, key: str | None) -> bool:
+    """Whether the lines of ``mesh`` name entities: always in 2-D; on a surface, only
+    when they carry the tag array ``key`` (untagged lines' points go onto the surface)."""
+    return len(mesh.lines) > 0 and (mesh.dim == 2 or (key is not None and key in mesh.line_data))
+
+
 def targets(n_old: int, mesh: TriMesh, key: str | None) -> tuple[np.ndarray, ...]:
     """The points of ``mesh`` from ``n_old`` on that move: ids, tags and dimensions.
 
     A point on a line takes the line's tag (the first line that has it), else in
-    3-D the tag of the first triangle that has it."""
+    3-D the tag of the first triangle that has it (see :func:`has_curves`)."""
     ids, tags, dims = [], [], []
-    if len(mesh.lines):
+    if has_curves(mesh, key):
         flat = mesh.lines.ravel()
         at = np.flatnonzero(flat >= n_old)
         ids.append(flat[at])

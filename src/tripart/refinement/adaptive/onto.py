@@ -19,7 +19,7 @@ import numpy as np
 
 from ...core.mesh import TriMesh
 from ...core.robust import _measure_rows
-from ..onto import _tags, bad_children, moved_points, prepare, refuse
+from ..onto import _tags, bad_children, has_curves, moved_points, prepare, refuse
 from .forest import Forest, take_rows
 
 
@@ -33,7 +33,7 @@ class Mover:
         self.n_edges0 = e0
         self.is_line = np.zeros(e0, dtype=bool)
         self.line_tag = np.zeros(e0, dtype=np.int64)
-        on = line_edges >= 0
+        on = (line_edges >= 0) & has_curves(mesh, self.key)
         self.is_line[line_edges[on]] = True
         self.line_tag[line_edges[on]] = _tags(mesh.line_data, self.key, len(mesh.lines))[on]
         self.face_tag = _tags(mesh.cell_data, self.key, mesh.n_triangles)
