@@ -242,6 +242,14 @@ def test_a_move_that_inverts_a_child_is_refused_saying_where():
     assert len(h._forest.points) == 4  # the step's points are gone with it
 
 
+def test_a_move_that_turns_a_surface_child_over_is_refused(sphere):
+    _, mesh = sphere
+    with pytest.raises(ValueError, match=r"new point \d+ \(tag 1\) from \[.*\] onto the "
+                       r"geometry at \[.*\] would leave a child of input triangle \d+ "
+                       r"\(level 1\) inverted"):  # fmt: skip
+        tripart.refine(mesh, "7t-le", geometry=lambda p, t: -p)  # to the antipodes
+
+
 def test_bad_geometries_and_meshes_are_refused(plate, sphere):
     sq = _square()
     no_lines = tripart.TriMesh(sq.points, sq.triangles)
@@ -251,6 +259,9 @@ def test_bad_geometries_and_meshes_are_refused(plate, sphere):
         tripart.refine(sq, "7t-le", geometry=lambda p, t: p[:1])
     with pytest.raises(ValueError, match="not a finite point"):
         tripart.refine(sq, "7t-le", geometry=lambda p, t: p * np.nan)
+    tet = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2, 3]])
+    with pytest.raises(ValueError, match="triangle meshes"):
+        tripart.refine(tet, "8t-le", geometry=geo.Sphere([0, 0, 0], 1))
     with pytest.raises(ValueError, match="soup"):
         tripart.refine(sq, "7t-le", soup=True, geometry=_lift)
     with pytest.raises(TypeError, match="geometry must be a callable"):
