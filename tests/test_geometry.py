@@ -346,6 +346,7 @@ def test_cli_geometry_end_to_end(plate, tmp_path, capsys):
 @pytest.mark.parametrize("model, message", [
     ("missing.geo", "no such file"), ("bad.geo", "cannot read the CAD model"),
     ("plate.msh", "not a CAD model"), ("circle:0,0", "expected 3 numbers"),
+    ("circle:0,0,1@2.5", "whole numbers"), ("sphere:0,0,0,-1", "radius > 0"),
 ])  # fmt: skip
 def test_cli_geometry_errors_before_any_work(plate, tmp_path, capsys, monkeypatch, model, message):
     _, msh, _ = plate

@@ -258,7 +258,12 @@ def from_spec(spec: str) -> object:
     kind, sep, rest = spec.partition(":")
     if sep and kind.lower() in ("circle", "sphere"):
         body, at, tag_text = rest.partition("@")
-        tags = [int(t) for t in _numbers(tag_text, tag_text.count(",") + 1, spec)] if at else None
+        tags = None
+        if at:
+            vals = _numbers(tag_text, tag_text.count(",") + 1, spec)
+            if not all(float(v).is_integer() for v in vals):
+                raise ValueError(f"{spec!r}: the tags after @ must be whole numbers")
+            tags = [int(v) for v in vals]
         if kind.lower() == "circle":
             *c, r = _numbers(body, 3, spec)
             return Circle(c, r, tags)
