@@ -4,7 +4,9 @@
 :func:`tripart.refine`), built from the canonical labelling
 (:mod:`~tripart.refinement.labelling`), ids by formula
 (:mod:`~tripart.refinement.ids`) and the interpolation of point data
-(:mod:`~tripart.refinement.interpolation`); :mod:`~tripart.refinement.local`
+(:mod:`~tripart.refinement.interpolation`), and with ``geometry=`` the new
+boundary points moved onto it, every move checked
+(:mod:`~tripart.refinement.onto`); :mod:`~tripart.refinement.local`
 refines marked triangles and closes the mesh conformingly;
 :mod:`tripart.refinement.adaptive` keeps the hierarchy (refine, coarsen,
 transfer); :mod:`tripart.refinement.blocks` refines in blocks, on threads or

@@ -76,8 +76,9 @@ class AdaptiveMesh:
     Raises
     ------
     ValueError
-        For an unknown family, a ``mesh`` that is not a :class:`TriMesh`, or
-        an edge with three or more triangles.
+        For an unknown family, a ``mesh`` that is not a :class:`TriMesh`, an
+        edge with three or more triangles, or a ``geometry`` for a 2-D mesh
+        without lines.
 
     Warns
     -----
@@ -223,8 +224,9 @@ class AdaptiveMesh:
         Raises
         ------
         ValueError
-            For bad marks (as :func:`tripart.refine_local`), nothing marked, or a
-            child too flat for double precision; the hierarchy is left as it was.
+            For bad marks (as :func:`tripart.refine_local`), nothing marked, a
+            child too flat for double precision, or a move onto the geometry that
+            would invert a child; the hierarchy is left as it was.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
         return self._step(lambda: self._refine(mask))
