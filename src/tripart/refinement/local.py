@@ -34,6 +34,7 @@ from ..core.checks import check_count, check_mesh
 from ..core.robust import check_refined
 from ..core.threads import check_workers
 from ..core.mesh import TriMesh
+from ..core.tetmesh import TetMesh
 from .ids import assemble, forward, node_ids, split_lines
 from .interpolation import Interpolation
 from ..partitions.kernel import VERTEX_SWAP, apply_tables
@@ -81,21 +82,28 @@ PATTERN_TABLES: dict[str, tuple[int, dict[int, Table]]] = {
 }
 
 
-def centroids(mesh: TriMesh) -> np.ndarray:
-    """Triangle centroids ``(m, d)``."""
+def centroids(mesh: TriMesh | TetMesh) -> np.ndarray:
+    """Triangle centroids ``(m, d)`` (of a :class:`~tripart.TetMesh`: tetrahedron
+    centroids ``(m, 3)``)."""
+    if isinstance(mesh, TetMesh):
+        return mesh.xyz.mean(axis=1)
     p, t = mesh.points, mesh.triangles
     return (p[t[:, 0]] + p[t[:, 1]] + p[t[:, 2]]) / 3.0
 
 
-def marked_mask(mesh: TriMesh, marked: Marked, allow_empty: bool = True) -> np.ndarray:
+def marked_mask(mesh: TriMesh | TetMesh, marked: Marked, allow_empty: bool = True) -> np.ndarray:
     """A boolean mask ``(m,)`` from a mask, an index array or a function of the centroids.
 
     Raises ``ValueError`` (one line) for a mask of the wrong length, indices
     that are not integers (NaN named as such) or are out of range, a function
     that does not return a boolean mask (NaN named as such), and, unless
-    ``allow_empty``, nothing marked.
+    ``allow_empty``, nothing marked. For a :class:`~tripart.TetMesh` the cells are
+    its tetrahedra (and the messages say so).
     """
-    m = mesh.n_triangles
+    if isinstance(mesh, TetMesh):
+        m, cell = mesh.n_tets, "tet"
+    else:
+        m, cell = mesh.n_triangles, "triangle"
     if callable(marked):
         out = np.asarray(marked(centroids(mesh)))
         if out.dtype.kind == "f" and np.isnan(out).any():
@@ -107,7 +115,7 @@ def marked_mask(mesh: TriMesh, marked: Marked, allow_empty: bool = True) -> np.n
         if out.dtype != bool or out.shape != (m,):
             raise ValueError(
                 f"the marking function must return a boolean mask of shape ({m},) "
-                f"(one entry per triangle), got dtype {out.dtype} and shape {out.shape}"
+                f"(one entry per {cell}), got dtype {out.dtype} and shape {out.shape}"
             )
         mask = out.copy()
     else:
@@ -115,32 +123,32 @@ def marked_mask(mesh: TriMesh, marked: Marked, allow_empty: bool = True) -> np.n
         if arr.dtype == bool:
             if arr.shape != (m,):
                 raise ValueError(
-                    f"a boolean mask of marked triangles must have shape ({m},) "
-                    f"(one entry per triangle), got shape {arr.shape}"
+                    f"a boolean mask of marked {cell}s must have shape ({m},) "
+                    f"(one entry per {cell}), got shape {arr.shape}"
                 )
             mask = arr.copy()
         else:
             if arr.ndim != 1:
                 raise ValueError(
-                    f"marked triangle indices must be a 1-D array, got shape {arr.shape}"
+                    f"marked {cell} indices must be a 1-D array, got shape {arr.shape}"
                 )
             if arr.size and not np.issubdtype(arr.dtype, np.integer):
                 nan = "NaN " if arr.dtype.kind == "f" and np.isnan(arr).any() else ""
                 raise ValueError(
-                    "marked must be a boolean mask, integer triangle indices or a function of "
+                    f"marked must be a boolean mask, integer {cell} indices or a function of "
                     f"the centroids; got {nan}values of dtype {arr.dtype}"
                 )
             bad = (arr < 0) | (arr >= m)
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
                 raise ValueError(
-                    f"marked triangle index {int(arr[i])} (position {i}) is out of range: "
-                    f"the mesh has {m} triangles ({int(bad.sum())} such indices)"
+                    f"marked {cell} index {int(arr[i])} (position {i}) is out of range: "
+                    f"the mesh has {m} {cell}s ({int(bad.sum())} such indices)"
                 )
             mask = np.zeros(m, dtype=bool)
             mask[arr.astype(np.int64)] = True
     if not allow_empty and not mask.any():
-        raise ValueError("no triangle is marked (the marks select nothing)")
+        raise ValueError(f"no {cell} is marked (the marks select nothing)")
     return mask
 
 
@@ -249,7 +257,9 @@ def _check_family(family: str) -> None:
         raise ValueError(f"unknown family {family!r}; use one of: {', '.join(FAMILY_TABLES)}")
 
 
-def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> LocalRefineResult:
+def refine_local(
+    mesh: TriMesh | TetMesh, marked: Marked, family: str | None = None
+) -> LocalRefineResult:
     """Refine the ``marked`` triangles of ``mesh``, and as few others as conformity needs.
 
     Marked triangles get all three edges split; the longest-edge closure then
@@ -263,16 +273,23 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     cell data inherited, line cells on split edges cut at the new points with
     their data.
 
+    A :class:`~tripart.TetMesh` is refined by longest-edge bisection with its
+    conforming propagation (Rivara's LE-local, the ``le`` table:
+    :func:`tripart.refinement.local_tets.refine_local_tets`); the result has the
+    same type, its statistics counting tetrahedra.
+
     Parameters
     ----------
-    mesh : TriMesh
-        The mesh, ``m`` triangles.
+    mesh : TriMesh or TetMesh
+        The mesh, ``m`` triangles (or tetrahedra).
     marked : array_like or callable
         A boolean mask ``(m,)``, triangle indices ``(j,)``, or a function that
         takes the centroids ``(m, d)`` and returns a boolean mask ``(m,)``.
-    family : {"trisect", "bisect"}, default ``"trisect"``
+    family : {None, "trisect", "bisect"}, default None
         ``"trisect"`` (thirds: ``3t-trisect``, ``5t-trisect-*``, ``7t-le``) or
-        ``"bisect"`` (halves: ``le``, ``3t-*``, ``4t-le``).
+        ``"bisect"`` (halves: ``le``, ``3t-*``, ``4t-le``); ``None`` is
+        ``"trisect"`` for triangles and ``"bisect"`` (the only family) for
+        tetrahedra.
 
     Returns
     -------
@@ -297,7 +314,12 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
     >>> r.parent.tolist(), r.stats.n_closure
     ([0, 0, 0, 0, 1, 1], 1)
     """
+    if isinstance(mesh, TetMesh):
+        from .local_tets import refine_local_tets
+
+        return refine_local_tets(mesh, marked, family)
     check_mesh(mesh)
+    family = "trisect" if family is None else family
     _check_family(family)
     mask = marked_mask(mesh, marked)
     n_div, by_code = PATTERN_TABLES[family]
@@ -336,7 +358,7 @@ def refine_local(mesh: TriMesh, marked: Marked, family: str = "trisect") -> Loca
 
 
 def refine_local_rounds(
-    mesh: TriMesh, marked: Marked, rounds: int = 1, family: str = "trisect"
+    mesh: TriMesh | TetMesh, marked: Marked, rounds: int = 1, family: str | None = None
 ) -> LocalRefineResult:
     """Repeat :func:`refine_local` ``rounds`` times.
 
@@ -347,14 +369,14 @@ def refine_local_rounds(
 
     Parameters
     ----------
-    mesh : TriMesh
-        The mesh, ``m`` triangles.
+    mesh : TriMesh or TetMesh
+        The mesh, ``m`` triangles (or tetrahedra).
     marked : array_like or callable
         As in :func:`refine_local`: a mask ``(m,)``, indices, or a function of
         the centroids ``(m, d)`` returning a mask.
     rounds : int, default 1
         Rounds, ``>= 0`` (0 returns ``mesh`` with empty statistics).
-    family : {"trisect", "bisect"}, default ``"trisect"``
+    family : {None, "trisect", "bisect"}, default None
         The family of tables, as in :func:`refine_local`.
 
     Returns
@@ -376,11 +398,17 @@ def refine_local_rounds(
     >>> len(r.history), r.parent.shape == (r.mesh.n_triangles,)
     (2, True)
     """
-    check_mesh(mesh)
-    _check_family(family)
+    if isinstance(mesh, TetMesh):
+        from .local_tets import tet_family
+
+        family = tet_family(family)
+    else:
+        check_mesh(mesh)
+        family = "trisect" if family is None else family
+        _check_family(family)
     rounds = check_count(rounds, "rounds", 0)
     fixed = None if callable(marked) else marked_mask(mesh, marked)
-    parent = np.arange(mesh.n_triangles)
+    parent = np.arange(len(mesh))
     history: list[LocalRefineStats] = []
     split_ids = np.arange(0)
     for _ in range(int(rounds)):
@@ -388,6 +416,10 @@ def refine_local_rounds(
         mesh, parent, split_ids = step.mesh, parent[step.parent], step.split_edges
         history.append(step.stats)
     n = len(parent)
-    total = reduce(add, history) if history else LocalRefineStats(0, 0, 0, n, n, 0)
+    cells = "tets" if isinstance(mesh, TetMesh) else "triangles"
+    total = reduce(add, history) if history else LocalRefineStats(0, 0, 0, n, n, 0, cells)
     split_ids = split_ids if len(history) == 1 else np.arange(0)
-    return LocalRefineResult(mesh, parent, family, total, split_ids, tuple(history))
+    # ``mesh`` a TriMesh or a TetMesh (LocalRefineResult is annotated TriMesh)
+    return LocalRefineResult(
+        mesh, parent, family, total, split_ids, tuple(history)  # type: ignore[arg-type]
+    )

@@ -3,7 +3,7 @@ of each round (:class:`LocalRefineStats`, :class:`LocalRefineResult`)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,10 @@ class LocalRefineStats:
         Triangles of the output mesh.
     closure_rounds : int
         Sweeps of the longest-edge propagation.
+    cells : str, default ``"triangles"``
+        What the cells are, for :meth:`format` (``"tets"`` for a
+        :class:`~tripart.TetMesh`, whose counts are in the ``n_triangles_*``
+        fields); not part of :meth:`as_dict`.
 
     Examples
     --------
@@ -46,6 +50,7 @@ class LocalRefineStats:
     n_triangles_in: int
     n_triangles_out: int
     closure_rounds: int
+    cells: str = field(default="triangles", compare=False)
 
     @property
     def n_refined(self) -> int:
@@ -61,6 +66,7 @@ class LocalRefineStats:
             self.n_triangles_in,
             other.n_triangles_out,
             self.closure_rounds + other.closure_rounds,
+            self.cells,
         )
 
     def as_dict(self) -> dict:
@@ -71,7 +77,9 @@ class LocalRefineStats:
         dict
             Every field by name, and ``n_refined``.
         """
-        return {**asdict(self), "n_refined": self.n_refined}
+        out = {**asdict(self), "n_refined": self.n_refined}
+        del out["cells"]
+        return out
 
     def format(self) -> str:
         """One line for humans.
@@ -84,7 +92,7 @@ class LocalRefineStats:
         return (
             f"marked {self.n_marked}, closure {self.n_closure} "
             f"({self.closure_rounds} rounds), new points {self.n_new_points}, "
-            f"triangles {self.n_triangles_in} -> {self.n_triangles_out}"
+            f"{self.cells} {self.n_triangles_in} -> {self.n_triangles_out}"
         )
 
     def __str__(self) -> str:

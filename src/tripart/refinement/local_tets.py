@@ -1,0 +1,288 @@
+"""Conforming local refinement of tetrahedral meshes by longest-edge bisection.
+
+Rivara's LE-local algorithm (the ``le`` table, :doc:`/design/tetrahedra`), one
+round at a time, each round array operations over the whole mesh:
+
+1. round 0 bisects every marked tetrahedron at its longest edge;
+2. an edge that got a midpoint is *split*; every tetrahedron that still has a
+   split edge among its six edges has a hanging point and is bisected, in the
+   next round, at **its own** longest edge (which may be another edge: the
+   split then propagates towards longer edges);
+3. this repeats until no tetrahedron has a split edge.
+
+Every "longest edge" is taken in the global edge order of
+:func:`tripart.refinement.tets.edge_order` (one float ``l^2`` per edge, ties to
+the smaller sorted pair of point ids), so all tetrahedra on an edge or a face
+agree. The midpoint of an edge is created once, the first round the edge is
+bisected, and found again by its pair of point ids in later rounds. A
+bisection cuts the two faces on the bisected edge at the edge, which is the
+longest edge of both: every face is cut by the longest-edge bisection of the
+face, from whichever side, which is why the result conforms once no edge is
+split. The children of ``A B C D`` (``AB`` the longest edge, ``M = m(AB)``)
+are ``(A, M, C, D)`` and ``(M, B, C, D)`` with the parent's orientation.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..core.tetmesh import TET_FACES, TetMesh
+from ..partitions.kernel import apply_tables
+from ..partitions.tets import TET_SWAP, get_tet_scheme, label_tets
+from .interpolation import Interpolation
+from .local_results import LocalRefineResult, LocalRefineStats
+from .tets import _check_children, edge_order
+
+__all__ = ["TET_FAMILIES", "refine_local_tets", "tet_family"]
+
+#: the families of local refinement of tetrahedra (``None`` picks the first)
+TET_FAMILIES = ("bisect",)
+#: base of the integer key ``lo * BASE + hi`` of a pair of point ids
+BASE = np.int64(1 << 31)
+#: rounds after which the propagation is an internal error (it ends long before: each
+#: round bisects longest edges only)
+MAX_ROUNDS = 10_000
+#: the two faces of ``A B C D`` that hold ``AB``, as labelled corners: ``ABC`` and ``ABD``
+_AB_FACES = np.array([[0, 1, 2], [0, 1, 3]])
+
+
+def tet_family(family: str | None) -> str:
+    """The family of tetrahedral local refinement: ``None`` or ``"bisect"`` (the only one)."""
+    if family is None:
+        return TET_FAMILIES[0]
+    if not isinstance(family, str):
+        raise TypeError(f"a family is a name, got {type(family).__name__}: {family!r}")
+    if family not in TET_FAMILIES:
+        raise ValueError(
+            f"unknown family {family!r} for tetrahedra; use one of: {', '.join(TET_FAMILIES)}"
+        )
+    return family
+
+
+class _Midpoints:
+    """The midpoint of every split edge, by the edge's key ``lo * BASE + hi`` (sorted)."""
+
+    def __init__(self) -> None:
+        self.keys = np.empty(0, dtype=np.int64)
+        self.ids = np.empty(0, dtype=np.int64)
+
+    def find(self, keys: np.ndarray) -> np.ndarray:
+        """The midpoint of each edge key, ``-1`` where the edge is not split."""
+        if len(self.keys) == 0:
+            return np.full(keys.shape, -1, dtype=np.int64)
+        at = np.searchsorted(self.keys, keys).clip(max=len(self.keys) - 1)
+        return np.where(self.keys[at] == keys, self.ids[at], -1)
+
+    def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
+        k, i = np.concatenate([self.keys, keys]), np.concatenate([self.ids, ids])
+        order = np.argsort(k, kind="stable")
+        self.keys, self.ids = k[order], i[order]
+
+
+def _pair_keys(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.minimum(a, b) * BASE + np.maximum(a, b)
+
+
+def _tet_edge_keys(tets: np.ndarray) -> np.ndarray:
+    """``(m, 6)`` keys of the local edges 01 02 03 12 13 23."""
+    i, j = np.array([0, 0, 0, 1, 1, 2]), np.array([1, 2, 3, 2, 3, 3])
+    return _pair_keys(tets[:, i], tets[:, j])
+
+
+def _triangle_ids(*groups: np.ndarray) -> list[np.ndarray]:
+    """One integer per distinct vertex triple (orientation and order ignored), for each
+    group of triangles ``(k, 3)``: equal ids are the same triangle."""
+    rows = np.sort(np.concatenate(groups), axis=1)
+    if len(rows) == 0:
+        return [np.empty(0, dtype=np.int64) for _ in groups]
+    _, inv = np.unique(rows, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    cuts = np.cumsum([len(g) for g in groups])[:-1]
+    return np.split(inv, cuts)
+
+
+def _check_faces(mesh: TetMesh) -> None:
+    """``ValueError`` when a tagged face is not a face of the mesh's tetrahedra."""
+    if len(mesh.faces) == 0:
+        return
+    tf = mesh.tets[:, TET_FACES].reshape(-1, 3)
+    own, given = _triangle_ids(tf, mesh.faces)
+    bad = ~np.isin(given, own)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"face {i} {mesh.faces[i].tolist()} is not a face of the mesh's tetrahedra"
+        )
+
+
+def _split_faces(faces: np.ndarray, cut: np.ndarray, mid: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Cut the tracked ``faces`` that a bisected tetrahedron cuts this round.
+
+    ``cut (2k, 3)``: the faces ``ABC`` and ``ABD`` of every bisected tetrahedron,
+    ``A B`` first; ``mid (2k,)``: the midpoint of their ``AB``. A face found among
+    them is cut at that edge into ``(v0, M, v2), (M, v1, v2)`` (``v0 v1`` the cut
+    edge, orientation kept); returns the new faces and the row each comes from.
+    """
+    if len(faces) == 0:
+        return faces, np.arange(0)
+    fid, cid = _triangle_ids(faces, cut)
+    which = np.full(int(max(fid.max(), cid.max())) + 1, -1, dtype=np.int64)
+    which[cid] = np.arange(len(cid))  # any of the tets holding a face: they agree
+    hit = which[fid]
+    counts = 1 + (hit >= 0)
+    start = np.cumsum(counts) - counts
+    out = np.empty((int(counts.sum()), 3), dtype=np.int64)
+    keep = hit < 0
+    out[start[keep]] = faces[keep]
+    h = np.flatnonzero(~keep)
+    f, j = faces[h], hit[h]
+    third = cut[j, 2]
+    at = np.argmax(f == third[:, None], axis=1)  # the vertex opposite the cut edge
+    r = np.take_along_axis(f, (np.arange(3) + at[:, None] + 1) % 3, axis=1)  # a rotation
+    m = mid[j]
+    out[start[h]] = np.stack([r[:, 0], m, r[:, 2]], axis=1)
+    out[start[h] + 1] = np.stack([m, r[:, 1], r[:, 2]], axis=1)
+    return out, np.repeat(np.arange(len(faces)), counts)
+
+
+def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midpoints
+           ) -> tuple[np.ndarray, np.ndarray, Interpolation, np.ndarray, np.ndarray]:  # fmt: skip
+    """Bisect the ``target`` tetrahedra at their longest edges.
+
+    Returns the new tetrahedra (the children of each tetrahedron contiguous, the
+    others copied), the parent of each, the interpolation of the new points,
+    and the cut faces ``(2k, 3)`` with their midpoints ``(2k,)``.
+    """
+    n, m = len(points), len(tets)
+    t = np.flatnonzero(target)
+    k = len(t)
+    sub = TetMesh(points, tets[t], validate=False)  # the targets' edges, ordered globally
+    l2, key = edge_order(sub)
+    te = sub.tet_edges
+    perm, _, flipped = label_tets(l2[te], key[te])
+    abcd = np.take_along_axis(tets[t], perm, axis=1)
+    ab = _pair_keys(abcd[:, 0], abcd[:, 1])
+    mid = mids.find(ab)
+    new = mid < 0
+    fresh, inv = np.unique(ab[new], return_inverse=True)
+    mid[new] = n + inv.ravel()
+    mids.add(fresh, n + np.arange(len(fresh)))
+    interp = Interpolation(n)
+    interp.add_edges(np.stack(np.divmod(fresh, BASE), axis=1), 2)
+    counts = 1 + target.astype(np.int64)
+    start = np.cumsum(counts) - counts
+    out = np.empty((m + k, 4), dtype=np.int64)
+    out[start[~target]] = tets[~target]
+    nodes = np.concatenate([abcd, mid[:, None]], axis=1)  # node 4 of the table: m(AB)
+    table = get_tet_scheme("le").tables[0]
+    apply_tables(None, [table.children], np.asarray(flipped), lambda _k, rows: nodes[rows],
+                 out, TET_SWAP, start[t], expected=2 * k)  # fmt: skip
+    cut = abcd[:, _AB_FACES].reshape(-1, 3)
+    return out, np.repeat(np.arange(m), counts), interp, cut, np.repeat(mid, 2)
+
+
+def _float_point_data(mesh: TetMesh) -> dict[str, np.ndarray]:
+    out = {}
+    for name, val in mesh.point_data.items():
+        if np.issubdtype(val.dtype, np.inexact):
+            out[name] = val
+        else:
+            warnings.warn(f"point data {name!r} is not floating point ({val.dtype}), so it "
+                          "cannot be interpolated to the new points; it is dropped",
+                          stacklevel=4)  # fmt: skip
+    return out
+
+
+def refine_local_tets(mesh: TetMesh, marked, family: str | None = None) -> LocalRefineResult:
+    """Bisect the ``marked`` tetrahedra at their longest edges, and as many others as
+    conformity needs (Rivara's LE-local; see the module docstring).
+
+    Called as :func:`tripart.refine_local` on a :class:`~tripart.TetMesh`. The
+    children of each input tetrahedron are contiguous, in input order, with its
+    orientation; untouched tetrahedra are copied. Floating-point point data is
+    interpolated linearly at the midpoints, cell data inherited, and the mesh's
+    ``faces`` are cut with their tetrahedra, keeping their ``face_data``.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+        The mesh, ``m`` tetrahedra.
+    marked : array_like or callable
+        A boolean mask ``(m,)``, tetrahedron indices ``(j,)``, or a function that
+        takes the centroids ``(m, 3)`` and returns a boolean mask ``(m,)``.
+    family : {None, "bisect"}, default None
+        Longest-edge bisection, the only family for tetrahedra.
+
+    Returns
+    -------
+    LocalRefineResult
+        The refined mesh, ``parent (k,)`` into ``mesh``, the split input edges
+        and the statistics (their ``n_triangles_in`` and ``n_triangles_out``
+        count tetrahedra).
+
+    Raises
+    ------
+    ValueError
+        For an unknown family, bad marks (see :func:`tripart.refine_local`), a
+        face that is not a face of the tetrahedra, or a child that is inverted
+        or flat in double precision.
+
+    Examples
+    --------
+    >>> import tripart
+    >>> cube = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 0]],
+    ...                        [[0, 1, 2, 3], [0, 2, 4, 3]])
+    >>> r = refine_local_tets(cube, [1])
+    >>> r.parent.tolist(), r.stats.n_closure, r.mesh.n_points
+    ([0, 0, 1, 1], 1, 6)
+    """
+    from .local import marked_mask
+
+    family = tet_family(family)
+    mask = marked_mask(mesh, marked)
+    _check_faces(mesh)
+    n_in, m_in = mesh.n_points, mesh.n_tets
+    point_data = _float_point_data(mesh)
+    points, tets, parent = mesh.points, mesh.tets, np.arange(m_in)
+    faces, face_parent = mesh.faces, np.arange(len(mesh.faces))
+    mids = _Midpoints()
+    target, rounds = mask, 0
+    while target.any():
+        if rounds == MAX_ROUNDS:
+            raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
+        tets, step, interp, cut, mid = _round(points, tets, target, mids)
+        parent = parent[step]
+        points = interp(points)
+        point_data = {k: interp(v) for k, v in point_data.items()}
+        faces, fstep = _split_faces(faces, cut, mid)
+        face_parent = face_parent[fstep]
+        rounds += 1
+        target = np.asarray((mids.find(_tet_edge_keys(tets)) >= 0).any(axis=1))  # hanging
+    take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
+    out = TetMesh(
+        points, tets, point_data, take(mesh.cell_data, parent),
+        faces, take(mesh.face_data, face_parent),
+        mesh.field_data, validate=False,
+    )  # fmt: skip
+    if rounds:
+        _check_children(out, parent, "le", rounds)
+    lo, hi = np.divmod(mids.keys, BASE)
+    old = hi < n_in
+    split = mesh.edge_ids(np.stack([lo[old], hi[old]], axis=1)) if old.any() else np.arange(0)
+    n_marked = int(mask.sum())
+    stats = LocalRefineStats(
+        n_marked=n_marked,
+        n_closure=int(np.count_nonzero(np.bincount(parent, minlength=m_in) > 1)) - n_marked,
+        n_new_points=out.n_points - n_in,
+        n_triangles_in=m_in,
+        n_triangles_out=out.n_tets,
+        closure_rounds=max(rounds - 1, 0),
+        cells="tets",
+    )
+    # the same result type as in 2-D: ``mesh`` a TetMesh (LocalRefineResult is annotated TriMesh)
+    return LocalRefineResult(
+        out, parent, family, stats, np.sort(split), (stats,)  # type: ignore[arg-type]
+    )
