@@ -271,3 +271,13 @@ def test_the_checker_sees_a_hanging_point():
     fake = with_boundary(points, tets)
     with pytest.raises(AssertionError):
         check_conforming(mesh, fake)
+
+
+def test_family_names():
+    mesh = kuhn_cube(1)
+    a = tripart.refine_local(mesh, [0], family="bisect")
+    b = tripart.refine_local(mesh, [0])
+    np.testing.assert_array_equal(a.mesh.tets, b.mesh.tets)
+    for bad in (None, 3):
+        with pytest.raises(TypeError, match="a family is a name"):
+            tripart.refine_local(mesh, [0], family=bad)

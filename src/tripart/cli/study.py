@@ -32,6 +32,15 @@ DIR/NAME-study.csv, DIR/NAME-study.json and the figures NAME-mean-eta.png,
 NAME-classes.png, NAME-eta-histograms.png and NAME-meshes.png.
 
 Conforming schemes: {", ".join(CONFORMING)}.
+
+--tets runs the tetrahedral study instead: two meshes made with the gmsh
+package (the unit cube, and a thin slab whose tetrahedra are flat), refined by
+8t-le and 8t-red for --levels levels and locally by longest-edge bisection
+(tetrahedra near a corner, 3 x --levels rounds); per step the number of
+tetrahedra, mean and minimum eta, minimum and maximum dihedral angle. With
+-o DIR, also writes DIR/tets-study.csv, DIR/tets-study.json and the figure
+DIR/tets-quality.png. It takes no FILE, --example or --schemes; --max-triangles
+bounds the tetrahedra too, and never more than 2,000,000 are made.
 """
 
 
@@ -58,6 +67,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="refinement levels after level 0 (default: %(default)s)",
     )  # fmt: skip
     p.add_argument("-o", "--output", metavar="DIR", help="also write CSV, JSON and figures here")
+    p.add_argument(
+        "--tets", action="store_true",
+        help="the tetrahedral study (gmsh meshes; 8t-le, 8t-red, local bisection) instead",
+    )  # fmt: skip
     p.add_argument(
         "--json", action="store_true",
         help="print JSON (keys: mesh, schemes -> {scheme: [{level, triangles, mean_eta, "
@@ -123,7 +136,30 @@ def progress_bar(total: int, desc: str, quiet: bool):
     )  # fmt: skip
 
 
+def run_tets(args: argparse.Namespace) -> int:
+    """``tripart study --tets``: :func:`tripart.study.tets.run_tet_study`."""
+    if any(x is not None for x in (args.input, args.mesh, args.example)):
+        raise UsageError("--tets makes its own meshes with gmsh: give no FILE or --example")
+    if args.schemes != ",".join(CONFORMING):
+        raise UsageError("--tets compares 8t-le, 8t-red and local bisection: no --schemes")
+    from ..study.tets import DEFAULT_MAX_TETS, run_tet_study, write_tet_study
+
+    with progress_bar(2 * 5 * args.levels, "study tets", args.json) as bar:
+        result = run_tet_study(args.levels, max_tets=min(args.max_triangles, DEFAULT_MAX_TETS),
+                               progress=lambda *_: bar.update(1))  # fmt: skip
+    files = write_tet_study(result, args.output) if args.output else []
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return 0
+    print(result.format_table())
+    for f in files:
+        print(f"wrote: {f}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.tets:
+        return run_tets(args)
     names = parse_schemes(args.schemes)
     mesh, name = load(args)
     limit = budget(args.max_triangles, mesh.dim)

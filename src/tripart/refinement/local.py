@@ -258,7 +258,7 @@ def _check_family(family: str) -> None:
 
 
 def refine_local(
-    mesh: TriMesh | TetMesh, marked: Marked, family: str | None = None
+    mesh: TriMesh | TetMesh, marked: Marked, family: str = "auto"
 ) -> LocalRefineResult:
     """Refine the ``marked`` triangles of ``mesh``, and as few others as conformity needs.
 
@@ -285,9 +285,9 @@ def refine_local(
     marked : array_like or callable
         A boolean mask ``(m,)``, triangle indices ``(j,)``, or a function that
         takes the centroids ``(m, d)`` and returns a boolean mask ``(m,)``.
-    family : {None, "trisect", "bisect"}, default None
+    family : {"auto", "trisect", "bisect"}, default ``"auto"``
         ``"trisect"`` (thirds: ``3t-trisect``, ``5t-trisect-*``, ``7t-le``) or
-        ``"bisect"`` (halves: ``le``, ``3t-*``, ``4t-le``); ``None`` is
+        ``"bisect"`` (halves: ``le``, ``3t-*``, ``4t-le``); ``"auto"`` is
         ``"trisect"`` for triangles and ``"bisect"`` (the only family) for
         tetrahedra.
 
@@ -319,7 +319,7 @@ def refine_local(
 
         return refine_local_tets(mesh, marked, family)
     check_mesh(mesh)
-    family = "trisect" if family is None else family
+    family = "trisect" if family == "auto" else family
     _check_family(family)
     mask = marked_mask(mesh, marked)
     n_div, by_code = PATTERN_TABLES[family]
@@ -358,7 +358,7 @@ def refine_local(
 
 
 def refine_local_rounds(
-    mesh: TriMesh | TetMesh, marked: Marked, rounds: int = 1, family: str | None = None
+    mesh: TriMesh | TetMesh, marked: Marked, rounds: int = 1, family: str = "auto"
 ) -> LocalRefineResult:
     """Repeat :func:`refine_local` ``rounds`` times.
 
@@ -376,7 +376,7 @@ def refine_local_rounds(
         the centroids ``(m, d)`` returning a mask.
     rounds : int, default 1
         Rounds, ``>= 0`` (0 returns ``mesh`` with empty statistics).
-    family : {None, "trisect", "bisect"}, default None
+    family : {"auto", "trisect", "bisect"}, default ``"auto"``
         The family of tables, as in :func:`refine_local`.
 
     Returns
@@ -404,7 +404,7 @@ def refine_local_rounds(
         family = tet_family(family)
     else:
         check_mesh(mesh)
-        family = "trisect" if family is None else family
+        family = "trisect" if family == "auto" else family
         _check_family(family)
     rounds = check_count(rounds, "rounds", 0)
     fixed = None if callable(marked) else marked_mask(mesh, marked)

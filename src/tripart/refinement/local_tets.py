@@ -37,7 +37,7 @@ from .tets import _check_children, edge_order
 
 __all__ = ["TET_FAMILIES", "refine_local_tets", "tet_family"]
 
-#: the families of local refinement of tetrahedra (``None`` picks the first)
+#: the families of local refinement of tetrahedra (``"auto"`` picks the first)
 TET_FAMILIES = ("bisect",)
 #: base of the integer key ``lo * BASE + hi`` of a pair of point ids
 BASE = np.int64(1 << 31)
@@ -48,12 +48,12 @@ MAX_ROUNDS = 10_000
 _AB_FACES = np.array([[0, 1, 2], [0, 1, 3]])
 
 
-def tet_family(family: str | None) -> str:
-    """The family of tetrahedral local refinement: ``None`` or ``"bisect"`` (the only one)."""
-    if family is None:
-        return TET_FAMILIES[0]
+def tet_family(family: str) -> str:
+    """The family of tetrahedral local refinement: ``"auto"`` or ``"bisect"`` (the only one)."""
     if not isinstance(family, str):
         raise TypeError(f"a family is a name, got {type(family).__name__}: {family!r}")
+    if family == "auto":
+        return TET_FAMILIES[0]
     if family not in TET_FAMILIES:
         raise ValueError(
             f"unknown family {family!r} for tetrahedra; use one of: {', '.join(TET_FAMILIES)}"
@@ -196,7 +196,7 @@ def _float_point_data(mesh: TetMesh) -> dict[str, np.ndarray]:
     return out
 
 
-def refine_local_tets(mesh: TetMesh, marked, family: str | None = None) -> LocalRefineResult:
+def refine_local_tets(mesh: TetMesh, marked, family: str = "auto") -> LocalRefineResult:
     """Bisect the ``marked`` tetrahedra at their longest edges, and as many others as
     conformity needs (Rivara's LE-local; see the module docstring).
 
@@ -213,7 +213,7 @@ def refine_local_tets(mesh: TetMesh, marked, family: str | None = None) -> Local
     marked : array_like or callable
         A boolean mask ``(m,)``, tetrahedron indices ``(j,)``, or a function that
         takes the centroids ``(m, 3)`` and returns a boolean mask ``(m,)``.
-    family : {None, "bisect"}, default None
+    family : {"auto", "bisect"}, default ``"auto"``
         Longest-edge bisection, the only family for tetrahedra.
 
     Returns
