@@ -136,6 +136,17 @@ def progress_bar(total: int, desc: str, quiet: bool):
     )  # fmt: skip
 
 
+def show(result, files: list, as_json: bool) -> int:
+    """Print a study's JSON, or its table and the files written; returns 0."""
+    if as_json:
+        print(json.dumps(result.as_dict(), indent=2))
+        return 0
+    print(result.format_table())
+    for f in files:
+        print(f"wrote: {f}")
+    return 0
+
+
 def run_tets(args: argparse.Namespace) -> int:
     """``tripart study --tets``: :func:`tripart.study.tets.run_tet_study`."""
     if any(x is not None for x in (args.input, args.mesh, args.example)):
@@ -148,13 +159,7 @@ def run_tets(args: argparse.Namespace) -> int:
         result = run_tet_study(args.levels, max_tets=min(args.max_triangles, DEFAULT_MAX_TETS),
                                progress=lambda *_: bar.update(1))  # fmt: skip
     files = write_tet_study(result, args.output) if args.output else []
-    if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
-        return 0
-    print(result.format_table())
-    for f in files:
-        print(f"wrote: {f}")
-    return 0
+    return show(result, files, args.json)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -178,10 +183,4 @@ def run(args: argparse.Namespace) -> int:
             from ..study.report import write_study
 
             files = write_study(result, args.output, progress=lambda _: bar.update(1))
-    if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
-        return 0
-    print(result.format_table())
-    for f in files:
-        print(f"wrote: {f}")
-    return 0
+    return show(result, files, args.json)

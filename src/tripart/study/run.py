@@ -81,13 +81,7 @@ class StudyResult:
 
     def to_csv(self) -> str:
         """The rows as CSV text (a header line, floats to 6 significant digits)."""
-        rows = self.rows()
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-        writer.writeheader()
-        for r in rows:
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-        return buf.getvalue()
+        return csv_text(self.rows())
 
     def format_table(self) -> str:
         """A readable table: scheme, level, triangles, eta, angles, class shares."""
@@ -104,6 +98,17 @@ class StudyResult:
             )
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
+
+
+def csv_text(rows: list[dict]) -> str:
+    """Rows (dicts with the same keys, at least one) as CSV text: a header line, floats to 6
+    significant digits."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
 
 
 def run_study(

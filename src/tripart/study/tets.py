@@ -22,8 +22,6 @@ are measurements on these two meshes, not bounds.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import warnings
@@ -40,6 +38,7 @@ from ..core.tetmesh import TetMesh
 from ..io.atomic import write_text_atomic
 from ..refinement.local_tets import refine_local_tets
 from ..refinement.tets import refine_tets_once
+from .run import csv_text
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -63,8 +62,6 @@ GOOD_SIZE, POOR_SIZE = 0.25, 0.4
 SLAB = 0.05
 #: default budget: no level with more tetrahedra than this
 DEFAULT_MAX_TETS = 2_000_000
-_COLUMNS = ("mesh", "scheme", "level", "tets", "mean_eta", "min_eta", "min_dihedral",
-            "max_dihedral")  # fmt: skip
 
 
 def gmsh_box(size: tuple[float, float, float], h: float) -> TetMesh:
@@ -178,12 +175,7 @@ class TetStudyResult:
         str
             A header line, then one line per row, floats to 6 significant digits.
         """
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=list(_COLUMNS), lineterminator="\n")
-        writer.writeheader()
-        for r in self.rows:
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-        return buf.getvalue()
+        return csv_text(self.rows)
 
     def format_table(self) -> str:
         """A readable table.
@@ -237,6 +229,31 @@ def corner_marks(mesh: TetMesh, corner=CORNER, radius: float = RADIUS) -> np.nda
     return near[mesh.tets].any(axis=1)
 
 
+def _local(mesh: TetMesh) -> TetMesh:
+    """One round of the study's local refinement: the tets near the corner, bisected."""
+    out = refine_local_tets(mesh, corner_marks(mesh)).mesh
+    assert isinstance(out, TetMesh)  # the result type is annotated TriMesh
+    return out
+
+
+def _steps(name: str, scheme: str, mesh: TetMesh, count: int, grow: tuple[int, str],
+           step: Callable[[TetMesh], TetMesh], max_tets: int, rows: list, notes: list,
+           tick: Callable) -> None:  # fmt: skip
+    """Rows of ``mesh`` and of ``count`` steps after it; a note where the budget stops it
+    (a step multiplies the tetrahedra by at most ``grow[0]``; ``grow[1]`` names it)."""
+    current = mesh
+    rows.append(_row(name, scheme, 0, current))
+    for k in range(1, count + 1):
+        size = grow[0] * current.n_tets
+        if size > max_tets:
+            notes.append(f"{name} {scheme}: stopped before {grow[1]} {k}: up to {size:,} "
+                         f"tets, over the budget of {max_tets:,}")  # fmt: skip
+            break
+        current = step(current)
+        rows.append(_row(name, scheme, k, current))
+        tick(name, scheme, k)
+
+
 def run_tet_study(
     levels: int = 3,
     rounds: int | None = None,
@@ -279,31 +296,10 @@ def run_tet_study(
     notes: list[str] = []
     tick = progress or (lambda *_: None)
     for name, (mesh, _) in meshes.items():
-        for scheme in GLOBAL_SCHEMES:
-            current = mesh
-            rows.append(_row(name, scheme, 0, current))
-            for level in range(1, levels + 1):
-                if 8 * current.n_tets > max_tets:
-                    notes.append(f"{name} {scheme}: stopped before level {level}: "
-                                 f"{8 * current.n_tets:,} tets, over the budget of "
-                                 f"{max_tets:,}")  # fmt: skip
-                    break
-                current, _ = refine_tets_once(current, scheme, topology=True)  # as refine()
-                rows.append(_row(name, scheme, level, current))
-                tick(name, scheme, level)
-        current = mesh
-        rows.append(_row(name, LOCAL, 0, current))
-        for r in range(1, rounds + 1):
-            if 2 * current.n_tets > max_tets:
-                notes.append(f"{name} {LOCAL}: stopped before round {r}: up to "
-                             f"{2 * current.n_tets:,} tets, over the budget of "
-                             f"{max_tets:,}")  # fmt: skip
-                break
-            step = refine_local_tets(current, corner_marks(current)).mesh
-            assert isinstance(step, TetMesh)  # the result type is annotated TriMesh
-            current = step
-            rows.append(_row(name, LOCAL, r, current))
-            tick(name, LOCAL, r)
+        for scheme in GLOBAL_SCHEMES:  # each level as one call refine(levels=L) makes it
+            once = lambda m, s=scheme: refine_tets_once(m, s, topology=True)[0]
+            _steps(name, scheme, mesh, levels, (8, "level"), once, max_tets, rows, notes, tick)
+        _steps(name, LOCAL, mesh, rounds, (2, "round"), _local, max_tets, rows, notes, tick)
     return TetStudyResult({k: v[1] for k, v in meshes.items()}, rows, notes)
 
 
