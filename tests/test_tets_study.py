@@ -36,12 +36,21 @@ def test_small_study(small, tmp_path):
             assert rows[s, 1]["tets"] == 8 * mesh.n_tets
             assert rows[s, 0] == {**rows[LOCAL, 0], "scheme": s}
         # the local rows are the quality of the meshes refine_local makes
-        m = mesh
+        m, root = mesh, np.arange(mesh.n_tets)
         for k in (1, 2):
-            m = tripart.refine_local(m, corner_marks(m)).mesh
+            step = tripart.refine_local(m, corner_marks(m))
+            m, root = step.mesh, root[step.parent]
             s = tet_summary(m.xyz)
             assert rows[LOCAL, k]["tets"] == m.n_tets > rows[LOCAL, k - 1]["tets"]
             assert rows[LOCAL, k]["min_dihedral"] == s.min_dihedral
+            # the refined columns: over the tets inside input tets that were cut
+            cut = np.bincount(root, minlength=mesh.n_tets) > 1
+            part = tet_summary(m.xyz[cut[root]])
+            assert rows[LOCAL, k]["min_eta_refined"] == part.min_eta
+            assert rows[LOCAL, k]["min_dihedral_refined"] == part.min_dihedral
+        assert rows[LOCAL, 0]["min_eta_refined"] is None
+        for s in GLOBAL_SCHEMES:
+            assert rows[s, 1]["min_eta_refined"] == rows[s, 1]["min_eta"]
         for x in rows.values():
             assert 0 < x["min_eta"] <= x["mean_eta"] <= 1
             assert 0 < x["min_dihedral"] <= x["max_dihedral"] < 180

@@ -148,7 +148,9 @@ class TetStudyResult:
         Each mesh's name and how it was made.
     rows : list of dict
         ``mesh, scheme, level, tets, mean_eta, min_eta, min_dihedral,
-        max_dihedral``; for :data:`LOCAL` the ``level`` is the round.
+        max_dihedral, min_eta_refined, min_dihedral_refined`` (the last two
+        over the tetrahedra inside refined input tetrahedra, None when there
+        are none); for :data:`LOCAL` the ``level`` is the round.
     notes : list of str
         Where a scheme stopped early, and why.
     """
@@ -186,7 +188,9 @@ class TetStudyResult:
             The meshes, then one line per row, then the notes.
         """
         head = (f"{'mesh':<7}{'scheme':<10}{'level':>6}{'tets':>10}{'mean eta':>10}"
-                f"{'min eta':>9}{'min dih':>9}{'max dih':>9}")  # fmt: skip
+                f"{'min eta':>9}{'min dih':>9}{'max dih':>9}{'refined: min eta':>18}"
+                f"{'min dih':>9}")  # fmt: skip
+        opt = lambda v, f: format(v, f) if v is not None else "-"
         lines = [f"mesh {k}: {v}" for k, v in self.meshes.items()]
         how = (f"({LOCAL}: level = round of bisection; marked: the tets with a vertex "
                f"within {RADIUS:g} of the corner {CORNER})")  # fmt: skip
@@ -195,17 +199,26 @@ class TetStudyResult:
             lines.append(
                 f"{r['mesh']:<7}{r['scheme']:<10}{r['level']:>6}{r['tets']:>10}"
                 f"{r['mean_eta']:>10.4f}{r['min_eta']:>9.4f}{r['min_dihedral']:>9.3f}"
-                f"{r['max_dihedral']:>9.3f}"
+                f"{r['max_dihedral']:>9.3f}{opt(r['min_eta_refined'], '.4f'):>18}"
+                f"{opt(r['min_dihedral_refined'], '.3f'):>9}"
             )
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
 
 
-def _row(mesh_name: str, scheme: str, level: int, mesh: TetMesh) -> dict:
-    s = tet_summary(mesh.xyz)
+def _row(mesh_name: str, scheme: str, level: int, mesh: TetMesh, new: np.ndarray) -> dict:
+    """The row of one step; ``new`` marks the tets that lie in a refined input tet (the
+    ``*_refined`` columns are over those only, None when there are none)."""
+    x = mesh.xyz
+    s = tet_summary(x)
+    eta, dih = (s.min_eta, s.min_dihedral) if new.all() else (None, None)
+    if new.any() and not new.all():
+        part = tet_summary(x[new])
+        eta, dih = part.min_eta, part.min_dihedral
     return {"mesh": mesh_name, "scheme": scheme, "level": level, "tets": s.tets,
             "mean_eta": s.mean_eta, "min_eta": s.min_eta, "min_dihedral": s.min_dihedral,
-            "max_dihedral": s.max_dihedral}  # fmt: skip
+            "max_dihedral": s.max_dihedral, "min_eta_refined": eta,
+            "min_dihedral_refined": dih}  # fmt: skip
 
 
 def corner_marks(mesh: TetMesh, corner=CORNER, radius: float = RADIUS) -> np.ndarray:
@@ -229,28 +242,31 @@ def corner_marks(mesh: TetMesh, corner=CORNER, radius: float = RADIUS) -> np.nda
     return near[mesh.tets].any(axis=1)
 
 
-def _local(mesh: TetMesh) -> TetMesh:
+def _local(mesh: TetMesh) -> tuple[TetMesh, np.ndarray]:
     """One round of the study's local refinement: the tets near the corner, bisected."""
-    out = refine_local_tets(mesh, corner_marks(mesh)).mesh
-    assert isinstance(out, TetMesh)  # the result type is annotated TriMesh
-    return out
+    r = refine_local_tets(mesh, corner_marks(mesh))
+    assert isinstance(r.mesh, TetMesh)  # the result type is annotated TriMesh
+    return r.mesh, r.parent
 
 
 def _steps(name: str, scheme: str, mesh: TetMesh, count: int, grow: tuple[int, str],
-           step: Callable[[TetMesh], TetMesh], max_tets: int, rows: list, notes: list,
+           step: Callable[[TetMesh], tuple[TetMesh, np.ndarray]], max_tets: int, rows: list,
+           notes: list,
            tick: Callable) -> None:  # fmt: skip
     """Rows of ``mesh`` and of ``count`` steps after it; a note where the budget stops it
     (a step multiplies the tetrahedra by at most ``grow[0]``; ``grow[1]`` names it)."""
-    current = mesh
-    rows.append(_row(name, scheme, 0, current))
+    current, root = mesh, np.arange(mesh.n_tets)
+    rows.append(_row(name, scheme, 0, current, np.zeros(mesh.n_tets, dtype=bool)))
     for k in range(1, count + 1):
         size = grow[0] * current.n_tets
         if size > max_tets:
             notes.append(f"{name} {scheme}: stopped before {grow[1]} {k}: up to {size:,} "
                          f"tets, over the budget of {max_tets:,}")  # fmt: skip
             break
-        current = step(current)
-        rows.append(_row(name, scheme, k, current))
+        current, parent = step(current)
+        root = root[parent]
+        new = (np.bincount(root, minlength=mesh.n_tets) > 1)[root]
+        rows.append(_row(name, scheme, k, current, new))
         tick(name, scheme, k)
 
 
@@ -297,7 +313,7 @@ def run_tet_study(
     tick = progress or (lambda *_: None)
     for name, (mesh, _) in meshes.items():
         for scheme in GLOBAL_SCHEMES:  # each level as one call refine(levels=L) makes it
-            once = lambda m, s=scheme: refine_tets_once(m, s, topology=True)[0]
+            once = lambda m, s=scheme: refine_tets_once(m, s, topology=True)
             _steps(name, scheme, mesh, levels, (8, "level"), once, max_tets, rows, notes, tick)
         _steps(name, LOCAL, mesh, rounds, (2, "round"), _local, max_tets, rows, notes, tick)
     return TetStudyResult({k: v[1] for k, v in meshes.items()}, rows, notes)
@@ -305,7 +321,8 @@ def run_tet_study(
 
 def plot_tet_study(result: TetStudyResult) -> Figure:
     """Minimum ``eta`` and minimum dihedral angle per level: a column per mesh, a line per
-    scheme (:data:`LOCAL` round ``r`` drawn at level ``r / 3``).
+    scheme (:data:`LOCAL` round ``r`` drawn at level ``r / 3``; also over the refined
+    tetrahedra only, since its untouched ones keep the input's minimum).
 
     Parameters
     ----------
@@ -322,15 +339,19 @@ def plot_tet_study(result: TetStudyResult) -> Figure:
     names = list(result.meshes)
     fig = new_figure(figsize=(4.2 * len(names), 6.4))
     axes = fig.subplots(2, len(names), squeeze=False)
-    styles = {"8t-le": ("o", "-"), "8t-red": ("s", "--"), LOCAL: ("^", ":")}
+    styles = {"8t-le": ("o", "-", ""), "8t-red": ("s", "--", ""), LOCAL: ("^", ":", ""),
+              f"{LOCAL}, refined tets": ("v", "-.", "_refined")}  # fmt: skip
     for j, name in enumerate(names):
         panels = (("min_eta", "min eta"), ("min_dihedral", "min dihedral angle (deg)"))
         for i, (key, label) in enumerate(panels):
             ax = axes[i][j]
-            for scheme, (marker, dash) in styles.items():
-                rs = [r for r in result.rows if r["mesh"] == name and r["scheme"] == scheme]
+            for label_, (marker, dash, part) in styles.items():
+                scheme = label_.split(",")[0]
+                rs = [r for r in result.rows if r["mesh"] == name and r["scheme"] == scheme
+                      and r[key + part] is not None]  # fmt: skip
                 x = [r["level"] / (3 if scheme == LOCAL else 1) for r in rs]
-                ax.plot(x, [r[key] for r in rs], marker=marker, linestyle=dash, label=scheme)
+                ax.plot(x, [r[key + part] for r in rs], marker=marker, linestyle=dash,
+                        label=label_)  # fmt: skip
             ax.set_ylim(0, 1.1 * max(r[key] for r in result.rows if r["mesh"] == name))
             ax.set_xlabel("level (le-local: round / 3)")
             ax.set_ylabel(label)
