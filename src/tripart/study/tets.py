@@ -352,7 +352,9 @@ def plot_tet_study(result: TetStudyResult) -> Figure:
                 x = [r["level"] / (3 if scheme == LOCAL else 1) for r in rs]
                 ax.plot(x, [r[key + part] for r in rs], marker=marker, linestyle=dash,
                         label=label_)  # fmt: skip
-            ax.set_ylim(0, 1.1 * max(r[key] for r in result.rows if r["mesh"] == name))
+            values = [r[k] for r in result.rows if r["mesh"] == name
+                      for k in (key, key + "_refined") if r[k] is not None]  # fmt: skip
+            ax.set_ylim(0, 1.1 * max(values))
             ax.set_xlabel("level (le-local: round / 3)")
             ax.set_ylabel(label)
             ax.set_title(name)
