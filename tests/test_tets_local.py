@@ -281,3 +281,26 @@ def test_family_names():
     for bad in (None, 3):
         with pytest.raises(TypeError, match="a family is a name"):
             tripart.refine_local(mesh, [0], family=bad)
+
+
+def test_inner_tagged_faces_are_cut_with_their_tets():
+    """A tagged inner surface (the plane x = 1/2 of a Kuhn cube mesh) stays a set of faces
+    of the output's tetrahedra, with its area and its tag."""
+    base = kuhn_cube(2)
+    f = base.tets[:, FACES].reshape(-1, 3)
+    on = (base.points[f][:, :, 0] == 0.5).all(axis=1)
+    inner = np.unique(np.sort(f[on], axis=1), axis=0)
+    faces = np.vstack([base.faces, inner])
+    tags = np.r_[np.zeros(len(base.faces), int), np.ones(len(inner), int)]
+    mesh = tripart.TetMesh(base.points, base.tets, faces=faces, face_data={"t": tags})
+    marks = np.flatnonzero(on)[:3] // 4  # tets with a face on the plane, and their children
+    r = tripart.refine_local_rounds(mesh, marks, rounds=3)
+    out = r.mesh
+    own = {tuple(x) for x in np.sort(out.tets[:, FACES].reshape(-1, 3), axis=1).tolist()}
+    assert all(tuple(x) in own for x in np.sort(out.faces, axis=1).tolist())
+    sel = out.faces[out.face_data["t"] == 1]
+    assert (out.points[sel][:, :, 0] == 0.5).all()
+    p = out.points
+    area = np.cross(p[sel[:, 1]] - p[sel[:, 0]], p[sel[:, 2]] - p[sel[:, 0]])
+    assert np.isclose(np.linalg.norm(area, axis=1).sum() / 2, 1.0, rtol=1e-12)
+    assert len(sel) > len(inner)  # the marked tets touch the plane: some faces were cut
