@@ -104,7 +104,9 @@ def check_result(inp: tripart.TetMesh, r) -> None:
     assert (v > 0).all()  # orientation kept
     # volumes: children of each input tet add up to it
     per = np.bincount(r.parent, weights=v, minlength=inp.n_tets)
-    np.testing.assert_allclose(per, det6(inp.xyz), rtol=1e-12)
+    xi = inp.xyz
+    size = ((xi[:, EDGES[:, 1]] - xi[:, EDGES[:, 0]]) ** 2).sum(axis=2).max(axis=1) ** 1.5
+    assert (np.abs(per - det6(xi)) <= 1e-12 * size).all()  # rounding: relative to l^3
     # containment: every child's centroid inside its parent (barycentric coordinates)
     par = inp.xyz[r.parent]
     c = x.mean(axis=1)

@@ -50,7 +50,7 @@ class LocalRefineStats:
     n_triangles_in: int
     n_triangles_out: int
     closure_rounds: int
-    cells: str = field(default="triangles", compare=False)
+    cells: str = field(default="triangles", compare=False, repr=False)
 
     @property
     def n_refined(self) -> int:
