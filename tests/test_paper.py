@@ -8,6 +8,7 @@ import errno
 import json
 import re
 
+import numpy as np
 import pytest
 
 from tripart.paper.document import Document, referenced_files
@@ -66,7 +67,7 @@ def test_html_is_self_contained(report):
     assert imgs and all(src.startswith("data:image/png;base64,") for src in imgs)
     assert len(imgs) == html.count("<figure>") == len(list(report.glob("*.png")))
     for anchor in ("paper", "paper-tables", "gallery", "paper-figures", "chains", "sweeps",
-                   "regions", "claims", "slips", "study", "fem", "verdicts", "data"):  # fmt: skip
+                   "regions", "claims", "slips", "study", "cost", "fem", "verdicts", "data"):  # fmt: skip
         assert f'id="{anchor}"' in html and f'href="#{anchor}"' in html  # contents link
     for mesh in ("delaunay", "pentagon", "stretched"):
         assert f'id="study-{mesh}"' in html
@@ -274,7 +275,7 @@ def test_every_qualitative_claim_has_a_verdict_that_follows_the_data(report, dat
     same = data["study"]["delaunay"]["7t-le_equals_7t-d"]
     assert got["7T-LE and 7T-D are equivalent on the good mesh"] == ("holds" if same else
                                                                       "does not hold")
-    assert got["7T-LE costs O(N), 7T-D O(N log N)"] == "not checked"
+    assert got["7T-LE costs O(N), 7T-D O(N log N)"] == data["cost"]["verdict"]
 
 
 def test_study_meshes_are_called_tripart_s_and_the_comparison_qualitative(report):
@@ -317,3 +318,32 @@ def test_fem_shows_one_more_level_and_fits_it(report, data):
     want = fitted_rate([*seven["dofs"], extra["dofs"]], [*seven["h1"], extra["h1"]])
     assert extra["rate"] == want
     assert f"is {want:.3f}, against {seven['h1_rate']:.3f}" in (report / "report.md").read_text()
+
+
+def test_cost_section_states_its_numbers_and_the_rules_conclusion(report, data):
+    from tripart.paper import complexity as pc
+
+    cost = data["cost"]
+    n = cost["triangles"]
+    assert len(n) == data["settings"]["complexity_levels"] >= 2
+    assert n == [7 * i for i in cost["inputs"]] and n == sorted(n)
+    for s in pc.SERIES:
+        t = np.array(cost["seconds"][s])
+        assert t.shape == (cost["rounds"], len(n)) and np.all(t > 0)
+    assert all(f[-1] == 0 and f[0] > 0 for f in cost["flips"])  # the stretched mesh flips
+    md = (report / "report.md").read_text()
+    section = md[md.index("## The cost of 7T-LE"):md.index("## Beyond the paper")]
+    assert "![Figure" in section and "(cost.png)" in section and (report / "cost.png").is_file()
+    assert "`time.process_time`" in section and f"{cost['rounds']} rounds" in section
+    assert "vary from run to run" in section
+    summary = pc.summary(cost)  # the conclusion recomputed from the times by the rule
+    for s in pc.SERIES:
+        t = summary[s]["trend"]
+        assert t == cost["summary"][s]["trend"]
+        assert f"{s}: slope {t['slope']:+.3f}" in section
+        assert f"its time per triangle {pc.CLASSES[t['class']]}: {pc.MEANING[t['class']]}" \
+            in section  # fmt: skip
+        for k in range(len(n)):
+            assert f"{1e6 * summary[s]['median'][k]:.3f} [" in section
+    verdict, why = pc.verdict(summary)
+    assert cost["verdict"] == verdict and f"**{verdict}** ({why})" in section

@@ -10,6 +10,7 @@ import pytest
 
 from tripart.core.geometry import angles
 from tripart.analysis.shapes import apex_angles, chain
+from tripart.paper import complexity as pc
 from tripart.paper import verdicts as pv
 from tripart.paper.fem import concordance
 from tripart.paper.report import DEFAULT_TRIANGLES
@@ -77,6 +78,14 @@ def _result(eta: dict, c: dict, a: dict):
     return SimpleNamespace(levels=levels)
 
 
+#: a cost section's data on synthetic times: 7T-LE flat, 7T-D three times dearer, flat
+_N = [8526, 59682, 417774]
+_T = {s: [[f * x * 1e-7 for x in _N]] * 3 for s, f in (("7t-le", 1), ("7t-d", 3),
+                                                       (pc.FLIPS, 0.3), (pc.THREAD, 0.3))}
+COST = {"triangles": _N, "seconds": _T, "summary": pc.summary({"triangles": _N, "seconds": _T})}
+COST.update(dict(zip(("verdict", "why"), pc.verdict(COST["summary"]), strict=True)))
+
+
 def test_study_verdicts_follow_the_data():
     same = {"7t-le": [0.9, 0.8], "7t-d": [0.9, 0.8], "4t-le": [0.9, 0.7]}
     zero = {s: [0.0, 0.0] for s in same}
@@ -85,16 +94,17 @@ def test_study_verdicts_follow_the_data():
     c = {"7t-le": [0.8, 0.5, 0.6], "7t-d": [0.8, 0.4, 0.3], "4t-le": [0.8, 0.7, 0.6]}
     a = {"7t-le": [0.0, 0.1, 0.2], "7t-d": [0.0, 0.1, 0.25], "4t-le": [0.0, 0.0, 0.0]}
     got = {v["claim"]: v["verdict"] for v in pv.study_claims(
-        {"delaunay": good, "pentagon": _result(eta, c, a)})}  # fmt: skip
+        {"delaunay": good, "pentagon": _result(eta, c, a)}, COST)}  # fmt: skip
     assert got["7T-LE and 7T-D are equivalent on the good mesh"] == "holds"
     assert got["on the poor mesh 7T-LE is a little worse than 7T-D"] == "holds"
     monotone = [k for k in got if k.startswith("on the poor mesh the area share of class C")]
     assert got[monotone[0]] == "holds in part"  # 7T-LE's class C rises at level 2
     eta["7t-d"][1] = 0.45  # 7T-D below 7T-LE at level 1
     got = {v["claim"]: v["verdict"] for v in pv.study_claims(
-        {"delaunay": good, "pentagon": _result(eta, c, a)})}  # fmt: skip
+        {"delaunay": good, "pentagon": _result(eta, c, a)}, COST)}  # fmt: skip
     assert got["on the poor mesh 7T-LE is a little worse than 7T-D"] == "does not hold"
     assert all(v in pv.VERDICTS for v in got.values())
+    assert got["7T-LE costs O(N), 7T-D O(N log N)"] == "holds in part" == COST["verdict"]
 
 
 def test_shape_claims_on_a_small_sweep(tables):

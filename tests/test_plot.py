@@ -67,3 +67,30 @@ def test_regions_figure_and_atomic_save(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["regions.png", "regions.svg"]
     with pytest.raises(OSError):
         plot.save_figure(fig, tmp_path / "missing" / "x.png")
+
+
+@pytest.mark.parametrize("abc", [[0.1, 0.05], [0.3, 0.01], [0.45, 0.6], [0.02, 0.3]])
+def test_chain_labels_do_not_overlap(abc):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    p = apex(np.array([[0, 0], [1, 0], abc]))
+    chains = [chain(p, "4t-le"), chain(p, "7t-le")]
+    fig = plot.plot_chains(chains, fig=plot.new_figure((13, 4.8)))
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    ax = fig.axes[0]
+    (placer,) = [a for a in ax.artists if hasattr(a, "texts")]
+    boxes = [t.get_window_extent(renderer) for t in placer.texts]
+    assert len(boxes) >= 3
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+    legend, frame = ax.get_legend().get_window_extent(renderer), ax.get_window_extent(renderer)
+    assert not any(b.overlaps(legend) for b in boxes)
+    assert all(frame.x0 <= b.x0 and b.x1 <= frame.x1 and frame.y0 <= b.y0 and b.y1 <= frame.y1
+               for b in boxes)  # fmt: skip
+    # every label is an iteration number of its chain, each at most once per chain
+    names = {}
+    for t in placer.texts:
+        names.setdefault(t.get_color(), []).append(int(t.get_text()))
+    for ks in names.values():
+        assert len(ks) == len(set(ks)) and max(ks) < max(c.distinct for c in chains)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.checks import check_mesh
 from ..partitions import Scheme, get_scheme, partition
-from .plot_base import _axes, _figure, integer_ticks, new_figure, save_figure
+from .plot_base import _axes, _figure, integer_ticks, new_figure, place_labels, save_figure
 from .shapes.apex import B_MAX, DiagramGrid, apex, half_diagram_grid, triangle
 from .shapes.chains import Chain, Sweep
 from .shapes.classes import unique_classes
@@ -288,7 +288,7 @@ def plot_chain(chains: Sequence[Chain], ax: Axes | None = None, triangles: bool 
     """
     ax = _axes(ax, (7, 5))
     draw_diagram(ax, full=True, color="0.4", linewidth=0.8)
-    placed: list[np.ndarray] = []  # label positions so far, in axes units
+    labels = []
     for side, ch in enumerate(chains):
         color = SCHEME_COLORS.get(ch.scheme, None)
         p = ch.apexes
@@ -299,20 +299,16 @@ def plot_chain(chains: Sequence[Chain], ax: Axes | None = None, triangles: bool 
         ls = "-" if side % 2 == 0 else "--"
         ax.plot(p[:, 0], p[:, 1], "o" + ls, color=color, ms=4, lw=1.3, label=label)
         ax.plot(*p[ch.cycle_start], "o", ms=11, mfc="none", mec=color, mew=1.5)
-        # labels on alternating sides per scheme; a label too close to one already
-        # placed is left out (the table lists every iteration)
-        offset = (5, 4) if side % 2 == 0 else (-5, -9)
-        for k, q in enumerate(p[: ch.distinct]):
-            at = q / [1.0, B_MAX] + np.array(offset) / 300
-            if any(np.abs(at - o).max() < 0.03 for o in placed):
-                continue
-            placed.append(at)
-            ax.annotate(str(k), q, xytext=offset, textcoords="offset points", color=color,
-                        fontsize=8, ha="left" if side % 2 == 0 else "right")  # fmt: skip
+        # the schemes start on opposite sides
+        labels += [(q, str(k), color, side % 2) for k, q in enumerate(p[: ch.distinct])]
     ax.plot([], [], "o", ms=11, mfc="none", mec="k", label="first repeated class")
     ax.set_xlim(0, 1)
     ax.set_ylim(0, B_MAX)
     ax.legend(loc="upper right", fontsize=8)
+    # no label on another, on a marker or on the legend; one with no room is left out
+    # (the table lists every iteration)
+    place_labels(ax, labels, [(ch.apexes, 4) for ch in chains]
+                 + [(ch.apexes[ch.cycle_start], 11) for ch in chains])  # fmt: skip
     g0 = chains[0].angles_deg[0]
     ax.set_title(f"Chain of new classes from ({g0[0]:.3f}°, {g0[1]:.3f}°, {g0[2]:.3f}°)")
     return ax

@@ -14,7 +14,8 @@ from .study import budget, progress_bar
 DEFAULTS = (300, 1_000_000, 3)
 QUICK = (60, 20_000, 2)
 #: what --quick also lowers: the grids of the grid-dependence table, the FE dofs cap
-QUICK_EXTRA = {"grid_resolutions": (30, 60, 120), "fem_max_dofs": 5_000}
+QUICK_EXTRA = {"grid_resolutions": (30, 60, 120), "fem_max_dofs": 5_000,
+               "complexity_levels": 2, "complexity_rounds": 3}  # fmt: skip
 
 DESCRIPTION = f"""\
 Reproduce the paper (Marquez, Moreno-Gonzalez, Plaza, Suarez, FEAD 44 (2008)
@@ -24,13 +25,14 @@ and JSON. Sections: the paper's Tables 1-2 side by side with the computed
 rows and their rounding ranges; every partition; the paper's figures redrawn;
 chains of dissimilar triangles; the sweeps over the geometric diagram; the
 regions R_R and R_N; the paper's claims qualified and its slips flagged; the
-refinement study on three meshes; P1 finite-element errors per scheme. Every
-number is computed in the run or quoted from the paper with its location.
+refinement study on three meshes; the cost of 7T-LE and 7T-D per triangle,
+measured; P1 finite-element errors per scheme. Every number is computed in the
+run or quoted from the paper with its location.
 A rerun removes the files of the last run that it no longer writes.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
 (about two minutes on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
-smaller grid-dependence and finite-element runs.
+smaller grid-dependence, cost and finite-element runs.
 Default chain triangles: the paper's four test triangles.
 """
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import __version__
 from . import claims as report_claims
+from . import complexity as report_complexity
 from . import fem as report_fem
 from . import printed as report_paper
 from . import shapes as report_shapes
@@ -104,6 +105,9 @@ class PaperSettings:
     grid_resolutions: tuple[int, ...] = (100, 200, 300, 500, 1000)
     #: degrees of freedom cap of the finite-element section
     fem_max_dofs: int = DEFAULT_MAX_DOFS
+    #: levels and rounds of the cost measurement (at least 2 levels for a slope)
+    complexity_levels: int = 3
+    complexity_rounds: int = 5
 
     def as_dict(self) -> dict:
         return {
@@ -115,13 +119,15 @@ class PaperSettings:
             "max_triangles": self.max_triangles,
             "grid_resolutions": list(self.grid_resolutions),
             "fem_max_dofs": self.fem_max_dofs,
+            "complexity_levels": self.complexity_levels,
+            "complexity_rounds": self.complexity_rounds,
         }
 
 
 def paper_steps(settings: PaperSettings) -> list[str]:
     """The steps of :func:`write_paper`, in order (for a progress bar)."""
     return ["tables", "gallery", "figures", "chains", "sweeps", "regions", "claims",
-            *STUDY_MESHES, "fem", "report"]  # fmt: skip
+            *STUDY_MESHES, "cost", "fem", "report"]  # fmt: skip
 
 
 #: the paper shows its two meshes (Fig. 20) but gives neither their data nor the values
@@ -191,11 +197,15 @@ def _build(doc: Document, out: Path, settings: PaperSettings, done) -> dict:
         results[name] = report_shapes.study(doc, out, settings, name, meshes[name],
                                             _INTROS[name], data["study"])  # fmt: skip
         done(name)
+    report_complexity.cost_section(doc, out, meshes["stretched"], "the stretched Delaunay mesh",
+                                   settings, data)  # fmt: skip
+    done("cost")
     report_fem.fem_section(doc, out, settings, data)
     done("fem")
     items = report_verdicts.shape_claims(tables, sweeps, DEFAULT_TRIANGLES, data["regions"],
                                          data["claims"]["thirty_degrees"])  # fmt: skip
-    report_verdicts.verdicts_section(doc, items + report_verdicts.study_claims(results), data)
+    items += report_verdicts.study_claims(results, data["cost"])
+    report_verdicts.verdicts_section(doc, items, data)
     return data
 
 

@@ -218,8 +218,9 @@ def _area(result, scheme: str, k: str) -> np.ndarray:
     return np.array([r.class_area[k] for r in result.levels[scheme]])
 
 
-def study_claims(results: dict) -> list[dict]:
-    """The claims of Section 4.2 and 5 on the two study meshes."""
+def study_claims(results: dict, cost: dict) -> list[dict]:
+    """The claims of Section 4.2 and 5 on the two study meshes, and the measured cost
+    (``data["cost"]`` of :func:`tripart.paper.complexity.cost_section`)."""
     good, poor = results["delaunay"], results["pentagon"]
     out = []
     gap = float(np.abs(_eta(good, "7t-le") - _eta(good, "7t-d")).max())
@@ -268,14 +269,13 @@ def study_claims(results: dict) -> list[dict]:
                   "7T-LE class A share per level: "
                   + "; ".join(f"{n} " + ", ".join(_pct(x) for x in v)
                               for n, v in grows.items())))  # fmt: skip
-    out.append(_v("7T-LE costs O(N), 7T-D O(N log N)", "Section 4.2", "not checked",
-                  "not timed: wall time on the shared machine that builds this report "
-                  "would not be a measurement. In tripart both are a bounded amount of work "
-                  "per triangle: 7T-D takes 7T-LE's table and applies Lawson flips among the "
-                  "fixed triangulations of the triangle's nine points, in a bounded number of "
-                  "rounds, so "
-                  "both are linear in N here; the paper's O(N log N) is quoted from its ref. "
-                  "[10]"))
+    s = cost["summary"]
+    out.append(_v("7T-LE costs O(N), 7T-D O(N log N)", "Section 4.2", cost["verdict"],
+                  f"[measured](#cost) in this run, CPU time per output triangle at N = "
+                  f"{cost['triangles'][0]:,} to {cost['triangles'][-1]:,}: slopes of log time "
+                  f"per triangle against log N {s['7t-le']['trend']['slope']:+.3f} (7T-LE) "
+                  f"and {s['7t-d']['trend']['slope']:+.3f} (7T-D), against "
+                  f"{s['7t-d']['trend']['log_n_slope']:.3f} for N log N; {cost['why']}"))
     out.append(_v("other quality measures give similar patterns", "Section 4.2",
                   "not checked", "quoted from the paper's refs. [22, 23]; only eta is computed"))
     return out

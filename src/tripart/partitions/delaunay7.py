@@ -111,12 +111,16 @@ class Delaunay7:
             arr.setflags(write=False)
         return cls(tuple(tables), coef_a, flip_a)
 
-    def select(self, sq: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
+    def select(
+        self, sq: np.ndarray, rtol: float = 1e-12, flips: list[int] | None = None
+    ) -> np.ndarray:
         """Lawson flips from 7T-LE, all triangles at once; returns the table index.
 
         An edge is flipped only when the opposite point is inside the
         circumcircle by more than ``rtol`` relative to the magnitude of the
-        terms, so co-circular points keep the 7T-LE edge.
+        terms, so co-circular points keep the 7T-LE edge. With ``flips`` (a
+        list), the number of triangles that flip an edge in each sweep is
+        appended to it (the last sweep, which finds none, appends 0).
         """
         sq = np.asarray(sq, dtype=float)
         state = np.zeros(len(sq), dtype=np.int64)
@@ -138,6 +142,8 @@ class Delaunay7:
                 at = np.flatnonzero(mv) if rows is None else rows[mv]
                 state[active[at]] = to
                 moving[at] = True
+            if flips is not None:
+                flips.append(int(moving.sum()))
             active = active[moving]
         raise RuntimeError("7t-d: Lawson flips did not converge")  # pragma: no cover
 
