@@ -138,3 +138,28 @@ def test_a_crowded_chain_gets_an_inset_whose_numbers_do_not_overlap():
     spread = [chain(DEFAULT_TRIANGLES[1][1], s) for s in ("4t-le", "7t-le")]
     fig = plot_chains(spread, fig=new_figure((13, 4.8)))
     assert zoom_crowded(fig.axes[0], spread, span=1e-9) is None
+
+
+def test_induced_names_the_corners_in_both_panels_at_one_scale():
+    fig, _ = pf.induced(_apexes(1, seed=2)[0])
+    fig.canvas.draw()
+    ax1, ax2 = fig.axes
+    assert {t.get_text() for t in ax2.texts} == {"A", "P2", "R1"}  # the caption's names
+    assert {"A", "B", "C", "P1", "P2", "R1", "R2"} <= {t.get_text() for t in ax1.texts}
+    assert ax2.get_xlim() == ax1.get_xlim() and ax2.get_ylim() == ax1.get_ylim()
+    box = fig.bbox
+    for t in ax1.texts + ax2.texts:
+        ext = t.get_window_extent()
+        assert box.x0 <= ext.x0 and ext.x1 <= box.x1 and box.y0 <= ext.y0 and ext.y1 <= box.y1
+
+
+def test_iterated_triangles_fill_the_figure_height():
+    from tripart.paper.claims import FIG3_APEXES
+
+    for apexes in ([np.array(p) for p in FIG3_APEXES], [np.array([0.3, 0.05])]):
+        fig, _ = pf.iterated(apexes)
+        fig.draw_without_rendering()  # lays out and applies the equal aspect
+        # the drawn triangles (equal aspect): above and below the tallest, less than an
+        # inch is left, the room of the titles
+        tallest = max(ax.get_position().height for ax in fig.axes)
+        assert fig.get_size_inches()[1] * (1 - tallest) < 1.0

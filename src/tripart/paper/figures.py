@@ -32,8 +32,10 @@ def _points(ab: np.ndarray, table=T7_LE) -> dict[str, np.ndarray]:
     return {n: w @ abc for n, w in zip(table.names, table.weights, strict=True)}
 
 
-def _label(ax, pts: dict, names) -> None:
-    centre = np.mean([pts["A"], pts["B"], pts["C"]], axis=0)
+def _label(ax, pts: dict, names, corners=("A", "B", "C")) -> None:
+    """Name the points ``names`` of ``pts``, each pushed away from the centre of the
+    triangle ``corners``."""
+    centre = np.mean([pts[c] for c in corners], axis=0)
     for n in names:
         d = pts[n] - centre
         d = 0.045 * d / (np.linalg.norm(d) or 1)
@@ -44,7 +46,7 @@ def _label(ax, pts: dict, names) -> None:
 def construction(ab) -> tuple[object, dict]:
     """Fig. 5: 7T-LE in three steps on the triangle of apex ``ab``."""
     pts = _points(ab)
-    fig = new_figure((13, 13 / 3 * _aspect(pts) + 1.2))
+    fig = new_figure((13, 13 / 3 * _aspect(pts) + 0.9))
     axs = fig.subplots(1, 3)
     steps = [
         [("P1", "R2"), ("P2", "Q1"), ("Q2", "R1")],
@@ -111,7 +113,10 @@ def _draw_classes(ax, kids: np.ndarray, cmap: str = "Pastel1") -> int:
 
 def iterated(apexes: list, levels: int = 3) -> tuple[object, dict]:
     """Fig. 3: 4T-LE applied ``levels`` times to single triangles, filled by class."""
-    fig = new_figure((6.2 * len(apexes), 4.2))
+    # as tall as the tallest triangle needs: flat triangles get a flat figure
+    tall = max(float(np.ptp(t[:, 1]) / np.ptp(t[:, 0]))
+               for t in (triangle(np.asarray(ab, dtype=float)) for ab in apexes))  # fmt: skip
+    fig = new_figure((6.2 * len(apexes), 5.6 * tall + 0.9))
     axs = fig.subplots(1, len(apexes))
     facts = []
     for ax, ab in zip(np.atleast_1d(axs), apexes, strict=True):
@@ -136,7 +141,7 @@ def induced(ab) -> tuple[object, dict]:
     match = _same_sets(np.array(inside), t3)
     abc = np.array([[pts["A"], pts["B"], pts["C"]]])
     sim = float(np.abs(apex(sub[None])[0] - apex(abc)[0]).max())
-    fig = new_figure((12, 6 * _aspect(pts) + 1.2))
+    fig = new_figure((12, 6 * _aspect(pts) + 0.9))
     ax1, ax2 = fig.subplots(1, 2)
     _draw_classes(ax1, kids)
     ax1.plot(*np.vstack([sub, sub[:1]]).T, color="tab:red", lw=2.5)
@@ -146,7 +151,10 @@ def induced(ab) -> tuple[object, dict]:
     ax1.set_title("(a) 7T-LE of ABC; red: A P2 R1 (its diagonal P2 R1 is the red side)",
                   fontsize=9, pad=14)  # fmt: skip
     _draw_classes(ax2, t3)
-    ax2.set_title("(b) 3T-LE of A P2 R1, computed on its own", fontsize=9)
+    _label(ax2, pts, ("A", "P2", "R1"), corners=("A", "P2", "R1"))
+    ax2.set_xlim(ax1.get_xlim())  # at the place and scale of (a), to compare
+    ax2.set_ylim(ax1.get_ylim())
+    ax2.set_title("(b) 3T-LE of A P2 R1, computed on its own", fontsize=9, pad=14)
     fig.suptitle("7T-LE induces 3T-LE on the triangle A P2 R1 similar to ABC")
     return fig, {"children_match": bool(match), "similarity_gap": sim}
 
