@@ -17,7 +17,8 @@ from tripart.paper.tables import paper_data, printed_apex
 from tripart.partitions import CONFORMING
 from tripart.paper.report import DEFAULT_TRIANGLES, parse_triangle
 
-TINY = ["--quick", "--resolution", "16", "--samples", "2000", "--levels", "1"]
+#: the smallest settings; figures as drafts (what they show is tested where they are drawn)
+TINY = ["--quick", "--resolution", "16", "--samples", "2000", "--levels", "1", "--draft"]
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +78,7 @@ def test_report_opens_with_the_reference_and_names_the_papers_items(report):
     md = (report / "report.md").read_text()
     first = md.split("\n\n")[1]  # the paragraph under the title
     assert first.startswith("Reproduces A. Márquez, A. Moreno-González, Á. Plaza, J. P. Suárez")
+    assert first.endswith("The figures are drafts (`--draft`): low resolution, not laid out.")
     intro = md[: md.index("## Tables 1-2")]
     assert "Finite Elements in Analysis and Design 44 (2008) 748-758" in intro
     for item in ("Tables 1-2", "R_R", "R_N", "region I", "tn1", "t1", "7T-D", "7T-LE", "4T-LE",

@@ -94,3 +94,25 @@ def test_chain_labels_do_not_overlap(abc):
         names.setdefault(t.get_color(), []).append(int(t.get_text()))
     for ks in names.values():
         assert len(ks) == len(set(ks)) and max(ks) < max(c.distinct for c in chains)
+
+
+def test_draft_figures_are_small_and_unlaid_and_the_switch_is_restored(tmp_path):
+    import matplotlib.image as mpimg
+
+    from tripart.analysis.plot_base import DRAFT_DPI, draft_figures
+
+    def saved(name):
+        fig = plot.new_figure((4, 3))
+        fig.add_subplot().plot([0, 1], [0, 1])
+        return fig, mpimg.imread(plot.save_figure(fig, tmp_path / name, dpi=100))
+
+    fig, full = saved("full.png")
+    assert full.shape[:2] == (300, 400) and fig.get_layout_engine() is not None
+    with draft_figures():
+        fig, draft = saved("draft.png")
+        with draft_figures(False):
+            assert saved("inner.png")[1].shape[:2] == (300, 400)
+        assert saved("again.png")[1].shape[:2] == (3 * DRAFT_DPI, 4 * DRAFT_DPI)
+    assert draft.shape[:2] == (3 * DRAFT_DPI, 4 * DRAFT_DPI)
+    assert type(fig.get_layout_engine()).__name__ == "PlaceHolderLayoutEngine"  # "none"
+    assert saved("after.png")[1].shape[:2] == (300, 400)

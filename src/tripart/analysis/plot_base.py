@@ -3,7 +3,9 @@ without pyplot's global state where it can be avoided, integer ticks, atomic sav
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -60,6 +62,24 @@ def integer_ticks(axis: Axis) -> None:
         locator.set_params(integer=True)
 
 
+#: resolution of every figure saved inside :func:`draft_figures`
+DRAFT_DPI = 30
+_draft = [False]
+
+
+@contextlib.contextmanager
+def draft_figures(on: bool = True) -> Iterator[None]:
+    """Inside, :func:`save_figure` writes drafts: at :data:`DRAFT_DPI`, without the layout
+    engine (one drawing pass instead of two; texts may overlap or be cut). Every artist
+    is still drawn, so a figure that fails to draw still fails. For quick checking runs."""
+    before = _draft[0]
+    _draft[0] = on
+    try:
+        yield
+    finally:
+        _draft[0] = before
+
+
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` atomically (a temporary file in the same folder, then a rename).
 
@@ -70,7 +90,8 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> Path:
     path : str or os.PathLike
         The output file; the format comes from the suffix (``.png``, ``.pdf``, ...).
     dpi : int, default 120
-        Resolution of raster formats.
+        Resolution of raster formats (at most :data:`DRAFT_DPI` inside
+        :func:`draft_figures`).
 
     Returns
     -------
@@ -78,6 +99,9 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 120) -> Path:
         The path written.
     """
     path = Path(path)
+    if _draft[0]:
+        fig.set_layout_engine("none")
+        dpi = min(dpi, DRAFT_DPI)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
     return path

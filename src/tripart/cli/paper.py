@@ -65,6 +65,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick", action="store_true", help="smaller settings, for a quicker first look"
     )
+    p.add_argument(
+        "--draft", action="store_true",
+        help="figures as drafts (low resolution, not laid out), for a quicker check; the "
+        "numbers are the same",
+    )  # fmt: skip
     p.add_argument("--seed", type=whole_number, default=0, help="Monte-Carlo seed (default 0)")
     p.add_argument(
         "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
@@ -87,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         levels=levels if args.levels is None else args.levels,
         seed=args.seed,
         max_triangles=budget(args.max_triangles, 2),
+        draft=args.draft,
         **kwargs,
     )
     steps = paper_steps(settings)

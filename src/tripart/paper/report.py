@@ -43,6 +43,7 @@ from ..examples import example
 from ..study.fem import DEFAULT_MAX_DOFS
 from ..core.mesh import TriMesh
 from .tables import paper_data, side_by_side, printed_apex
+from ..analysis.plot_base import draft_figures
 from ..analysis.shapes import apex_from_angles, exact_areas
 from ..study.run import DEFAULT_MAX_TRIANGLES
 
@@ -108,6 +109,9 @@ class PaperSettings:
     #: levels and rounds of the cost measurement (at least 2 levels for a slope)
     complexity_levels: int = 3
     complexity_rounds: int = 5
+    #: figures as drafts (low resolution, no layout engine): for quick checks; no number
+    #: changes
+    draft: bool = False
 
     def as_dict(self) -> dict:
         return {
@@ -121,6 +125,7 @@ class PaperSettings:
             "fem_max_dofs": self.fem_max_dofs,
             "complexity_levels": self.complexity_levels,
             "complexity_rounds": self.complexity_rounds,
+            "draft": self.draft,
         }
 
 
@@ -226,7 +231,8 @@ def write_paper(
     stage = out / ".paper-unused"
     try:
         stage = Path(tempfile.mkdtemp(prefix=".paper-", dir=out))
-        names = _write_all(stage, settings, progress or (lambda step: None))
+        with draft_figures(settings.draft):
+            names = _write_all(stage, settings, progress or (lambda step: None))
         old = _previous_files(out)
         for name in names:
             os.replace(stage / name, out / name)
@@ -278,7 +284,9 @@ def _write_all(stage: Path, settings: PaperSettings, done) -> list[str]:
         f"1-2, chains of {len(settings.triangles)} triangles, sweeps on a "
         f"{settings.resolution} x {settings.resolution} grid, {settings.samples:,} "
         f"Monte-Carlo samples, {settings.levels} refinement levels, finite elements up to "
-        f"{settings.fem_max_dofs:,} degrees of freedom. Rerun with `tripart paper -o DIR`.",
+        f"{settings.fem_max_dofs:,} degrees of freedom. Rerun with `tripart paper -o DIR`."
+        + (" The figures are drafts (`--draft`): low resolution, not laid out."
+           if settings.draft else ""),
     )
     write_text_atomic(stage / "report.json", json.dumps(data, indent=2, default=_json_default))
     write_text_atomic(stage / "report.md", doc.markdown())
