@@ -59,3 +59,16 @@ def test_bench_local_runs(capsys):
                    "AdaptiveMesh.coarsen bisect"):
         assert method in out
     assert "over 2 rounds: median (range) of each ratio" in out
+
+
+def test_bench_complexity_runs(capsys):
+    out = run_script(capsys, "bench_complexity.py", "--mesh", "pentagon", "--levels", "3",
+                     "--rounds", "2", "--min-total", "0")  # fmt: skip
+    for n in ("84", "588", "4,116"):  # 12 pentagon triangles, times 7 per level
+        assert re.search(rf"^\s+{n}\s", out, re.MULTILINE)
+    rows = re.findall(r"^\s+[\d,]+\s+(.*)$", out, re.MULTILINE)
+    assert len(rows) == 3 and all(len(re.findall(r"\d+\.\d+ \[\d+\.\d+-\d+\.\d+\]", r)) == 5
+                                  for r in rows)  # fmt: skip
+    for series in ("7t-le", "7t-d", "7t-d flip pass", "flip pass, this thread"):
+        assert re.search(rf"^  {series}: slope [+-]\d\.\d{{3}} \(rounds", out, re.MULTILINE)
+    assert re.search(r"verdict on .*: (holds|holds in part|does not hold|not checked) \(", out)

@@ -94,3 +94,22 @@ def test_measure_on_a_fake_clock():
         state = _D7.select(label(mesh).sq)
         # the first sweep flips exactly the triangles whose 7T-LE is not Delaunay
         assert sweeps[0] == int((state != 0).sum()) and sweeps[-1] == 0
+
+
+def test_the_guide_states_the_counted_flips_and_the_log_n_slope():
+    from pathlib import Path
+
+    from tripart.paper.report import stretched_delaunay
+
+    guide = " ".join((Path(__file__).parent.parent / "docs/guide/paper.md").read_text().split())
+    ins = pc.inputs(stretched_delaunay(), 3)
+    per = []
+    for mesh in ins:
+        sweeps: list[int] = []
+        _D7.select(label(mesh).sq, flips=sweeps)
+        per.append(sum(sweeps) / mesh.n_triangles)
+        assert sum(x > 0 for x in sweeps) == 2  # "two sweeps flip at each level"
+    assert ", ".join(f"{x:.2f}" for x in per[:2]) + f" and {per[2]:.2f} flips" in guide
+    n = [7 * m.n_triangles for m in ins]
+    assert f"N = {n[0]:,}, {n[1]:,} and {n[2]:,} output" in guide
+    assert f"over the same N ({pc.log_n_slope(n):.3f} here)" in guide

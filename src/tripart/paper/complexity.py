@@ -23,13 +23,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .document import Document
-from ..analysis.plot import new_figure, save_figure
 from ..core.mesh import TriMesh
 from ..partitions import get_scheme
 from ..partitions.registry import _D7
 from ..refinement.labelling import label
 from ..refinement.uniform import refine_once
-from ..study.report import REPORT_DPI
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -58,8 +56,8 @@ CLASSES = {
 MEANING = {
     "falls": "no sign of more than linear cost (as fixed costs per call would make it)",
     "flat": "linear in practice",
-    "log": "consistent with N log N",
-    "faster": "more than N log N",
+    "log": "consistent with N log N over these sizes",
+    "faster": "more than N log N over these sizes",
     "unsettled": "the rounds' slopes fall in different classes",
 }
 
@@ -89,11 +87,12 @@ def measure(
     rounds: int,
     clock: Callable[[], float] = time.process_time,
     thread_clock: Callable[[], float] = time.thread_time,
+    min_total: float = MIN_TOTAL,
 ) -> dict:
     """Seconds of ``clock`` per call, ``(rounds, levels)`` per scheme, with the counts.
 
     Level k refines input k-1 (:func:`inputs`) once, on one worker thread, timed by
-    :func:`best`; the schemes alternate their order from round to round. ``"flips"`` holds, per
+    :func:`best` (calls adding up to ``min_total`` seconds); the schemes alternate their order from round to round. ``"flips"`` holds, per
     level, the triangles flipped in each Lawson sweep.
     """
     ins = inputs(mesh, levels)
@@ -104,9 +103,10 @@ def measure(
     for r in range(rounds):
         for k, m in enumerate(ins):
             for s in SCHEMES if r % 2 == 0 else SCHEMES[::-1]:
-                times[s][r, k] = best(partial(refine_once, m, get_scheme(s), workers=1), clock)
-            times[FLIPS][r, k] = best(partial(_D7.select, sq[k]), clock)
-            times[THREAD][r, k] = best(partial(_D7.select, sq[k]), thread_clock)
+                call = partial(refine_once, m, get_scheme(s), workers=1)
+                times[s][r, k] = best(call, clock, min_total)
+            times[FLIPS][r, k] = best(partial(_D7.select, sq[k]), clock, min_total)
+            times[THREAD][r, k] = best(partial(_D7.select, sq[k]), thread_clock, min_total)
     flips = []
     for x in sq:
         sweeps: list[int] = []
@@ -185,6 +185,8 @@ def verdict(s: dict) -> tuple[str, str]:
 def _plot(m: dict, s: dict) -> Figure:
     from matplotlib.ticker import FuncFormatter
 
+    from ..analysis.plot import new_figure
+
     fig = new_figure((7.5, 4.6))
     ax = fig.add_subplot()
     n = np.array(m["triangles"], float)
@@ -209,17 +211,22 @@ def _plot(m: dict, s: dict) -> Figure:
     return fig
 
 
-def _fmt(v: dict, k: int) -> str:
+def micro_range(v: dict, k: int) -> str:
+    """Level ``k`` of a :func:`summary` entry in microseconds: ``median [min-max]``."""
     return f"{1e6 * v['median'][k]:.3f} [{1e6 * v['min'][k]:.3f}-{1e6 * v['max'][k]:.3f}]"
 
 
-def _range(v: dict, k: int) -> str:
+def plain_range(v: dict, k: int) -> str:
+    """Level ``k`` of a ratio of :func:`summary`: ``median [min-max]``."""
     return f"{v['median'][k]:.2f} [{v['min'][k]:.2f}-{v['max'][k]:.2f}]"
 
 
 def cost_section(doc: Document, out: Path, mesh: TriMesh, name: str, settings,
                  data: dict) -> None:  # fmt: skip
     """Time 7T-LE and 7T-D per level and state what the numbers support."""
+    from ..analysis.plot import save_figure
+    from ..study.report import REPORT_DPI
+
     m = measure(mesh, settings.complexity_levels, settings.complexity_rounds)
     s = summary(m)
     v, why = verdict(s)
@@ -246,8 +253,8 @@ def cost_section(doc: Document, out: Path, mesh: TriMesh, name: str, settings,
     save_figure(_plot(m, s), out / "cost.png", dpi=REPORT_DPI)
     doc.table(["N", *(f"{x} (µs per triangle)" for x in SERIES),
                "7t-d / 7t-le", "flips per input triangle, per sweep"],
-              [[f"{x:,}", *(_fmt(s[k], i) for k in SERIES),
-                _range(s["ratio"], i),
+              [[f"{x:,}", *(micro_range(s[k], i) for k in SERIES),
+                plain_range(s["ratio"], i),
                 ", ".join(f"{f / m['inputs'][i]:.3f}" for f in m["flips"][i])]
                for i, x in enumerate(n)])  # fmt: skip
     r = s["7t-le"]["trend"]["log_n_slope"]
