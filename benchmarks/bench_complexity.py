@@ -13,7 +13,7 @@ range over the rounds of the time per output triangle, the 7T-D / 7T-LE ratio an
 the flips per input triangle; then the slope of log(time per triangle) against
 log N over the largest three sizes, its class by the report's rule, and the
 verdict on the claim. ``--levels 4`` on the stretched mesh reaches 2.9 million
-output triangles (about 1 GB). Timings vary from run to run and with the machine's
+output triangles. Timings vary from run to run and with the machine's
 load: run it on an idle machine, and quote the spread.
 """
 

@@ -240,8 +240,9 @@ def cost_section(doc: Document, out: Path, mesh: TriMesh, name: str, settings,
         f"scheme on the same inputs, {name} refined 0 to {len(n) - 1} times by 7T-LE "
         f"({', '.join(f'{x:,}' for x in m['inputs'])} triangles in, "
         f"{', '.join(f'{x:,}' for x in n)} out), and the flip pass alone. Times are CPU "
-        f"seconds of this process (`time.process_time`), one worker thread, "
-        f"{m['rounds']} rounds with the schemes' order alternating, on "
+        f"seconds of this process (`time.process_time`), one worker thread, each the "
+        f"least of calls repeated until they add up to {MIN_TOTAL:g} s, {m['rounds']} "
+        "rounds with the schemes' order alternating, on "
         f"{platform.machine() or 'an unknown machine'} ({os.cpu_count()} cores, "
         f"{platform.system()}), in this run: they vary from run to run and with the "
         "machine's load, so the numbers below are this run's, not constants."
@@ -291,9 +292,10 @@ def cost_section(doc: Document, out: Path, mesh: TriMesh, name: str, settings,
         f"The flip pass makes {', '.join(map(str, sweeps))} sweeps that flip (per level), "
         "and flips " + ", ".join(f"{x:.3f}" for x in per) + " times per input triangle: "
         + ("the same number of sweeps at every level and no more flips per triangle as N "
-           "grows, a bounded amount of work per triangle, so the flip pass is linear in N "
-           "in its work, whatever the timings show. " if bounded else
-           "the work per triangle is not seen to stay bounded over these levels. ")
+           "grows: the flips are a bounded amount of work per triangle, whatever the "
+           "timings show (each sweep also sorts the triangles' states, `np.unique`, "
+           "the one step of the pass that is not linear in N). " if bounded else
+           "the flips per triangle are not seen to stay bounded over these levels. ")
         + "The O(N log N) of the paper is the cost of a Delaunay triangulation of a point "
         "set; 7T-D as tripart builds it is a choice made per triangle. Verdict on the "
         f"claim: **{v}** ({why})."
