@@ -113,3 +113,15 @@ def test_the_guide_states_the_counted_flips_and_the_log_n_slope():
     n = [7 * m.n_triangles for m in ins]
     assert f"N = {n[0]:,}, {n[1]:,} and {n[2]:,} output" in guide
     assert f"over the same N ({pc.log_n_slope(n):.3f} here)" in guide
+
+
+def test_the_figure_draws_every_series_on_log_axes():
+    m = _measure(1e-7 * np.ones(3), 3e-7 * np.ones(3))
+    fig = pc._plot(m, pc.summary(m))
+    fig.draw_without_rendering()
+    (ax,) = fig.axes
+    assert ax.get_xscale() == ax.get_yscale() == "log"
+    labels = ax.get_legend_handles_labels()[1]
+    assert [lab.split(":")[0] for lab in labels[1:]] == list(pc.SERIES)
+    assert labels[0].startswith("proportional to log N")
+    assert all(line.get_xdata().tolist() == N.tolist() for line in ax.get_lines()[:1])

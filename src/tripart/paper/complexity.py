@@ -200,9 +200,11 @@ def _plot(m: dict, s: dict) -> Figure:
     ax.plot(n, ref, "k:", lw=1, label="proportional to log N (through 7t-d's first point)")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    plain = FuncFormatter(lambda y, _: f"{y:g}")
-    ax.yaxis.set_major_formatter(plain)
-    ax.yaxis.set_minor_formatter(plain)
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
+    # of the minor ticks only 2 and 5 times a power of ten are labelled
+    ax.yaxis.set_minor_formatter(FuncFormatter(
+        lambda y, _: f"{y:g}" if y > 0 and round(y / 10 ** np.floor(np.log10(y))) in (2, 5)
+        else ""))  # fmt: skip
     ax.set_xlabel("output triangles N")
     ax.set_ylabel("CPU time per output triangle (µs)")
     ax.grid(alpha=0.3, which="both")
