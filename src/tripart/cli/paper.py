@@ -15,7 +15,8 @@ from .study import budget
 DEFAULTS = (300, 1_000_000, 3)
 QUICK = (60, 20_000, 2)
 #: what --quick also lowers: the grids of the grid-dependence table, the FE dofs cap
-QUICK_EXTRA = {"grid_resolutions": (30, 60, 120), "fem_max_dofs": 5_000}
+QUICK_EXTRA = {"grid_resolutions": (30, 60, 120), "fem_max_dofs": 5_000,
+               "complexity_levels": 2, "complexity_rounds": 3}  # fmt: skip
 
 DESCRIPTION = f"""\
 Reproduce the paper (Marquez, Moreno-Gonzalez, Plaza, Suarez, FEAD 44 (2008)
@@ -25,15 +26,16 @@ and JSON. Sections: the paper's Tables 1-2 side by side with the computed
 rows and their rounding ranges; every partition; the paper's figures redrawn;
 chains of dissimilar triangles; the sweeps over the geometric diagram; the
 regions R_R and R_N; the paper's claims qualified and its slips flagged; the
-refinement study on three meshes; P1 finite-element errors per scheme. Every
-number is computed in the run or quoted from the paper with its location.
+refinement study on three meshes; the cost of 7T-LE and 7T-D per triangle,
+measured; P1 finite-element errors per scheme. Every number is computed in the
+run or quoted from the paper with its location.
 A rerun removes the files of the last run that it no longer writes.
 On stderr: one line per step with its seconds as it ends, and on a terminal
 a bar that shows the seconds of the running step.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
 (about two minutes on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
-smaller grid-dependence and finite-element runs.
+smaller grid-dependence, cost and finite-element runs.
 Default chain triangles: the paper's four test triangles.
 """
 
@@ -66,6 +68,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick", action="store_true", help="smaller settings, for a quicker first look"
     )
+    p.add_argument(
+        "--draft", action="store_true",
+        help="figures as drafts (low resolution, not laid out), for a quicker check; the "
+        "numbers are the same",
+    )  # fmt: skip
     p.add_argument("--seed", type=whole_number, default=0, help="Monte-Carlo seed (default 0)")
     p.add_argument(
         "--max-triangles", type=positive_int, default=DEFAULT_MAX_TRIANGLES, metavar="N",
@@ -88,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
         levels=levels if args.levels is None else args.levels,
         seed=args.seed,
         max_triangles=budget(args.max_triangles, 2),
+        draft=args.draft,
         **kwargs,
     )
     steps = paper_steps(settings)

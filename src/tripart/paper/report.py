@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import __version__
 from . import claims as report_claims
+from . import complexity as report_complexity
 from . import fem as report_fem
 from . import printed as report_paper
 from . import shapes as report_shapes
@@ -42,6 +43,7 @@ from ..examples import example
 from ..study.fem import DEFAULT_MAX_DOFS
 from ..core.mesh import TriMesh
 from .tables import paper_data, side_by_side, printed_apex
+from ..analysis.plot_base import draft_figures
 from ..analysis.shapes import apex_from_angles, exact_areas
 from ..study.run import DEFAULT_MAX_TRIANGLES
 
@@ -104,6 +106,12 @@ class PaperSettings:
     grid_resolutions: tuple[int, ...] = (100, 200, 300, 500, 1000)
     #: degrees of freedom cap of the finite-element section
     fem_max_dofs: int = DEFAULT_MAX_DOFS
+    #: levels and rounds of the cost measurement (at least 2 levels for a slope)
+    complexity_levels: int = 3
+    complexity_rounds: int = 5
+    #: figures as drafts (low resolution, no layout engine): for quick checks; no number
+    #: changes
+    draft: bool = False
 
     def as_dict(self) -> dict:
         return {
@@ -115,13 +123,16 @@ class PaperSettings:
             "max_triangles": self.max_triangles,
             "grid_resolutions": list(self.grid_resolutions),
             "fem_max_dofs": self.fem_max_dofs,
+            "complexity_levels": self.complexity_levels,
+            "complexity_rounds": self.complexity_rounds,
+            "draft": self.draft,
         }
 
 
 def paper_steps(settings: PaperSettings) -> list[str]:
     """The steps of :func:`write_paper`, in order (for a progress bar)."""
     return ["tables", "gallery", "figures", "chains", "sweeps", "regions", "claims",
-            *STUDY_MESHES, "fem", "report"]  # fmt: skip
+            *STUDY_MESHES, "cost", "fem", "report"]  # fmt: skip
 
 
 #: the paper shows its two meshes (Fig. 20) but gives neither their data nor the values
@@ -191,11 +202,15 @@ def _build(doc: Document, out: Path, settings: PaperSettings, done) -> dict:
         results[name] = report_shapes.study(doc, out, settings, name, meshes[name],
                                             _INTROS[name], data["study"])  # fmt: skip
         done(name)
+    report_complexity.cost_section(doc, out, meshes["stretched"], "the stretched Delaunay mesh",
+                                   settings, data)  # fmt: skip
+    done("cost")
     report_fem.fem_section(doc, out, settings, data)
     done("fem")
     items = report_verdicts.shape_claims(tables, sweeps, DEFAULT_TRIANGLES, data["regions"],
                                          data["claims"]["thirty_degrees"])  # fmt: skip
-    report_verdicts.verdicts_section(doc, items + report_verdicts.study_claims(results), data)
+    items += report_verdicts.study_claims(results, data["cost"])
+    report_verdicts.verdicts_section(doc, items, data)
     return data
 
 
@@ -216,7 +231,8 @@ def write_paper(
     stage = out / ".paper-unused"
     try:
         stage = Path(tempfile.mkdtemp(prefix=".paper-", dir=out))
-        names = _write_all(stage, settings, progress or (lambda step: None))
+        with draft_figures(settings.draft):
+            names = _write_all(stage, settings, progress or (lambda step: None))
         old = _previous_files(out)
         for name in names:
             os.replace(stage / name, out / name)
@@ -268,7 +284,9 @@ def _write_all(stage: Path, settings: PaperSettings, done) -> list[str]:
         f"1-2, chains of {len(settings.triangles)} triangles, sweeps on a "
         f"{settings.resolution} x {settings.resolution} grid, {settings.samples:,} "
         f"Monte-Carlo samples, {settings.levels} refinement levels, finite elements up to "
-        f"{settings.fem_max_dofs:,} degrees of freedom. Rerun with `tripart paper -o DIR`.",
+        f"{settings.fem_max_dofs:,} degrees of freedom. Rerun with `tripart paper -o DIR`."
+        + (" The figures are drafts (`--draft`): low resolution, not laid out."
+           if settings.draft else ""),
     )
     write_text_atomic(stage / "report.json", json.dumps(data, indent=2, default=_json_default))
     write_text_atomic(stage / "report.md", doc.markdown())
