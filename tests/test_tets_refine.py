@@ -37,16 +37,12 @@ def check_conforming(refined, source):
     area = lambda x: np.linalg.norm(np.cross(x[1] - x[0], x[2] - x[0])) / 2
     total = sum(area(p[list(f)]) for f in outer)
     assert total == pytest.approx(sum(area(sp[list(f)]) for f in src), rel=1e-12)
-    for f in outer:
-        c = p[list(f)].mean(0)
-        on = False
-        for g in src:
-            a, b, d = sp[list(g)]
-            n = np.cross(b - a, d - a)
-            if abs(np.dot(c - a, n)) <= 1e-9 * np.linalg.norm(n) ** 1.5:
-                on = True
-                break
-        assert on
+    # every outer face's centroid on the plane of some input boundary face (all pairs)
+    c = p[np.array(outer)].mean(axis=1)  # (k, 3)
+    a, b, d = (sp[np.array(src)[:, i]] for i in range(3))  # (s, 3) each
+    n = np.cross(b - a, d - a)
+    off = np.abs(np.einsum("ksi,si->ks", c[:, None] - a[None], n))
+    assert (off <= 1e-9 * np.linalg.norm(n, axis=1) ** 1.5).any(axis=1).all()
     # no hanging point: no mesh point strictly inside a mesh edge (geometry, brute force)
     edges = np.array(sorted({tuple(sorted(e)) for t in refined.tets.tolist()
                              for e in itertools.combinations(t, 2)}))
