@@ -230,3 +230,26 @@ def test_sigterm_while_the_command_starts_is_one_line(tmp_path):
             assert "Traceback" not in err and err.strip().splitlines()[-1].endswith(
                 "stopped by SIGTERM"), err  # fmt: skip
     assert 128 + signal.SIGTERM in codes
+
+
+def test_a_cut_wkt_of_a_real_mesh_is_refused_at_once(tmp_path, hang_guard):
+    """meshio's WKT pattern backtracks exponentially on a text it does not match (11
+    triangles cut at 11/12 took 3 s; 50 would not end): the cut is refused before it."""
+    g = np.arange(6) / 4  # coordinates meshio's float pattern reads (no exponent)
+    x, y = np.meshgrid(g, g)
+    q = (np.arange(5)[:, None] * 6 + np.arange(5)).ravel()
+    tri = np.concatenate([np.c_[q, q + 1, q + 7], np.c_[q, q + 7, q + 6]])
+    mesh = tripart.TriMesh(np.c_[x.ravel(), y.ravel()], tri)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        path = Path(io.write_files(mesh, tmp_path / "a.wkt").path)
+    assert io.read(path).n_triangles == mesh.n_triangles  # the whole file reads
+    data = path.read_bytes()
+    bad = tmp_path / "cut.wkt"
+    bad.write_bytes(data[: len(data) * 11 // 12])
+    hang_guard(20)
+    try:
+        with pytest.raises(ValueError, match="parentheses do not close"):
+            io.read(bad)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)

@@ -64,8 +64,25 @@ class _EndGuard:
         return getattr(self._raw, name)
 
 
+def _check_wkt(path: Path) -> None:
+    """``EOFError`` for a WKT text whose parentheses do not close at its end.
+
+    meshio matches a TIN with one regular expression whose float pattern can match a
+    digit run in many ways, so on a text that does not match (a cut file) the match
+    backtracks for a time that grows exponentially with the length: a 150-character cut
+    took 3 s. A whole TIN ends with its closing parenthesis and balances them; checking
+    that is one pass over the text.
+    """
+    text = path.read_text(errors="replace").rstrip()
+    if not text.endswith(")") or text.count("(") != text.count(")"):
+        raise EOFError("the text ends before the TIN does: its parentheses do not close "
+                       "(truncated?)")  # fmt: skip
+
+
 def _read_with(reader: Any, path: Path, fmt: str) -> Any:
     """``reader`` (a meshio reader) on ``path``, through :class:`_EndGuard` where it loops."""
+    if fmt == "wkt":
+        _check_wkt(path)
     mode = _LOOPS_AT_END.get(fmt)
     if mode is None:
         return reader(str(path))
