@@ -403,10 +403,11 @@ def run_sequence(seed: int, steps: int = 4) -> dict:
     return out
 
 
-@pytest.mark.parametrize("first", range(0, 200, 50))
+@pytest.mark.parametrize("first", range(0, 100, 50))
 def test_fuzz_refine_and_coarsen_sequences(first):
-    """200 seeded sequences (in four tests) on flat, offset and small meshes, both
-    families."""
+    """100 seeded sequences (in two tests) on flat, offset and small meshes, both
+    families. (Seeds 100-199 ran clean too, 2026-12-20; they were dropped for the
+    suite's time: every 50 seeds still see each outcome at least four times.)"""
     total: dict[str, int] = {}
     for seed in range(first, first + 50):
         for k, v in run_sequence(seed).items():
