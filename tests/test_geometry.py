@@ -260,7 +260,7 @@ def test_bad_geometries_and_meshes_are_refused(plate, sphere):
     with pytest.raises(ValueError, match="not a finite point"):
         tripart.refine(sq, "7t-le", geometry=lambda p, t: p * np.nan)
     tet = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2, 3]])
-    with pytest.raises(ValueError, match="triangle meshes"):
+    with pytest.raises(ValueError, match="this tetrahedral mesh has none"):
         tripart.refine(tet, "8t-le", geometry=geo.Sphere([0, 0, 0], 1))
     with pytest.raises(ValueError, match="soup"):
         tripart.refine(sq, "7t-le", soup=True, geometry=_lift)

@@ -22,6 +22,7 @@ from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
 from ..partitions import TRI_SCHEMES
 from ..partitions.tets import TET_SCHEMES
+from ..refinement.onto_tets import onto_faces, prepare_tets
 from ..refinement.tets import _check_children, refine_tets_once
 from ..refinement.uniform import MAX_PREDICTED
 from . import DataError, UsageError
@@ -82,8 +83,11 @@ def describe(q: TetSummary) -> str:
             f"min {q.min_dihedral:.2f} max {q.max_dihedral:.2f} deg")  # fmt: skip
 
 
-def run(args: argparse.Namespace) -> int:
-    """``tripart refine IN --scheme 8t-le|8t-red``; see :mod:`tripart.cli.refine`."""
+def run(args: argparse.Namespace, geometry: object = None) -> int:
+    """``tripart refine IN --scheme 8t-le|8t-red``; see :mod:`tripart.cli.refine`.
+
+    With ``geometry`` (``--geometry``'s model) each level's new points on the faces
+    are moved onto it (:func:`tripart.refinement.onto_tets.onto_faces`)."""
     from .refine import big, check_output, print_report, quality, write_phase
 
     why = unavailable(args)
@@ -92,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     scheme = TET_SCHEMES[args.scheme]
     check_output(args, volume=True)
     phases = Phases("refine", total=args.levels + 2, quiet=args.quiet)
+    key = None
     try:
         with phases.phase("read") as info:
             mesh, name = load_input(args)
@@ -100,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
                     f"scheme {scheme.name} refines tetrahedra; {name} holds triangles: "
                     "give a triangle scheme (see 'tripart schemes')"
                 )
+            if geometry is not None:  # a mesh without faces: refused before any work
+                geometry, key = prepare_tets(mesh, geometry)
             counts = predict_tet_counts(mesh, args.levels)
             phases.lines = not args.quiet and big(mesh.n_tets, counts.tets)
             size = human_bytes(os.path.getsize(args.input))
@@ -120,16 +127,22 @@ def run(args: argparse.Namespace) -> int:
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
                 # as tripart.refine: edges and faces named by formula for the next level
+                n_old = out.n_points
                 out, step = refine_tets_once(out, scheme, topology=level < args.levels)
                 root = root[step]
                 _check_children(out, root, scheme.name, level)
+                if geometry is not None:
+                    out = onto_faces(n_old, out, geometry, key, root, level)
                 info.append(f"{scheme.name}, {out.n_tets} tets, {out.n_points} points")
         after = quality(args, out, phases, summary)
         written = write_phase(args, out, phases)
     finally:
         phases.close()
+    mode = "conforming"
+    if geometry is not None:
+        mode += f", new boundary points onto {args.geometry}"
     report = {
-        "input": name, "scheme": scheme.name, "levels": args.levels, "mode": "conforming",
+        "input": name, "scheme": scheme.name, "levels": args.levels, "mode": mode,
         "cells": "tetra",
         "before": dataclasses.asdict(before) if before else None,
         "after": dataclasses.asdict(after) if after else None,

@@ -46,8 +46,8 @@ A tetrahedral mesh (a file with tetra cells; its triangles are boundary or
 tagged inner faces) is refined with --scheme 8t-le or 8t-red: the faces are
 split with the tetrahedra and keep their tags (Gmsh physical surfaces), the
 volumes' tags are inherited, and the summary gives tet quality (mean ratio
-eta, dihedral angles). --local, --blocks and --soup are not available for
-tetrahedra yet.
+eta, dihedral angles); with --geometry the new points on the faces go onto
+the geometry. --local, --blocks and --soup are not available for tetrahedra yet.
 
 With --local, only marked triangles are refined (all three edges split),
 plus the fewest others needed to keep the mesh conforming (longest-edge
@@ -108,8 +108,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument(
         "--geometry", metavar="MODEL", default=None,
-        help="move the new points on tagged lines (on a 3-D surface mesh: all new points) "
-        "onto the true geometry: a CAD model read by gmsh (.geo, .step, .brep, .iges), "
+        help="move the new points on tagged lines (on a 3-D surface mesh: all new points; "
+        "on a tetrahedral mesh: those on its faces) onto the true geometry: a CAD model read by gmsh (.geo, .step, .brep, .iges), "
         "circle:CX,CY,R or sphere:CX,CY,CZ,R (optionally @TAG,... for the tags that move); "
         "see the geometry page of the docs",
     )  # fmt: skip
@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         args.max_triangles = DEFAULT_MAX_TRIANGLES
     geometry = geometry_option(args)
     if args.scheme in _tets.SCHEMES_3D:  # a tetrahedral mesh (cli/_tets.py)
-        return _tets.run(args)
+        return _tets.run(args, geometry)
     if wants_blocks(args):  # --blocks / --scheduler: streamed pieces (cli/_blocks.py)
         return run_blocks(args)
     marking = args.mark_box or args.mark_file or args.mark_cells
@@ -238,9 +238,9 @@ def geometry_option(args: argparse.Namespace):
     cannot be read or does not apply); ``None`` without the option."""
     if args.geometry is None:
         return None
-    if args.scheme in _tets.SCHEMES_3D or wants_blocks(args) or args.local or args.soup:
-        raise UsageError("--geometry applies to global conforming refinement of triangles, "
-                         "not with --local, --soup, --blocks or tetrahedra")  # fmt: skip
+    if wants_blocks(args) or args.local or args.soup:
+        raise UsageError("--geometry applies to global conforming refinement (of triangles "
+                         "or tetrahedra), not with --local, --soup or --blocks")  # fmt: skip
     from ..geometry import from_spec
 
     try:

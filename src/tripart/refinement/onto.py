@@ -91,6 +91,29 @@ def moved_points(
     return out
 
 
+def apply_moves(
+    geometry: object, points: np.ndarray, ids: np.ndarray, tags: np.ndarray, dims: np.ndarray,
+    key: str | None,
+) -> tuple[np.ndarray, ...] | None:  # fmt: skip
+    """The points ``ids`` moved by ``geometry`` (:func:`moved_points`): ``(points, moved,
+    ids, tags, old, new)``, a copy of ``points`` with the moves, the mask of the points
+    that moved, and the ids, tags, old and new coordinates of those only; ``None`` when
+    none moved."""
+    if len(ids) == 0:
+        return None
+    new = moved_points(geometry, points, ids, tags, dims, key)
+    old = np.take(points, ids, axis=0)
+    changed = (new != old).any(axis=1)
+    if not changed.any():
+        return None
+    ids, tags, new, old = ids[changed], tags[changed], new[changed], old[changed]
+    out = np.array(points)
+    out[ids] = new
+    moved = np.zeros(len(out), dtype=bool)
+    moved[ids] = True
+    return out, moved, ids, tags, old, new
+
+
 def bad_children(points: np.ndarray, children: np.ndarray, parents_xyz: np.ndarray) -> np.ndarray:
     """``(r,)`` bool: children ``(r, 3)`` of ``points`` that are flat, or whose
     certified orientation (2-D) or normal (3-D) differs from that of their parent
@@ -108,14 +131,14 @@ def bad_children(points: np.ndarray, children: np.ndarray, parents_xyz: np.ndarr
 
 def refuse(
     root: int, level: int | None, point: int, old: np.ndarray, new: np.ndarray, tag: int,
-    flat: bool,
+    flat: bool, cell: str = "triangle",
 ) -> None:  # fmt: skip
-    """The one-line ``ValueError`` for a move that would spoil a child."""
+    """The one-line ``ValueError`` for a move that would spoil a child of input ``cell``."""
     where = f" (level {level})" if level is not None else ""
     what = "flat" if flat else "inverted"
     raise ValueError(
         f"moving new point {point} (tag {tag}) from {np.round(old, 12).tolist()} onto the "
-        f"geometry at {np.round(new, 12).tolist()} would leave a child of input triangle "
+        f"geometry at {np.round(new, 12).tolist()} would leave a child of input {cell} "
         f"{root}{where} {what}; nothing was moved: refine the input near there first, "
         "or check the geometry and the tags"
     )
@@ -131,18 +154,10 @@ def onto_geometry(
     ``root`` maps ``before``'s triangles into the input mesh, for the message. The
     mesh returned shares the triangles, data and topology of ``after``."""
     ids, tags, dims = targets(before.n_points, after, key)
-    if len(ids) == 0:
+    done = apply_moves(geometry, after.points, ids, tags, dims, key)
+    if done is None:
         return after
-    new = moved_points(geometry, after.points, ids, tags, dims, key)
-    old = np.take(after.points, ids, axis=0)
-    changed = (new != old).any(axis=1)
-    ids, tags, new, old = ids[changed], tags[changed], new[changed], old[changed]
-    if len(ids) == 0:
-        return after
-    points = np.array(after.points)
-    points[ids] = new
-    moved = np.zeros(len(points), dtype=bool)
-    moved[ids] = True
+    points, moved, ids, tags, old, new = done
     rows = np.flatnonzero(moved[after.triangles].any(axis=1))
     par = np.asarray(parent)[rows]
     parents_xyz = np.take(before.points, before.triangles[par], axis=0)

@@ -15,7 +15,6 @@ depend on the blocks.
 from __future__ import annotations
 
 import math
-
 import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -363,9 +362,10 @@ def refine(
     geometry : callable or dict, optional
         The true geometry (:mod:`tripart.geometry`; a callable ``(points (k, d),
         tags (k,)) -> points (k, d)``): after each level the new points on the
-        mesh's lines (and on a 3-D surface mesh, all new points) are moved onto
-        it, each by the tag of the line or triangle it was made on; a move that
-        would invert or flatten a child is refused (:doc:`/guide/geometry`).
+        mesh's lines (on a 3-D surface mesh: all; on a TetMesh: those on its
+        ``faces``) are moved onto it, each by the tag of the line, triangle or
+        face it lies on; a move that would invert or flatten a child (a tet) is
+        refused (:doc:`/guide/geometry`, :mod:`tripart.refinement.onto_tets`).
 
     Returns
     -------
@@ -409,13 +409,13 @@ def refine(
     triangles, and the result is the same for every value of it.
     """
     if isinstance(mesh, TetMesh):  # tetrahedra: the 3-D tables
+        from .onto_tets import refine_tets_onto
         from .tets import refine_tets
-
-        if geometry is not None:
-            raise ValueError("geometry= is for triangle meshes; a TetMesh is refined without")
         if workers is not None:  # checked as for triangles; the result does not depend on it
             check_count(workers, "workers", 1)
-        return refine_tets(mesh, get_scheme(scheme, dim=3), levels, soup=soup, workers=workers)
+        if geometry is None:
+            return refine_tets(mesh, get_scheme(scheme, dim=3), levels, soup=soup, workers=workers)
+        return refine_tets_onto(mesh, get_scheme(scheme, dim=3), levels, geometry, soup)
     check_mesh(mesh)
     s = get_scheme(scheme, dim=2)
     result = RefineResult(mesh, np.arange(mesh.n_triangles), s.name, 0)
