@@ -6,7 +6,8 @@
 (:mod:`~tripart.refinement.ids`) and the interpolation of point data
 (:mod:`~tripart.refinement.interpolation`), and with ``geometry=`` the new
 boundary points moved onto it, every move checked
-(:mod:`~tripart.refinement.onto`); :mod:`~tripart.refinement.local`
+(:mod:`~tripart.refinement.onto`; on the faces of tetrahedral meshes,
+:mod:`~tripart.refinement.onto_tets`); :mod:`~tripart.refinement.local`
 refines marked triangles and closes the mesh conformingly;
 :mod:`tripart.refinement.adaptive` keeps the hierarchy (refine, coarsen,
 transfer); :mod:`tripart.refinement.blocks` refines in blocks, on threads or
