@@ -4,8 +4,9 @@ The same job as for triangles (:mod:`tripart.cli.refine`): phases with progress,
 memory guard priced from the exact output counts
 (:func:`tripart.cli.memory.predict_tet_refine`), tet quality before and after (mean
 ratio eta, dihedral angles), ``--json``, the atomic write of :func:`tripart.io.write_files`
-(tetrahedra and their tagged faces). ``--local``, ``--blocks`` and ``--soup`` are not
-available for tetrahedra yet.
+(tetrahedra and their tagged faces); ``--geometry`` moves each level's new points on
+the faces onto the model (:mod:`tripart.refinement.onto_tets`). ``--local``,
+``--blocks`` and ``--soup`` are not available for tetrahedra yet.
 """
 
 from __future__ import annotations

@@ -109,9 +109,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--geometry", metavar="MODEL", default=None,
         help="move the new points on tagged lines (on a 3-D surface mesh: all new points; "
-        "on a tetrahedral mesh: those on its faces) onto the true geometry: a CAD model read by gmsh (.geo, .step, .brep, .iges), "
-        "circle:CX,CY,R or sphere:CX,CY,CZ,R (optionally @TAG,... for the tags that move); "
-        "see the geometry page of the docs",
+        "on a tetrahedral mesh: those on its faces) onto the true geometry: a CAD model "
+        "read by gmsh (.geo, .step, .brep, .iges), circle:CX,CY,R or sphere:CX,CY,CZ,R "
+        "(optionally @TAG,... for the tags that move); see the geometry page of the docs",
     )  # fmt: skip
     local = p.add_argument_group("local refinement")
     local.add_argument(

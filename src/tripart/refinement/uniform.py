@@ -377,11 +377,11 @@ def refine(
     ------
     ValueError
         For an unknown scheme name, a scheme of the other dimension (the message
-        names its dimension), a scheme that cannot refine conformingly
-        (without ``soup``), ``levels < 0``, ``workers < 1`` or a fractional
-        count, or a child that is inverted or too flat for double precision
-        (the message names the input triangle it lies in), or one that moving
-        a point onto ``geometry`` would invert (naming the point and where).
+        names its dimension), a scheme that cannot refine conformingly (without
+        ``soup``), ``levels < 0``, ``workers < 1`` or a fractional count, a child
+        that is inverted or too flat for double precision (naming the input cell
+        it lies in), one that moving a point onto ``geometry`` would invert
+        (naming the point and where), or ``geometry`` and no lines or faces.
     TypeError
         If ``levels`` or ``workers`` is not a number.
 
