@@ -59,3 +59,19 @@ def test_bench_local_runs(capsys):
                    "AdaptiveMesh.coarsen bisect"):
         assert method in out
     assert "over 2 rounds: median (range) of each ratio" in out
+
+
+def test_bench_refine3d_runs(capsys, monkeypatch):
+    out = run_script(capsys, "bench_refine3d.py", "--sizes", "300", "--repeat", "1",
+                     "--no-files", monkeypatch=monkeypatch)  # fmt: skip
+    rows = [r for r in out.splitlines() if r.startswith("| ") and "tets, L=" in r]
+    methods = [r.split("|")[2].strip() for r in rows]
+    names = ["tripart 8t-le", "tripart 8t-red", "scikit-fem refined"]
+    assert methods == [n + ("()" if n[0] == "s" else "") for n in names] + [
+        n + ("(2)" if n[0] == "s" else "") for n in names]  # fmt: skip
+    counts = [int(r.split("|")[4]) for r in rows]  # 8 children a level, the same for all
+    assert len(set(counts[:3])) == 1 and counts[3:] == [counts[0] * 8] * 3
+    # every tripart row has its ratio with the range over the rounds, and a verdict
+    assert len(re.findall(r"\d+\.\d\d \[\d+\.\d\d-\d+\.\d\d\]\s+\| >= 1[05]: (met|NOT met)",
+                          out)) == 4  # fmt: skip
+    assert len(re.findall(r"\d+\.\d\d (met|NOT met) \|", out)) == 2  # one level: memory
