@@ -31,6 +31,7 @@ def gather(
     flipped: np.ndarray | None,
     swap: tuple[int, ...] = VERTEX_SWAP,
     out: np.ndarray | None = None,
+    choice: np.ndarray | None = None,
 ) -> np.ndarray:
     """``nodes[:, columns]`` as ``(r, c, w, ...)``, with columns ``swap`` exchanged where
     ``flipped``.
@@ -43,36 +44,47 @@ def gather(
     with one ``np.take`` from the flattened nodes, through an index that picks
     each row's table (as it is, or with the ``swap`` columns exchanged) from a
     two-row table: one pass, instead of a gather through each table and a merge.
+    With ``choice (r,)``, ``columns (T, c, w)`` holds ``T`` tables of as many
+    children and row ``i`` goes through table ``choice[i]``: the same pass, the
+    index picked from ``2 T`` rows.
     ``out``, when given, is ``(r, c * w, ...)`` or any array of that size and layout.
     """
     r, p, tail = len(nodes), nodes.shape[1], nodes.shape[2:]
-    c, w = columns.shape
+    tables = columns if choice is not None else columns[None]
+    c, w = tables.shape[1:]
     shape = (r, w * c) + tail
     out = np.empty(shape, nodes.dtype) if out is None else out.reshape(shape)
-    cols = columns.ravel()
+    cols = tables.reshape(len(tables), -1)
     n_flip = 0 if flipped is None else int(np.count_nonzero(flipped))
     if 0 < n_flip:
         if len(swap) == 2:  # a pair of columns exchanged
             i, j = swap
-            mirrored = columns.copy()
-            mirrored[:, [i, j]] = columns[:, [j, i]]
+            mirrored = tables.copy()
+            mirrored[:, :, [i, j]] = tables[:, :, [j, i]]
         else:  # a permutation of all the columns (a tetrahedron's six edges)
-            mirrored = columns[:, list(swap)]
-        mcols = mirrored.ravel()
-    if n_flip == 0 or n_flip == r:  # mode="clip": the indices are valid, and "raise"
-        np.take(nodes, cols if n_flip == 0 else mcols, axis=1, out=out, mode="clip")  # buffers
-        return out.reshape((r, c, w) + tail)
-    assert flipped is not None  # 0 < n_flip < r
-    both = np.stack([cols, mcols]).astype(np.intp)  # row 0 kept, row 1 flipped
+            mirrored = tables[:, :, list(swap)]
+        mcols = mirrored.reshape(len(tables), -1)
+    if choice is None and (n_flip == 0 or n_flip == r):  # mode="clip": the indices are
+        np.take(nodes, (cols if n_flip == 0 else mcols)[0], axis=1, out=out, mode="clip")
+        return out.reshape((r, c, w) + tail)  # valid, and "raise" buffers
+    # row 2 k: table k kept, row 2 k + 1: table k flipped
+    both = np.stack([cols, mcols if n_flip else cols], axis=1).reshape(2 * len(cols), -1)
+    both = both.astype(np.intp)
     flat = nodes.reshape((r * p,) + tail)
     n = min(CHUNK, r)
     base = np.arange(0, n * p, p, dtype=np.intp)[:, None]
     index = np.empty((n, w * c), np.intp)
+    pick = np.empty(n, np.intp)
     for a in range(0, r, CHUNK):  # a loop over chunks of rows, not over triangles
         b = min(a + CHUNK, r)
-        at = index[: b - a]
-        pick = np.asarray(flipped[a:b], dtype=bool).view(np.uint8)
-        np.take(both, pick, axis=0, out=at, mode="clip")
+        at, pk = index[: b - a], pick[: b - a]
+        if choice is None:
+            pk[:] = np.asarray(flipped[a:b], dtype=bool)  # type: ignore[index]
+        else:
+            np.multiply(choice[a:b], 2, out=pk)
+            if flipped is not None:
+                pk += np.asarray(flipped[a:b], dtype=bool)
+        np.take(both, pk, axis=0, out=at, mode="clip")
         at += base[: b - a]  # index of each value in the chunk: its row's first node, plus
         np.take(flat[a * p : b * p], at, axis=0, out=out[a:b], mode="clip")  # the column
     return out.reshape((r, c, w) + tail)
@@ -111,6 +123,7 @@ def apply_tables(
     swap: tuple[int, ...] = VERTEX_SWAP,
     start: np.ndarray | None = None,
     expected: int | None = None,
+    uniform: bool = False,
 ) -> int:
     """Write the children of every triangle into ``out (N, 3, ...)``, in triangle order.
 
@@ -121,9 +134,18 @@ def apply_tables(
     (by default from :func:`child_starts`). The rows written are counted:
     ``expected`` of them (default: every row of ``out``) or ``RuntimeError``,
     never a row left as it was allocated. Returns the count.
+    ``uniform``: the node values do not depend on the table (``nodes(k, rows)`` is
+    ``nodes(0, all)[rows]``); when every table has as many children, all rows then
+    go through their tables in one pass (:func:`gather` with ``choice``), with the
+    same result.
     """
     m = len(flipped)
     n_children = [len(c) for c in columns]
+    if (uniform and choice is not None and len(set(n_children)) == 1 and start is None
+            and len(out) == m * n_children[0]):  # fmt: skip
+        gather(nodes(0, slice(None)), np.stack(columns), flipped, swap, out=out,
+               choice=np.asarray(choice, dtype=np.intp))  # fmt: skip
+        return _counted(len(out), out, expected)
     written = 0
     for k, rows in groups(choice, len(columns)):
         c = n_children[k]
@@ -142,6 +164,10 @@ def apply_tables(
         else:
             out[at] = kids.reshape((-1,) + out.shape[1:])
         written += len(at)
+    return _counted(written, out, expected)
+
+
+def _counted(written: int, out: np.ndarray, expected: int | None) -> int:
     want = len(out) if expected is None else expected
     if written != want:
         raise RuntimeError(f"internal error: {written} of {want} output rows written")

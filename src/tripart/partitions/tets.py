@@ -35,7 +35,8 @@ from .kernel import apply_tables
 
 __all__ = [
     "CANONICAL_TET_EDGES", "NODE_NAMES", "TET_SCHEMES", "TetScheme", "TetTable",
-    "edge_keys_local", "get_tet_scheme", "label_tets", "longest_of", "partition_tets",
+    "edge_keys_local", "get_tet_scheme", "label_tets", "local_ranks", "longest_of",
+    "partition_tets",
 ]  # fmt: skip
 
 #: canonical edges AB AC AD BC BD CD as corner pairs (the order of ``TetMesh.tet_edges``)
@@ -194,18 +195,32 @@ def select_8t_le(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarra
     return 3 * longest_of(sq, key, [1, 2, 5]) + longest_of(sq, key, [3, 4, 5])
 
 
+def local_ranks(sq: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """Ranks ``(r, 6)`` of the six edges of each tetrahedron in the global edge order
+    (``sq`` ascending, ties by ``key`` ascending): the order of the edges' ranks among
+    all the mesh's edges, with the numbers 0-5."""
+    before = (sq[:, None, :] < sq[:, :, None]) | (
+        (sq[:, None, :] == sq[:, :, None]) & (key[:, None, :] < key[:, :, None])
+    )
+    return before.sum(axis=2)
+
+
 def select_red(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
     """The shortest diagonal in 3-D; ties to the smallest sorted pair of its parent edges'
-    keys."""
+    ranks in the global edge order (:func:`local_ranks`, on the tied rows only)."""
     x = np.asarray(abcd)
     d = np.stack([x[:, a] + x[:, b] - x[:, c] - x[:, e]
                   for a, b, c, e in ((0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2))], axis=1)
     d2 = np.einsum("mkd,mkd->mk", d, d)  # 4 |diagonal|^2, compared exactly
-    pairs = np.stack([np.sort(key[:, list(p)], axis=1) for p in DIAGONALS], axis=1)
-    big = np.int64(key.max(initial=0)) + 1
-    tie = pairs[..., 0].astype(np.int64) * big + pairs[..., 1]
     cand = d2 == d2.min(axis=1, keepdims=True)
-    return np.where(cand, tie, np.iinfo(np.int64).max).argmin(axis=1)
+    choice = cand.argmax(axis=1)  # the one shortest diagonal, where it is one
+    tied = np.flatnonzero(cand.sum(axis=1) > 1)
+    if len(tied):
+        rank = local_ranks(np.asarray(sq)[tied], np.asarray(key)[tied])
+        pairs = np.stack([np.sort(rank[:, list(p)], axis=1) for p in DIAGONALS], axis=1)
+        tie = pairs[..., 0] * 6 + pairs[..., 1]
+        choice[tied] = np.where(cand[tied], tie, np.iinfo(np.int64).max).argmin(axis=1)
+    return choice
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,7 +21,7 @@ applies to a child's edges.
 from __future__ import annotations
 
 from functools import cache
-from itertools import combinations
+from itertools import combinations, permutations
 
 import numpy as np
 
@@ -131,9 +131,10 @@ def faces_of(tets: np.ndarray, tet_faces: np.ndarray, tet_edges: np.ndarray,
 
 
 def face_split(tri: np.ndarray, fedges: np.ndarray, l2: np.ndarray, key: np.ndarray,
-               n: int, longest_first: bool) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+               n: int, longest_first: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Every face's four triangles ``(F, 4, 3)`` and three inner edges ``(F, 3, 2)`` (node
-    ids, each pair sorted): its 4T-LE from its longest edge, or its red split."""
+    ids, each pair sorted): its 4T-LE from its longest edge, or its red split; and the
+    face's corners ``(F, 3)`` in the order of its split's table (``A B C``)."""
     if longest_first:  # rotate (orientation kept): v0 v1 the face's longest edge
         first = longest_of(l2[fedges], key[fedges], slice(None))
         rot = (first[:, None] + np.arange(3)) % 3
@@ -143,13 +144,62 @@ def face_split(tri: np.ndarray, fedges: np.ndarray, l2: np.ndarray, key: np.ndar
     nodes = np.concatenate([tri, n + fedges[:, [0, 2, 1]]], axis=1)
     sub = gather(nodes, table.children, None)  # the 2-D table, through the kernel
     inner = np.sort(nodes[:, table.inner_edges], axis=2)
-    return sub, inner
+    return sub, inner, tri
 
 
-def _match(rows: np.ndarray, cands: np.ndarray) -> np.ndarray:
-    """Index of ``rows (m, w)`` among ``cands (m, k, w)``; -1 where absent."""
-    hit = (cands == rows[:, None, :]).all(axis=2)
-    return np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+#: local node (A B C M Mac Mbc of the face's table) of the midpoint of local edge (i, j)
+_MID = {(0, 1): 3, (0, 2): 4, (1, 2): 5}
+
+
+@cache
+def _lookup(longest_first: bool) -> tuple[np.ndarray, dict]:
+    """Which inner edge or sub-triangle of its face a canonical node pair or triple is,
+    for every way the face's corners can sit in its split's table.
+
+    A face ``g`` of the labelled tetrahedron (omitting corner ``g``) has its corners,
+    in increasing canonical order, at positions ``(p0, p1, p2)`` of the face's ``A B C``:
+    code ``3 p0 + p1``. Returns ``edges (24, 9)``: the index among the face's three
+    inner edges of :data:`FACE_PAIRS` ``[i]`` under each code (-1: not one), and
+    ``faces``: for a (face, sorted node triple), the ``(9,)`` index among the face's
+    four triangles. Both from the node sets, as bit masks of the face's six nodes."""
+    table = T4_LE if longest_first else T4_SIMILAR
+    inner_masks = [sum(1 << int(x) for x in e) for e in table.inner_edges]
+    sub_masks = [sum(1 << int(x) for x in c) for c in table.children]
+
+    def local(g: int, code_perm: tuple[int, ...], node: int) -> int:
+        corners = [c for c in range(4) if c != g]
+        pos = dict(zip(corners, code_perm, strict=True))
+        if node < 4:
+            return pos[node]
+        a, b = CANONICAL_TET_EDGES[node - 4]
+        return _MID[tuple(sorted((pos[a], pos[b])))]
+
+    def index(g: int, nodes: tuple[int, ...], masks: list[int]) -> np.ndarray:
+        out = np.full(9, -1, dtype=np.int64)
+        for p in permutations(range(3)):
+            mask = sum(1 << local(g, p, x) for x in nodes)
+            out[3 * p[0] + p[1]] = masks.index(mask) if mask in masks else -1
+        return out
+
+    edges = np.array([index(g, pair, inner_masks) for g, pair in FACE_PAIRS])
+    faces = {(g, t): index(g, t, sub_masks) for g in range(4)
+             for t in combinations(range(10), 3) if all(x != g and g not in _support(x)
+                                                        for x in t)}  # fmt: skip
+    return edges, faces
+
+
+def _positions(abcd: np.ndarray, tf: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """``(m, 4)``: the code ``3 p0 + p1`` of :func:`_lookup` of every face of every
+    labelled tetrahedron, from the positions of its corners in the face's ``A B C``."""
+    m = len(abcd)
+    code = np.empty((m, 4), dtype=np.int64)
+    for g in range(4):
+        c0, c1 = [c for c in range(4) if c != g][:2]
+        abc = tri[tf[:, g]]  # (m, 3)
+        p0 = (abc[:, 1] == abcd[:, c0]) + 2 * (abc[:, 2] == abcd[:, c0])
+        p1 = (abc[:, 1] == abcd[:, c1]) + 2 * (abc[:, 2] == abcd[:, c1])
+        code[:, g] = 3 * p0 + p1
+    return code
 
 
 def refined_topology(
@@ -161,18 +211,18 @@ def refined_topology(
     n, m, n_e = mesh.n_points, mesh.n_tets, len(mesh.edges)
     tet_faces, n_f = mesh._faces
     tri, fedges = faces_of(mesh.tets, tet_faces, mesh.tet_edges, n_f)
-    sub, inner = face_split(tri, fedges, l2, key, n, s.longest_first)
+    _, inner, tri = face_split(tri, fedges, l2, key, n, s.longest_first)
     tf = np.take_along_axis(tet_faces, perm, axis=1)  # face omitting canonical corner g
-    nodes = np.concatenate([abcd, n + eid], axis=1)
+    pos = _positions(abcd, tf, tri)
+    edge_lut, face_lut = _lookup(s.longest_first)
     # the value of every edge code on every tetrahedron
     ev = np.empty((m, N_SEG + N_FACE_PAIRS + 1), dtype=np.int64)
     edges = mesh.edges
     for k, (a, b) in enumerate(CANONICAL_TET_EDGES):
         for end, corner in enumerate((a, b)):
             ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != edges[eid[:, k], 0])
-    for i, (g, (u, v)) in enumerate(FACE_PAIRS):  # 24 codes, each over every tetrahedron
-        pair = np.sort(nodes[:, [u, v]], axis=1)
-        j = _match(pair, inner[tf[:, g]])
+    for i, (g, _) in enumerate(FACE_PAIRS):  # 24 codes, each over every tetrahedron
+        j = edge_lut[i][pos[:, g]]
         ev[:, N_SEG + i] = np.where(j >= 0, 2 * n_e + 3 * tf[:, g] + j, -1)
     ev[:, -1] = 2 * n_e + 3 * n_f + np.arange(m)
     tables = s.tables
@@ -180,22 +230,21 @@ def refined_topology(
     c = tables[0].n_children
     tet_edges = np.empty((m * c, 6), dtype=np.int64)
     apply_tables(choice, [x[0] for x in all_codes], flipped, lambda k, rows: ev[rows],
-                 tet_edges, EDGE_PERM)  # fmt: skip
-    # faces: the on-face triples of each table, and the inner faces
+                 tet_edges, EDGE_PERM, uniform=True)  # fmt: skip
+    # faces: the on-face triples of all tables (one list), then the inner faces
     out_faces = np.empty((m * c, 4), dtype=np.int64)
-
-    def face_values(k: int, rows) -> np.ndarray:
-        triples = all_codes[k][4]
-        fv = np.empty((len(nodes[rows]), len(triples) + 8), dtype=np.int64)
-        nd, f_of = nodes[rows], tf[rows]
-        for i, (g, t3) in enumerate(triples):
-            j = _match(np.sort(nd[:, list(t3)], axis=1), np.sort(sub[f_of[:, g]], axis=2))
-            fv[:, i] = 4 * f_of[:, g] + j
-        first = 4 * n_f + 8 * np.arange(m)[rows]
-        fv[:, len(triples):] = first[:, None] + np.arange(8)
-        return fv
-
-    apply_tables(choice, [x[1] for x in all_codes], flipped, face_values, out_faces, TET_SWAP)
+    triples = list(dict.fromkeys(t for x in all_codes for t in x[4]))
+    fv = np.empty((m, len(triples) + 8), dtype=np.int64)
+    for i, (g, t3) in enumerate(triples):
+        fv[:, i] = 4 * tf[:, g] + face_lut[(g, t3)][pos[:, g]]
+    fv[:, len(triples):] = (4 * n_f + 8 * np.arange(m))[:, None] + np.arange(8)
+    face_codes = []  # each table's codes into that one list
+    for x in all_codes:
+        remap = np.array([triples.index(t) for t in x[4]] + list(range(len(triples),
+                                                                        len(triples) + 8)))
+        face_codes.append(remap[x[1]])
+    apply_tables(choice, face_codes, flipped, lambda k, rows: fv[rows], out_faces, TET_SWAP,
+                 uniform=True)  # fmt: skip
     # the refined mesh's edges: segments, the faces' inner edges, the tets' inner edges
     seg = np.empty((n_e, 2, 2), dtype=np.int64)
     seg[:, :, 0] = edges

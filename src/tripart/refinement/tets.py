@@ -36,15 +36,13 @@ _FACE_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 
 def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
-    """``(l2, key)`` per edge: the squared length, one float per edge, and the rank of
-    the edge in the order of ``(l2, sorted ids)`` (the global edge order as integers)."""
-    l2 = mesh.edge_squared_lengths
-    e = mesh.edges  # lower id first; sorted by ids only in a mesh built from arrays (a
-    # refined mesh numbers its edges by formula), so the ids order ties explicitly
-    order = np.lexsort((e[:, 1], e[:, 0], l2))
-    key = np.empty(len(l2), dtype=np.int64)
-    key[order] = np.arange(len(l2))
-    return l2, key
+    """``(l2, key)`` per edge: the squared length, one float per edge, and the integer key
+    ``lo * n + hi`` of its sorted pair of point ids. The global edge order is the order
+    of ``(l2, key)``: among equal ``l2`` the smaller key is the longer edge (every use
+    compares keys only where the lengths tie, or ranks the six edges of a tetrahedron
+    by the pair), so no sort of the edges is needed."""
+    e = mesh.edges  # lower id first (sorted, or numbered by formula in a refined mesh)
+    return mesh.edge_squared_lengths, e[:, 0] * np.int64(max(mesh.n_points, 1)) + e[:, 1]
 
 
 def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -72,7 +70,7 @@ def refine_tets_once(
     nodes = np.concatenate([abcd, n + eid], axis=1)  # (m, 10): the table's node ids
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
-                 lambda k, rows: nodes[rows], out, TET_SWAP)  # fmt: skip
+                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True)  # fmt: skip
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
     topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
                             np.asarray(perm), l2, key) if topology else None  # fmt: skip
@@ -114,7 +112,7 @@ def _split_faces(
     if (eid < 0).any():
         i = int(np.flatnonzero((eid < 0).any(axis=1))[0])
         raise ValueError(f"face {i} {f[i].tolist()} is not a face of the mesh's tetrahedra")
-    sub, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
+    sub, _, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
     return sub.reshape(-1, 3), np.repeat(np.arange(k), sub.shape[1])
 
 
@@ -154,20 +152,48 @@ def refine_tets(
     return RefineResult(mesh, parent, s.name, levels)  # type: ignore[arg-type]
 
 
-#: tetrahedra per chunk of the orientation check (its coordinates stay small)
-CHUNK = 1 << 16
+#: tetrahedra per chunk of the orientation check (its coordinates stay in cache)
+CHUNK = 1 << 14
+
+
+def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Indices of the tetrahedra whose volume, computed in double precision as
+    ``d0 . (d1 x d2)`` (``d_i`` the edges from vertex 0, the cross product as
+    ``numpy.cross`` takes it), is not positive. One pass over chunks, each gathered
+    into the same buffers (no temporary of the whole mesh's coordinates)."""
+    m = len(tets)
+    n = min(CHUNK, m)
+    x = np.empty((n, 4, 3))
+    d = np.empty((3, 3, n))  # d[i, k]: coordinate k of edge i, contiguous per coordinate
+    c, w = np.empty(n), np.empty(n)
+    bad = []
+    for a in range(0, m, CHUNK):  # a loop over chunks, not over tetrahedra
+        r = min(CHUNK, m - a)
+        xa, da, ca, wa = x[:r], d[:, :, :r], c[:r], w[:r]
+        np.take(points, tets[a : a + r], axis=0, out=xa)
+        np.subtract(xa[:, 1:].transpose(1, 2, 0), xa[:, 0].T, out=da)
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = da
+        np.multiply(y1, z2, out=ca)  # the volume, term by term in the order of
+        ca -= np.multiply(z1, y2, out=wa)  # np.cross and then the dot product
+        ca *= x0
+        vol = ca
+        for p, q, r_, s_, t in ((z1, x2, x1, z2, y0), (x1, y2, y1, x2, z0)):
+            np.multiply(p, q, out=wa)
+            wa -= r_ * s_
+            wa *= t
+            vol += wa
+        if (vol <= 0).any():
+            bad.append(a + np.flatnonzero(vol <= 0))
+    return np.concatenate(bad) if bad else np.arange(0)
 
 
 def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int) -> None:
     """``ValueError`` naming the input tetrahedron when a child is inverted or flat in
     double precision (its computed volume not positive): refinement stops there."""
-    for a in range(0, mesh.n_tets, CHUNK):  # a loop over chunks, not over tetrahedra
-        x = mesh.points[mesh.tets[a : a + CHUNK]]
-        d = x[:, 1:] - x[:, :1]
-        bad = np.einsum("mi,mi->m", d[:, 0], np.cross(d[:, 1], d[:, 2])) <= 0
-        if bad.any():
-            i = a + int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"{name} level {level}: a child of input tet {int(root[i])} is inverted or "
-                "flat in double precision; the input tet is too flat to refine this far"
-            )
+    bad = _inverted(mesh.points, mesh.tets)
+    if len(bad):
+        i = int(bad[0])
+        raise ValueError(
+            f"{name} level {level}: a child of input tet {int(root[i])} is inverted or "
+            "flat in double precision; the input tet is too flat to refine this far"
+        )
