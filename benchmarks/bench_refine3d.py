@@ -124,7 +124,7 @@ def verdict(value: float, target: float) -> str:
     return f">= {target:g}: {'met' if value >= target else 'NOT met'}"
 
 
-HEADER = (f"| {'case':<22} | {'method':<24} | {'seconds [min-max]':<20} | {'out tets':>9} "
+HEADER = (f"| {'case':<22} | {'method':<24} | {'seconds [min-max]':<22} | {'out tets':>9} "
           f"| {'tets/s':>8} | {'vs skfem [min-max]':<20} | {'target':<14} "
           f"| {'peak/out (<= 2.5)':>17} |")  # fmt: skip
 
@@ -136,7 +136,7 @@ def row(case: str, method: str, res: dict, ratio: str = "", target: str = "",
     mem = f"{res['peak'] / res['bytes']:.2f}" if peak else "-"
     if memory_target:
         mem += " met" if res["peak"] <= MEMORY_TARGET * res["bytes"] else " NOT met"
-    return (f"| {case:<22} | {method:<24} | {spread(t, '.3f'):<20} | {res['n_out']:>9} "
+    return (f"| {case:<22} | {method:<24} | {spread(t, '.3f'):<22} | {res['n_out']:>9} "
             f"| {res['n_out'] / np.median(t):>8.3g} | {ratio:<20} | {target:<14} "
             f"| {mem:>17} |")  # fmt: skip
 

@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import product
+from typing import Any
 
 import numpy as np
 
@@ -187,10 +188,12 @@ def _rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.take_along_axis(a, idx, axis=1)
 
 
-Selector = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+Selector = Callable[[Any, np.ndarray, np.ndarray], np.ndarray]  # corners (or None), sq, key
+#: rows per chunk of the red selector's diagonals
+CHUNK = 1 << 14
 
 
-def select_8t_le(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
+def select_8t_le(abcd: np.ndarray | None, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
     """Table ``3 i + j``: ``i`` the longest of AC, AD, CD (face ACD), ``j`` of BC, BD, CD."""
     return 3 * longest_of(sq, key, [1, 2, 5]) + longest_of(sq, key, [3, 4, 5])
 
@@ -209,10 +212,13 @@ def select_red(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
     """The shortest diagonal in 3-D; ties to the smallest sorted pair of its parent edges'
     ranks in the global edge order (:func:`local_ranks`, on the tied rows only)."""
     x = np.asarray(abcd)
-    d = np.stack([x[:, a] + x[:, b] - x[:, c] - x[:, e]
-                  for a, b, c, e in ((0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2))], axis=1)
-    d2 = np.einsum("mkd,mkd->mk", d, d)  # 4 |diagonal|^2, compared exactly
-    cand = d2 == d2.min(axis=1, keepdims=True)
+    cand = np.empty((len(x), 3), dtype=bool)
+    for r in range(0, len(x), CHUNK):  # chunks whose temporaries stay in cache
+        xr = x[r : r + CHUNK]
+        d = np.stack([xr[:, a] + xr[:, b] - xr[:, c] - xr[:, e]
+                      for a, b, c, e in ((0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2))], axis=1)
+        d2 = np.einsum("mkd,mkd->mk", d, d)  # 4 |diagonal|^2, compared exactly
+        np.equal(d2, d2.min(axis=1, keepdims=True), out=cand[r : r + CHUNK])
     choice = cand.argmax(axis=1)  # the one shortest diagonal, where it is one
     tied = np.flatnonzero(cand.sum(axis=1) > 1)
     if len(tied):
@@ -235,6 +241,8 @@ class TetScheme:
     longest_first: bool = True
     refusal: str | None = field(default=None)
     dim: int = 3
+    #: whether the selector reads the corners' coordinates (else it is given ``None``)
+    uses_points: bool = True
 
     @property
     def conforming(self) -> bool:
@@ -253,7 +261,7 @@ class TetScheme:
         return (np.broadcast_to(np.arange(4), (m, 4)), np.broadcast_to(np.arange(6), (m, 6)),
                 np.zeros(m, dtype=bool))  # fmt: skip
 
-    def select(self, abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray | None:
+    def select(self, abcd: np.ndarray | None, sq: np.ndarray, key: np.ndarray) -> np.ndarray | None:
         """Table of each labelled tetrahedron (``None``: table 0 for all)."""
         if self.selector is None:
             return None
@@ -296,7 +304,7 @@ TET_SCHEMES: dict[str, TetScheme] = {
         TetScheme("le", "longest-edge bisection: M = m(AB) joined to C and D (2 children)",
                   (LE_TET,), refusal="it splits only the longest edge: hanging nodes"),
         TetScheme("8t-le", "Plaza-Rivara 8T-LE: three bisections, faces by their longest edge",
-                  T8_LE, select_8t_le),
+                  T8_LE, select_8t_le, uses_points=False),
         TetScheme("8t-red", "red refinement: 4 corners, octahedron by its shortest diagonal",
                   T8_RED, select_red, longest_first=False),
     )

@@ -143,7 +143,8 @@ def face_split(tri: np.ndarray, fedges: np.ndarray, l2: np.ndarray, key: np.ndar
     # nodes A B C M Mac Mbc: midpoints of v0 v1, v2 v0, v1 v2
     nodes = np.concatenate([tri, n + fedges[:, [0, 2, 1]]], axis=1)
     sub = gather(nodes, table.children, None)  # the 2-D table, through the kernel
-    inner = np.sort(nodes[:, table.inner_edges], axis=2)
+    ends = nodes[:, table.inner_edges]  # (F, 3, 2), each pair sorted (min, max: no sort)
+    inner = np.stack([ends.min(axis=2), ends.max(axis=2)], axis=2)
     return sub, inner, tri
 
 
@@ -172,7 +173,7 @@ def _lookup(longest_first: bool) -> tuple[np.ndarray, dict]:
         if node < 4:
             return pos[node]
         a, b = CANONICAL_TET_EDGES[node - 4]
-        return _MID[tuple(sorted((pos[a], pos[b])))]
+        return _MID[(min(pos[a], pos[b]), max(pos[a], pos[b]))]
 
     def index(g: int, nodes: tuple[int, ...], masks: list[int]) -> np.ndarray:
         out = np.full(9, -1, dtype=np.int64)
@@ -219,8 +220,9 @@ def refined_topology(
     ev = np.empty((m, N_SEG + N_FACE_PAIRS + 1), dtype=np.int64)
     edges = mesh.edges
     for k, (a, b) in enumerate(CANONICAL_TET_EDGES):
+        lo = edges[eid[:, k], 0]
         for end, corner in enumerate((a, b)):
-            ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != edges[eid[:, k], 0])
+            ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != lo)
     for i, (g, _) in enumerate(FACE_PAIRS):  # 24 codes, each over every tetrahedron
         j = edge_lut[i][pos[:, g]]
         ev[:, N_SEG + i] = np.where(j >= 0, 2 * n_e + 3 * tf[:, g] + j, -1)

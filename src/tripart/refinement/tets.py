@@ -64,10 +64,17 @@ def refine_tets_once(
     l2, key = edge_order(mesh)
     tet_edges = mesh.tet_edges
     perm, emap, flipped = s.label(l2[tet_edges], key[tet_edges])
-    abcd = _take_rows(mesh.tets, perm)  # the labelled corners' ids
-    eid = _take_rows(tet_edges, emap)  # edge ids of AB AC AD BC BD CD
-    choice = s.select(mesh.points[abcd], l2[eid], key[eid])
-    nodes = np.concatenate([abcd, n + eid], axis=1)  # (m, 10): the table's node ids
+    nodes = np.empty((m, 10), dtype=np.int64)  # the table's node ids: the labelled
+    abcd, eid = nodes[:, :4], nodes[:, 4:]  # corners, then the edges AB AC AD BC BD CD
+    abcd[:] = _take_rows(mesh.tets, perm)
+    eid[:] = _take_rows(tet_edges, emap)
+    del emap
+    choice = s.select(mesh.points[abcd] if s.uses_points else None, l2[eid], key[eid])
+    if topology:
+        abcd, eid = abcd.copy(), eid.copy()  # kept for the topology
+    else:
+        del abcd, eid, perm
+    nodes[:, 4:] += n  # the midpoint of edge e is point n + e
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
                  lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True)  # fmt: skip
