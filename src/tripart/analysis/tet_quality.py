@@ -26,6 +26,19 @@ _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 SIN_HALF_REGULAR = float(np.sin(np.arccos(23 / 27) / 2))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.cross`` of 3-vectors on the last axis, with its operations in its order
+    (the same values), without its axis moves."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.norm(v, axis=-1)`` of 3-vectors: the squares summed in order."""
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+
+
 def _tets(tets: np.ndarray) -> np.ndarray:
     x = np.asarray(tets, dtype=float)
     if x.ndim < 2 or x.shape[-2:] != (4, 3):
@@ -36,7 +49,7 @@ def _tets(tets: np.ndarray) -> np.ndarray:
 def _volume(x: np.ndarray) -> np.ndarray:
     """Six times the (absolute) volume."""
     d = x[..., 1:, :] - x[..., :1, :]
-    return np.abs(np.einsum("...i,...i->...", d[..., 0, :], np.cross(d[..., 1, :], d[..., 2, :])))
+    return np.abs(np.einsum("...i,...i->...", d[..., 0, :], _cross(d[..., 1, :], d[..., 2, :])))
 
 
 def _sq_edges(x: np.ndarray) -> np.ndarray:
@@ -61,8 +74,8 @@ def tet_eta(tets: np.ndarray) -> np.ndarray:
 def _face_areas2(x: np.ndarray) -> np.ndarray:
     """Twice the area of the face opposite each vertex, ``(..., 4)``."""
     f = x[..., _FACES, :]
-    n = np.cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
-    return np.linalg.norm(n, axis=-1)
+    n = _cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
+    return _norm(n)
 
 
 def tet_radius_ratio(tets: np.ndarray) -> np.ndarray:
@@ -90,11 +103,11 @@ def tet_dihedral_angles(tets: np.ndarray) -> np.ndarray:
     """
     x = _tets(tets)
     f = x[..., _FACES, :]
-    n = np.cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
+    n = _cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
     # orient each normal away from its opposite vertex
     side = np.einsum("...ki,...ki->...k", n, x - f[..., 0, :])
     n = n * np.where(side > 0, -1.0, 1.0)[..., None]
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    n /= _norm(n)[..., None]
     other = np.array([[2, 3], [1, 3], [1, 2], [0, 3], [0, 2], [0, 1]])  # faces on each edge
     cos = np.einsum("...ki,...ki->...k", n[..., other[:, 0], :], n[..., other[:, 1], :])
     return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
@@ -116,9 +129,9 @@ def _half_solid(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     others = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
     v = x[..., others, :] - x[..., :, None, :]  # (..., 4, 3, 3)
     a, b, c = v[..., 0, :], v[..., 1, :], v[..., 2, :]
-    la, lb, lc = (np.linalg.norm(w, axis=-1) for w in (a, b, c))
+    la, lb, lc = (_norm(w) for w in (a, b, c))
     dot = lambda u, w: np.einsum("...i,...i->...", u, w)
-    num = np.abs(dot(a, np.cross(b, c)))
+    num = np.abs(dot(a, _cross(b, c)))
     den = la * lb * lc + dot(a, b) * lc + dot(a, c) * lb + dot(b, c) * la
     return num, den
 
@@ -164,6 +177,7 @@ def tet_summary(tets: np.ndarray) -> TetSummary:
     if len(x) == 0:
         raise ValueError("cannot summarise no tetrahedra")
     eta, dih = tet_eta(x), tet_dihedral_angles(x)
+    num, den = _half_solid(x)  # once for both solid-angle measures (the same values)
     return TetSummary(
         tets=len(x),
         mean_eta=float(eta.mean()),
@@ -171,6 +185,8 @@ def tet_summary(tets: np.ndarray) -> TetSummary:
         min_radius_ratio=float(tet_radius_ratio(x).min()),
         min_dihedral=float(dih.min()),
         max_dihedral=float(dih.max()),
-        min_solid_angle=float(tet_solid_angles(x).min()),
-        min_solid_angle_normalized=float(tet_min_solid_angle(x).min()),
+        min_solid_angle=float((2 * np.arctan2(num, den)).min()),
+        min_solid_angle_normalized=float(
+            ((num / np.hypot(num, den)).min(axis=-1) / SIN_HALF_REGULAR).min()
+        ),
     )
