@@ -236,6 +236,27 @@ def test_the_check_of_the_children_names_the_input_tet():
     bad = tripart.TetMesh(good.mesh.points, tets, validate=False)
     with pytest.raises(ValueError, match=f"level 1: a child of input tet {good.parent[13]} is"):
         _check_children(bad, good.parent, "8t-le", 1)
+    tets = tets.copy()  # (the mesh froze the array)
+    tets[40] = tets[40][[0, 1, 3, 2]]  # another, in the second of two blocks: the first named
+    bad = tripart.TetMesh(good.mesh.points, tets, validate=False)
+    for workers in (1, 2, 3):
+        with pytest.raises(ValueError, match=f"input tet {good.parent[13]} is"):
+            _check_children(bad, good.parent, "8t-le", 1, workers=workers)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_threads_give_the_same_result(scheme):
+    # every output array, and the topology handed to the next level, for 1 to 3 threads
+    mesh = delaunay(400, 11)
+    m = tripart.TetMesh(mesh.points, mesh.tets, cell_data={"c": np.arange(mesh.n_tets)},
+                        faces=mesh.boundary_faces)  # fmt: skip
+    one = tripart.refine(m, scheme, levels=2, workers=1)
+    for workers in (2, 3):
+        r = tripart.refine(m, scheme, levels=2, workers=workers)
+        for a, b in ((one.mesh.points, r.mesh.points), (one.mesh.tets, r.mesh.tets),
+                     (one.parent, r.parent), (one.mesh.faces, r.mesh.faces),
+                     (one.mesh.cell_data["c"], r.mesh.cell_data["c"])):  # fmt: skip
+            assert a.dtype == b.dtype and np.array_equal(a, b)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

@@ -20,6 +20,7 @@ from .. import io
 from ..analysis.tet_quality import TetSummary, tet_summary
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
+from ..core.threads import check_workers
 from ..partitions import SCHEMES
 from ..partitions.tets import TET_SCHEMES
 from ..refinement.tets import _check_children, refine_tets_once
@@ -120,9 +121,10 @@ def run(args: argparse.Namespace) -> int:
         for level in range(1, args.levels + 1):
             with phases.phase(f"refine level {level}/{args.levels}") as info:
                 # as tripart.refine: edges and faces named by formula for the next level
-                out, step = refine_tets_once(out, scheme, topology=level < args.levels)
+                w = check_workers(None, out.n_tets)
+                out, step = refine_tets_once(out, scheme, topology=level < args.levels, workers=w)
                 root = root[step]
-                _check_children(out, root, scheme.name, level)
+                _check_children(out, root, scheme.name, level, workers=w)
                 info.append(f"{scheme.name}, {out.n_tets} tets, {out.n_points} points")
         after = None if args.no_summary else summary(out)
         written = write_phase(args, out, phases)

@@ -15,6 +15,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ..core.threads import blocks, run
+
 #: columns that swap to restore the orientation of a child in a flipped triangle:
 #: vertices (v0, v1, v2) -> (v0, v2, v1), and then its edges (e0, e1, e2) -> (e2, e1, e0)
 VERTEX_SWAP = (1, 2)
@@ -124,6 +126,7 @@ def apply_tables(
     start: np.ndarray | None = None,
     expected: int | None = None,
     uniform: bool = False,
+    workers: int = 1,
 ) -> int:
     """Write the children of every triangle into ``out (N, 3, ...)``, in triangle order.
 
@@ -137,14 +140,21 @@ def apply_tables(
     ``uniform``: the node values do not depend on the table (``nodes(k, rows)`` is
     ``nodes(0, all)[rows]``); when every table has as many children, all rows then
     go through their tables in one pass (:func:`gather` with ``choice``), with the
-    same result.
+    same result; with ``workers > 1``, on that many threads, each gathering a
+    contiguous block of rows into its own rows of ``out`` (the same result).
     """
     m = len(flipped)
     n_children = [len(c) for c in columns]
     if (uniform and choice is not None and len(set(n_children)) == 1 and start is None
             and len(out) == m * n_children[0]):  # fmt: skip
-        gather(nodes(0, slice(None)), np.stack(columns), flipped, swap, out=out,
-               choice=np.asarray(choice, dtype=np.intp))  # fmt: skip
+        vals, tables, c = nodes(0, slice(None)), np.stack(columns), n_children[0]
+        pick = np.asarray(choice, dtype=np.intp)
+
+        def block(r: slice) -> None:
+            gather(vals[r], tables, flipped[r], swap, out=out[r.start * c : r.stop * c],
+                   choice=pick[r])  # fmt: skip
+
+        run(block, blocks(m, workers), workers)
         return _counted(len(out), out, expected)
     written = 0
     for k, rows in groups(choice, len(columns)):

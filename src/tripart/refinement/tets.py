@@ -22,6 +22,7 @@ import warnings
 import numpy as np
 
 from ..core.checks import check_count
+from ..core.threads import blocks, check_workers, run
 from ..core.mesh import _frozen
 from ..core.tetmesh import TetMesh
 from ..partitions.kernel import apply_tables
@@ -50,12 +51,14 @@ def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 def refine_tets_once(
-    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True
+    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1
 ) -> tuple[TetMesh, np.ndarray]:
     """One level; returns the refined mesh and the parent of every output tetrahedron.
 
     With ``topology`` the refined mesh's edges and faces are named by formula
     (:mod:`tripart.refinement.tet_topology`); else its first use sorts them.
+    ``workers``: threads for the gather of the children (blocks of rows; the same
+    result for any number).
     """
     s = get_tet_scheme(scheme)
     if not s.conforming:
@@ -77,7 +80,8 @@ def refine_tets_once(
     nodes[:, 4:] += n  # the midpoint of edge e is point n + e
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
-                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True)  # fmt: skip
+                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True,
+                 workers=workers)  # fmt: skip
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
     topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
                             np.asarray(perm), l2, key) if topology else None  # fmt: skip
@@ -133,7 +137,9 @@ def refine_tets(
 
     The children of each tetrahedron are contiguous, in the order of its table,
     with its orientation. ``soup`` is not available for tetrahedra; ``workers``
-    is accepted and ignored (one thread: the result does not depend on it).
+    threads (default: one per core, up to 4, for 1e5 tetrahedra or more) gather
+    the children and check their orientation, each on contiguous blocks of rows:
+    the result does not depend on it.
 
     >>> import tripart
     >>> cube = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 0]],
@@ -152,9 +158,10 @@ def refine_tets(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent = np.arange(mesh.n_tets)
     for level in range(levels):
-        mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1)
+        w = check_workers(workers, mesh.n_tets)
+        mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
         parent = parent[step]
-        _check_children(mesh, parent, s.name, level + 1)
+        _check_children(mesh, parent, s.name, level + 1, workers=w)
     # the same result type as in 2-D: ``mesh`` a TetMesh (RefineResult is annotated TriMesh)
     return RefineResult(mesh, parent, s.name, levels)  # type: ignore[arg-type]
 
@@ -194,10 +201,14 @@ def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return np.concatenate(bad) if bad else np.arange(0)
 
 
-def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int) -> None:
+def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int,
+                    workers: int = 1) -> None:  # fmt: skip
     """``ValueError`` naming the input tetrahedron when a child is inverted or flat in
-    double precision (its computed volume not positive): refinement stops there."""
-    bad = _inverted(mesh.points, mesh.tets)
+    double precision (its computed volume not positive): refinement stops there.
+    ``workers`` threads check contiguous blocks; the first bad child is named."""
+    parts = blocks(mesh.n_tets, workers)
+    found = run(lambda r: r.start + _inverted(mesh.points, mesh.tets[r]), parts, workers)
+    bad = np.concatenate(found) if found else np.arange(0)
     if len(bad):
         i = int(bad[0])
         raise ValueError(
