@@ -6,7 +6,7 @@ import numpy as np
 
 from .threads import blocks, check_workers, run
 
-__all__ = ["unique_edges"]
+__all__ = ["sorted_unique", "unique_edges"]
 
 #: bits available to the packed sort key (tests lower it to exercise the bucketed path)
 _KEY_BITS = 63
@@ -106,6 +106,13 @@ def _packed_unique(
         out |= np.arange(3 * rows.start, 3 * rows.stop, dtype=np.int64).reshape(-1, 3)
 
     run(keys, blocks(m, workers), workers)
+    return sorted_unique(packed, hbits, workers)
+
+
+def sorted_unique(packed: np.ndarray, hbits: int, workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_inverse=True)`` of ``packed = keys << hbits | position``
+    (``position`` the index of each key, below ``2**hbits``; overwritten): the values
+    sorted in place, then split, marked and scattered in blocks on ``workers`` threads."""
     packed.sort()
     skey = np.empty_like(packed)
     new = np.empty(len(packed), dtype=bool)

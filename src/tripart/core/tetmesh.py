@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .edges import sorted_unique
 from .mesh import check_indices, check_points
 from .mesh import _frozen, _frozen_data
 
@@ -160,9 +161,15 @@ class TetMesh:
 
     @cached_property
     def _edges(self) -> tuple[np.ndarray, np.ndarray]:
-        keys = tet_edge_keys(self.tets, self.n_points)
-        ukey, inv = np.unique(keys, return_inverse=True)  # the one sort
+        keys = tet_edge_keys(self.tets, self.n_points).ravel()
         n = np.int64(max(self.n_points, 1))
+        hbits = max(int(len(keys) - 1).bit_length(), 1)
+        if hbits + max(int(n * n - 1).bit_length(), 1) <= 63:  # the one sort, of values:
+            keys <<= hbits  # key and position packed into one int64
+            keys |= np.arange(len(keys), dtype=np.int64)
+            ukey, inv = sorted_unique(keys, hbits)
+        else:
+            ukey, inv = np.unique(keys, return_inverse=True)
         edges = np.stack(np.divmod(ukey, n), axis=1)
         return _frozen(edges), _frozen(inv.reshape(-1, 6))
 
