@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 
 from .edges import sorted_unique
-from .mesh import check_indices, check_points
-from .mesh import _frozen, _frozen_data
+from .mesh import _frozen, _frozen_data, check_indices, check_points
 
 __all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys"]
 
