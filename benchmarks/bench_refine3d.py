@@ -18,9 +18,10 @@ memory (``tracemalloc``, one extra untimed run before the rounds) over the bytes
 of the output arrays (points + tets).
 
 File to file (``--files``, one level): ``python -m tripart refine in.vtu -o
-out.vtu --scheme S`` against ``MeshTet.load(in.vtu).refined().save(out.vtu)``,
-each a fresh process timed from start to exit, in turn; the input written once
-by meshio.
+out.vtu --scheme S`` (quality summaries included, as the command prints them;
+``--extra=--no-summary`` to leave them out) against
+``MeshTet.load(in.vtu).refined().save(out.vtu)``, each a fresh process timed from
+start to exit, in turn; the input written once by meshio.
 
     python benchmarks/bench_refine3d.py                      # 1e5 and 1e6 (minutes)
     python benchmarks/bench_refine3d.py --sizes 1e5 --repeat 3
@@ -169,15 +170,15 @@ def timed(argv: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def file_to_file(p, t, schemes: list[str], repeat: int) -> None:
+def file_to_file(p, t, schemes: list[str], repeat: int, extra: str = "") -> None:
     import meshio
 
     with tempfile.TemporaryDirectory(prefix="bench-refine3d-") as tmp:
         src, out = Path(tmp) / "in.vtu", Path(tmp) / "out.vtu"
         meshio.write(src, meshio.Mesh(p, [("tetra", t)]))
         py = sys.executable
-        argvs = [[py, "-m", "tripart", "refine", str(src), "-o", str(out), "--scheme", s]
-                 for s in schemes] + [[py, "-c", SKFEM, str(src), str(out)]]  # fmt: skip
+        argvs = [[py, "-m", "tripart", "refine", str(src), "-o", str(out), "--scheme", s,
+                  *extra.split()] for s in schemes] + [[py, "-c", SKFEM, str(src), str(out)]]  # fmt: skip
         counts = []
         for argv in argvs:  # once, untimed: the output counts
             timed(argv)
@@ -188,7 +189,7 @@ def file_to_file(p, t, schemes: list[str], repeat: int) -> None:
         for r in range(repeat):
             for i, argv in enumerate(argvs):
                 times[i, r] = timed(argv)
-        case = f"{len(t):.2e} tets, file"
+        case = f"{len(t):.2e} tets, file" + (" " + extra if extra else "")
         for s, ts in zip(schemes, times[:-1], strict=True):
             ratios = times[-1] / ts
             res = {"times": ts, "n_out": counts[0], "peak": 0, "bytes": 1}
@@ -208,6 +209,7 @@ def main(argv=None) -> int:
     ap.add_argument("--files", nargs="+", type=float, default=None, metavar="SIZE",
                     help="input sizes of the file-to-file runs (default: the first size)")  # fmt: skip
     ap.add_argument("--no-files", action="store_true", help="skip file to file")
+    ap.add_argument("--extra", default="", help="extra tripart options, e.g. --extra=--no-summary")
     args = ap.parse_args(argv)
     warm_up()
     print(f"bench_refine3d: {args.repeat} rounds; load average "
@@ -220,7 +222,7 @@ def main(argv=None) -> int:
             in_memory(p, t, args.schemes, levels, args.repeat, not args.no_peers)
     if not args.no_files:
         for size in args.files or args.sizes[:1]:
-            file_to_file(*delaunay(int(size)), args.schemes, args.repeat)
+            file_to_file(*delaunay(int(size)), args.schemes, args.repeat, args.extra)
     return 0
 
 
