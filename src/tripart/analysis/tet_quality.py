@@ -67,15 +67,23 @@ def tet_eta(tets: np.ndarray) -> np.ndarray:
     0.755953
     """
     x = _tets(tets)
-    vol = _volume(x) / 6
-    return 12 * np.cbrt((3 * vol) ** 2) / _sq_edges(x).sum(axis=-1)
+    return _eta(_volume(x), _sq_edges(x))
+
+
+def _eta(vol6: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    vol = vol6 / 6
+    return 12 * np.cbrt((3 * vol) ** 2) / l2.sum(axis=-1)
+
+
+def _normals(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The faces' corners ``(..., 4, 3, 3)`` and their normals (twice the area long)."""
+    f = x[..., _FACES, :]
+    return f, _cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
 
 
 def _face_areas2(x: np.ndarray) -> np.ndarray:
     """Twice the area of the face opposite each vertex, ``(..., 4)``."""
-    f = x[..., _FACES, :]
-    n = _cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
-    return _norm(n)
+    return _norm(_normals(x)[1])
 
 
 def tet_radius_ratio(tets: np.ndarray) -> np.ndarray:
@@ -86,9 +94,11 @@ def tet_radius_ratio(tets: np.ndarray) -> np.ndarray:
     ``24 |V| R = sqrt((p+q+r)(p+q-r)(p-q+r)(-p+q+r))``.
     """
     x = _tets(tets)
-    vol6 = _volume(x)
-    r_in = vol6 / _face_areas2(x).sum(axis=-1)  # 3 V / (sum of areas) = 6V / (sum of 2 areas)
-    l2 = _sq_edges(x)
+    return _radius_ratio(_volume(x), _face_areas2(x), _sq_edges(x))
+
+
+def _radius_ratio(vol6: np.ndarray, areas2: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    r_in = vol6 / areas2.sum(axis=-1)  # 3 V / (sum of areas) = 6V / (sum of 2 areas)
     p, q, r = (np.sqrt(l2[..., a] * l2[..., b]) for a, b in ((0, 5), (1, 4), (2, 3)))
     prod = (p + q + r) * (p + q - r) * (p - q + r) * (-p + q + r)
     r_circ = np.sqrt(np.maximum(prod, 0)) / (4 * vol6)
@@ -102,12 +112,17 @@ def tet_dihedral_angles(tets: np.ndarray) -> np.ndarray:
     the angle between their outward normals (the faces opposite ``k`` and ``l``).
     """
     x = _tets(tets)
-    f = x[..., _FACES, :]
-    n = _cross(f[..., 1, :] - f[..., 0, :], f[..., 2, :] - f[..., 0, :])
+    f, n = _normals(x)
+    return _dihedral(x, f, n, _norm(n))
+
+
+def _dihedral(x: np.ndarray, f: np.ndarray, n: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """:func:`tet_dihedral_angles` from the faces, their normals and the normals' lengths
+    (the same with either sign)."""
     # orient each normal away from its opposite vertex
     side = np.einsum("...ki,...ki->...k", n, x - f[..., 0, :])
     n = n * np.where(side > 0, -1.0, 1.0)[..., None]
-    n /= _norm(n)[..., None]
+    n /= length[..., None]
     other = np.array([[2, 3], [1, 3], [1, 2], [0, 3], [0, 2], [0, 1]])  # faces on each edge
     cos = np.einsum("...ki,...ki->...k", n[..., other[:, 0], :], n[..., other[:, 1], :])
     return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
@@ -176,13 +191,16 @@ def tet_summary(tets: np.ndarray) -> TetSummary:
     x = _tets(tets).reshape(-1, 4, 3)
     if len(x) == 0:
         raise ValueError("cannot summarise no tetrahedra")
-    eta, dih = tet_eta(x), tet_dihedral_angles(x)
-    num, den = _half_solid(x)  # once for both solid-angle measures (the same values)
+    # every shared term once (the same values as the measures' own functions)
+    vol6, l2, (f, n) = _volume(x), _sq_edges(x), _normals(x)
+    areas2 = _norm(n)
+    eta, dih = _eta(vol6, l2), _dihedral(x, f, n, areas2)
+    num, den = _half_solid(x)
     return TetSummary(
         tets=len(x),
         mean_eta=float(eta.mean()),
         min_eta=float(eta.min()),
-        min_radius_ratio=float(tet_radius_ratio(x).min()),
+        min_radius_ratio=float(_radius_ratio(vol6, areas2, l2).min()),
         min_dihedral=float(dih.min()),
         max_dihedral=float(dih.max()),
         min_solid_angle=float((2 * np.arctan2(num, den)).min()),
