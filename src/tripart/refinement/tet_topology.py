@@ -12,7 +12,8 @@ after that every entity is named from its parent, as in 2-D:
 A face's ``j`` is fixed by the face alone: its split (4T-LE from its own longest
 edge, or the four midpoint triangles) is gathered once per face from the 2-D
 table, and a tetrahedron finds which of those three edges or four triangles its
-child holds by comparing node ids (three or four candidates). Every other code
+child holds from where its own corners sit among the face's (one of six orders,
+found by comparing ids; then a lookup table, :func:`_lookup`). Every other code
 comes from the tetrahedron's table (:func:`codes`) and is gathered with the
 same kernel as the children, through the permutation a flipped labelling
 applies to a child's edges.
