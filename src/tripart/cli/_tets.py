@@ -21,6 +21,7 @@ from ..analysis.tet_quality import TetSummary, tet_summary
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
 from ..core.threads import check_workers
+from ..core.threads import run as run_threads
 from ..partitions import SCHEMES
 from ..partitions.tets import TET_SCHEMES
 from ..refinement.tets import _check_children, refine_tets_once
@@ -65,8 +66,9 @@ def summary(mesh: TetMesh) -> TetSummary:
     """:func:`tripart.quality.tet_summary` of ``mesh``, chunk by chunk (a loop over
     chunks, not over tetrahedra): the same minima and maxima, the mean as a weighted
     mean of the chunks' means."""
-    parts = [tet_summary(mesh.points[mesh.tets[a : a + SUMMARY_CHUNK]])
-             for a in range(0, mesh.n_tets, SUMMARY_CHUNK)]  # fmt: skip
+    chunks = [slice(a, a + SUMMARY_CHUNK) for a in range(0, mesh.n_tets, SUMMARY_CHUNK)]
+    parts = run_threads(lambda c: tet_summary(mesh.points[mesh.tets[c]]), chunks,
+                check_workers(None, mesh.n_tets))  # threads: the chunks' results in order
     if len(parts) == 1:
         return parts[0]
     n = np.array([q.tets for q in parts])
