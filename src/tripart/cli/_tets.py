@@ -21,6 +21,8 @@ from .. import io
 from ..analysis.tet_quality import TetSummary, tet_summary
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
+from ..core.threads import check_workers
+from ..core.threads import run as run_threads
 from ..partitions import TRI_SCHEMES
 from ..partitions.tets import TET_SCHEMES
 from ..refinement.onto_tets import onto_faces, prepare_tets
@@ -66,8 +68,9 @@ def summary(mesh: TetMesh) -> TetSummary:
     """:func:`tripart.quality.tet_summary` of ``mesh``, chunk by chunk (a loop over
     chunks, not over tetrahedra): the same minima and maxima, the mean as a weighted
     mean of the chunks' means."""
-    parts = [tet_summary(mesh.points[mesh.tets[a : a + SUMMARY_CHUNK]])
-             for a in range(0, mesh.n_tets, SUMMARY_CHUNK)]  # fmt: skip
+    chunks = [slice(a, a + SUMMARY_CHUNK) for a in range(0, mesh.n_tets, SUMMARY_CHUNK)]
+    parts = run_threads(lambda c: tet_summary(mesh.points[mesh.tets[c]]), chunks,
+                check_workers(None, mesh.n_tets))  # threads: the chunks' results in order
     if len(parts) == 1:
         return parts[0]
     n = np.array([q.tets for q in parts])
@@ -129,9 +132,10 @@ def run(args: argparse.Namespace, geometry: object = None) -> int:
             with phases.phase(f"refine level {level}/{args.levels}") as info:
                 # as tripart.refine: edges and faces named by formula for the next level
                 n_old = out.n_points
-                out, step = refine_tets_once(out, scheme, topology=level < args.levels)
+                w = check_workers(None, out.n_tets)
+                out, step = refine_tets_once(out, scheme, topology=level < args.levels, workers=w)
                 root = root[step]
-                _check_children(out, root, scheme.name, level)
+                _check_children(out, root, scheme.name, level, workers=w)
                 if geometry is not None:
                     out = onto_faces(n_old, out, geometry, key, root, level)
                 info.append(f"{scheme.name}, {out.n_tets} tets, {out.n_points} points")

@@ -22,6 +22,7 @@ import warnings
 import numpy as np
 
 from ..core.checks import check_count
+from ..core.threads import blocks, check_workers, run
 from ..core.mesh import _frozen
 from ..core.tetmesh import TetMesh
 from ..partitions.kernel import apply_tables
@@ -36,15 +37,13 @@ _FACE_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 
 def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
-    """``(l2, key)`` per edge: the squared length, one float per edge, and the rank of
-    the edge in the order of ``(l2, sorted ids)`` (the global edge order as integers)."""
-    l2 = mesh.edge_squared_lengths
-    e = mesh.edges  # lower id first; sorted by ids only in a mesh built from arrays (a
-    # refined mesh numbers its edges by formula), so the ids order ties explicitly
-    order = np.lexsort((e[:, 1], e[:, 0], l2))
-    key = np.empty(len(l2), dtype=np.int64)
-    key[order] = np.arange(len(l2))
-    return l2, key
+    """``(l2, key)`` per edge: the squared length, one float per edge, and the integer key
+    ``lo * n + hi`` of its sorted pair of point ids. The global edge order is the order
+    of ``(l2, key)``: among equal ``l2`` the smaller key is the longer edge (every use
+    compares keys only where the lengths tie, or ranks the six edges of a tetrahedron
+    by the pair), so no sort of the edges is needed."""
+    e = mesh.edges  # lower id first (sorted, or numbered by formula in a refined mesh)
+    return mesh.edge_squared_lengths, e[:, 0] * np.int64(max(mesh.n_points, 1)) + e[:, 1]
 
 
 def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -52,12 +51,14 @@ def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 def refine_tets_once(
-    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True
+    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1
 ) -> tuple[TetMesh, np.ndarray]:
     """One level; returns the refined mesh and the parent of every output tetrahedron.
 
     With ``topology`` the refined mesh's edges and faces are named by formula
     (:mod:`tripart.refinement.tet_topology`); else its first use sorts them.
+    ``workers``: threads for the gather of the children (blocks of rows; the same
+    result for any number).
     """
     s = get_tet_scheme(scheme)
     if not s.conforming:
@@ -66,13 +67,21 @@ def refine_tets_once(
     l2, key = edge_order(mesh)
     tet_edges = mesh.tet_edges
     perm, emap, flipped = s.label(l2[tet_edges], key[tet_edges])
-    abcd = _take_rows(mesh.tets, perm)  # the labelled corners' ids
-    eid = _take_rows(tet_edges, emap)  # edge ids of AB AC AD BC BD CD
-    choice = s.select(mesh.points[abcd], l2[eid], key[eid])
-    nodes = np.concatenate([abcd, n + eid], axis=1)  # (m, 10): the table's node ids
+    nodes = np.empty((m, 10), dtype=np.int64)  # the table's node ids: the labelled
+    abcd, eid = nodes[:, :4], nodes[:, 4:]  # corners, then the edges AB AC AD BC BD CD
+    abcd[:] = _take_rows(mesh.tets, perm)
+    eid[:] = _take_rows(tet_edges, emap)
+    del emap
+    choice = s.select(mesh.points[abcd] if s.uses_points else None, l2[eid], key[eid])
+    if topology:
+        abcd, eid = abcd.copy(), eid.copy()  # kept for the topology
+    else:
+        del abcd, eid, perm
+    nodes[:, 4:] += n  # the midpoint of edge e is point n + e
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
-                 lambda k, rows: nodes[rows], out, TET_SWAP)  # fmt: skip
+                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True,
+                 workers=workers)  # fmt: skip
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
     topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
                             np.asarray(perm), l2, key) if topology else None  # fmt: skip
@@ -114,7 +123,7 @@ def _split_faces(
     if (eid < 0).any():
         i = int(np.flatnonzero((eid < 0).any(axis=1))[0])
         raise ValueError(f"face {i} {f[i].tolist()} is not a face of the mesh's tetrahedra")
-    sub, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
+    sub, _, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
     return sub.reshape(-1, 3), np.repeat(np.arange(k), sub.shape[1])
 
 
@@ -128,7 +137,9 @@ def refine_tets(
 
     The children of each tetrahedron are contiguous, in the order of its table,
     with its orientation. ``soup`` is not available for tetrahedra; ``workers``
-    is accepted and ignored (one thread: the result does not depend on it).
+    threads (default: one per core, up to 4, for 1e5 tetrahedra or more) gather
+    the children and check their orientation, each on contiguous blocks of rows:
+    the result does not depend on it.
 
     >>> import tripart
     >>> cube = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 0]],
@@ -147,27 +158,60 @@ def refine_tets(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     parent = np.arange(mesh.n_tets)
     for level in range(levels):
-        mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1)
+        w = check_workers(workers, mesh.n_tets)
+        mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
         parent = parent[step]
-        _check_children(mesh, parent, s.name, level + 1)
+        _check_children(mesh, parent, s.name, level + 1, workers=w)
     # the same result type as in 2-D: ``mesh`` a TetMesh (RefineResult is annotated TriMesh)
     return RefineResult(mesh, parent, s.name, levels)  # type: ignore[arg-type]
 
 
-#: tetrahedra per chunk of the orientation check (its coordinates stay small)
-CHUNK = 1 << 16
+#: tetrahedra per chunk of the orientation check (its coordinates stay in cache)
+CHUNK = 1 << 14
 
 
-def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int) -> None:
+def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Indices of the tetrahedra whose volume, computed in double precision as
+    ``d0 . (d1 x d2)`` (``d_i`` the edges from vertex 0, the cross product as
+    ``numpy.cross`` takes it), is not positive. One pass over chunks, each gathered
+    into the same buffers (no temporary of the whole mesh's coordinates)."""
+    m = len(tets)
+    n = min(CHUNK, m)
+    x = np.empty((n, 4, 3))
+    d = np.empty((3, 3, n))  # d[i, k]: coordinate k of edge i, contiguous per coordinate
+    c, w = np.empty(n), np.empty(n)
+    bad = []
+    for a in range(0, m, CHUNK):  # a loop over chunks, not over tetrahedra
+        r = min(CHUNK, m - a)
+        xa, da, ca, wa = x[:r], d[:, :, :r], c[:r], w[:r]
+        np.take(points, tets[a : a + r], axis=0, out=xa)
+        np.subtract(xa[:, 1:].transpose(1, 2, 0), xa[:, 0].T, out=da)
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = da
+        np.multiply(y1, z2, out=ca)  # the volume, term by term in the order of
+        ca -= np.multiply(z1, y2, out=wa)  # np.cross and then the dot product
+        ca *= x0
+        vol = ca
+        for p, q, r_, s_, t in ((z1, x2, x1, z2, y0), (x1, y2, y1, x2, z0)):
+            np.multiply(p, q, out=wa)
+            wa -= r_ * s_
+            wa *= t
+            vol += wa
+        if (vol <= 0).any():
+            bad.append(a + np.flatnonzero(vol <= 0))
+    return np.concatenate(bad) if bad else np.arange(0)
+
+
+def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int,
+                    workers: int = 1) -> None:  # fmt: skip
     """``ValueError`` naming the input tetrahedron when a child is inverted or flat in
-    double precision (its computed volume not positive): refinement stops there."""
-    for a in range(0, mesh.n_tets, CHUNK):  # a loop over chunks, not over tetrahedra
-        x = mesh.points[mesh.tets[a : a + CHUNK]]
-        d = x[:, 1:] - x[:, :1]
-        bad = np.einsum("mi,mi->m", d[:, 0], np.cross(d[:, 1], d[:, 2])) <= 0
-        if bad.any():
-            i = a + int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"{name} level {level}: a child of input tet {int(root[i])} is inverted or "
-                "flat in double precision; the input tet is too flat to refine this far"
-            )
+    double precision (its computed volume not positive): refinement stops there.
+    ``workers`` threads check contiguous blocks; the first bad child is named."""
+    parts = blocks(mesh.n_tets, workers)
+    found = run(lambda r: r.start + _inverted(mesh.points, mesh.tets[r]), parts, workers)
+    bad = np.concatenate(found) if found else np.arange(0)
+    if len(bad):
+        i = int(bad[0])
+        raise ValueError(
+            f"{name} level {level}: a child of input tet {int(root[i])} is inverted or "
+            "flat in double precision; the input tet is too flat to refine this far"
+        )
