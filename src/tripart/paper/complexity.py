@@ -66,7 +66,7 @@ def inputs(mesh: TriMesh, levels: int) -> list[TriMesh]:
     """``mesh`` refined 0, 1, ..., ``levels - 1`` times by 7T-LE: the inputs per level."""
     out = [mesh]
     for _ in range(levels - 1):
-        out.append(refine_once(out[-1], get_scheme("7t-le"), workers=1).mesh)
+        out.append(refine_once(out[-1], get_scheme("7t-le", dim=2), workers=1).mesh)
     return out
 
 
@@ -99,11 +99,11 @@ def measure(
     sq = [np.asarray(label(m, workers=1).sq) for m in ins]
     times = {s: np.zeros((rounds, levels)) for s in SERIES}
     for s in SCHEMES:  # warm up: the first call of a scheme pays one-time costs
-        refine_once(ins[0], get_scheme(s), workers=1)
+        refine_once(ins[0], get_scheme(s, dim=2), workers=1)
     for r in range(rounds):
         for k, m in enumerate(ins):
             for s in SCHEMES if r % 2 == 0 else SCHEMES[::-1]:
-                call = partial(refine_once, m, get_scheme(s), workers=1)
+                call = partial(refine_once, m, get_scheme(s, dim=2), workers=1)
                 times[s][r, k] = best(call, clock, min_total)
             times[FLIPS][r, k] = best(partial(_D7.select, sq[k]), clock, min_total)
             times[THREAD][r, k] = best(partial(_D7.select, sq[k]), thread_clock, min_total)
