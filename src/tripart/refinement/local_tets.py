@@ -184,6 +184,39 @@ def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midp
     return out, np.repeat(np.arange(m), counts), interp, cut, np.repeat(mid, 2)
 
 
+def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
+    """Bisect the ``target`` tetrahedra, then every tetrahedron with a hanging point,
+    round after round, until the mesh conforms (the loop of :func:`refine_local_tets`).
+
+    ``mids`` (:class:`_Midpoints`) holds the midpoint of every edge ever split; a
+    midpoint found there is used again, and it is a hanging point only while one of
+    the tetrahedra has it as a corner. ``on_round(target, step, mid, tets, fstep, faces)``, when
+    given, is told of each round: the bisected rows, the row of the previous round's
+    tetrahedra each new row comes from, the midpoint of each bisected row, the new
+    tetrahedra, and the same row map and the new rows for the faces. Returns the points, tetrahedra, the input row of each
+    tetrahedron, the point data, the faces, the input row of each face and the rounds.
+    """
+    parent, face_parent = np.arange(len(tets)), np.arange(len(faces))
+    rounds = 0
+    while target.any():
+        if rounds == MAX_ROUNDS:
+            raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
+        tets, step, interp, cut, mid = _round(points, tets, target, mids)
+        parent = parent[step]
+        points = interp(points)
+        point_data = {k: interp(v) for k, v in point_data.items()}
+        faces, fstep = _split_faces(faces, cut, mid)
+        face_parent = face_parent[fstep]
+        if on_round is not None:
+            on_round(target, step, mid[::2], tets, fstep, faces)
+        rounds += 1
+        used = np.zeros(len(points) + 1, dtype=bool)
+        used[tets.ravel()] = True
+        found = mids.find(_tet_edge_keys(tets))
+        target = np.asarray(((found >= 0) & used[found]).any(axis=1))  # hanging
+    return points, tets, parent, point_data, faces, face_parent, rounds
+
+
 def _float_point_data(mesh: TetMesh) -> dict[str, np.ndarray]:
     out = {}
     for name, val in mesh.point_data.items():
@@ -246,21 +279,11 @@ def refine_local_tets(mesh: TetMesh, marked, family: str = "auto") -> LocalRefin
     _check_faces(mesh)
     n_in, m_in = mesh.n_points, mesh.n_tets
     point_data = _float_point_data(mesh)
-    points, tets, parent = mesh.points, mesh.tets, np.arange(m_in)
-    faces, face_parent = mesh.faces, np.arange(len(mesh.faces))
+    points, tets, faces = mesh.points, mesh.tets, mesh.faces
     mids = _Midpoints()
-    target, rounds = mask, 0
-    while target.any():
-        if rounds == MAX_ROUNDS:
-            raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
-        tets, step, interp, cut, mid = _round(points, tets, target, mids)
-        parent = parent[step]
-        points = interp(points)
-        point_data = {k: interp(v) for k, v in point_data.items()}
-        faces, fstep = _split_faces(faces, cut, mid)
-        face_parent = face_parent[fstep]
-        rounds += 1
-        target = np.asarray((mids.find(_tet_edge_keys(tets)) >= 0).any(axis=1))  # hanging
+    points, tets, parent, point_data, faces, face_parent, rounds = bisect_rounds(
+        points, tets, mask, mids, faces, point_data
+    )
     take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
     out = TetMesh(
         points, tets, point_data, take(mesh.cell_data, parent),

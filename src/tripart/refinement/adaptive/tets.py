@@ -1,0 +1,425 @@
+"""Adaptive tetrahedral meshes: a bisection forest (:doc:`/design/tetrahedra`).
+
+:class:`AdaptiveTetMesh` is what :class:`tripart.AdaptiveMesh` builds for a
+:class:`~tripart.TetMesh`. Every tetrahedron ever made is a node of a forest
+(parent, two children, level, input tetrahedron), the leaves are the mesh:
+
+* :meth:`~AdaptiveTetMesh.refine` bisects the marked leaves at their longest
+  edges (the global edge order of :func:`tripart.refinement.tets.edge_order`)
+  and then every leaf with a hanging point, round after round, until the mesh
+  conforms: the rounds of :func:`tripart.refinement.local_tets.bisect_rounds`,
+  shared with :func:`tripart.refine_local`. A midpoint made once keeps its
+  point id for ever, so refining again after coarsening gives the same points.
+* :meth:`~AdaptiveTetMesh.coarsen` undoes the bisections at the midpoints
+  ``M`` that can be removed everywhere: every leaf with the corner ``M`` is a
+  child of a bisection at ``M`` whose two children are leaves and both marked
+  (the newest point is taken out, the children merged back into their parent).
+  The merged mesh conforms: its faces through the old edge are the merged faces
+  of both sides. Coarsening everything again and again gives back the input,
+  points and tetrahedra, exactly.
+
+The leaves are kept in the forest's depth-first order (children in the place of
+their parent), so the input order comes back. Tagged faces are a forest of
+their own, cut with their tetrahedra and merged back with them.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...core.tetmesh import TET_FACES, TetMesh
+from ..local import marked_mask
+from ..local_tets import BASE, _check_faces, _Midpoints, bisect_rounds
+from ..tets import _check_children
+from .hierarchy import AdaptiveMesh, Marked
+from .stats import StepStats
+
+__all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh"]
+
+#: the families of :class:`AdaptiveTetMesh` (``"8t-le"`` with its closure: not yet)
+TET_ADAPTIVE_FAMILIES = ("bisect",)
+
+
+class _Nodes:
+    """Growable node arrays of a forest: corners, parent, first child, level, root, mid."""
+
+    def __init__(self, cells: np.ndarray) -> None:
+        m = len(cells)
+        self.cells = np.asarray(cells, dtype=np.int64)
+        self.parent = np.full(m, -1, dtype=np.int64)
+        self.kid0 = np.full(m, -1, dtype=np.int64)
+        self.level = np.zeros(m, dtype=np.int64)
+        self.root = np.arange(m, dtype=np.int64)
+        self.mid = np.full(m, -1, dtype=np.int64)
+
+    def copy(self) -> _Nodes:
+        out = _Nodes.__new__(_Nodes)
+        out.__dict__ = {k: v.copy() for k, v in self.__dict__.items()}
+        return out
+
+    def split(self, rows_node: np.ndarray, hit: np.ndarray, new_cells: np.ndarray,
+              mid: np.ndarray | None) -> np.ndarray:  # fmt: skip
+        """Give each node ``rows_node[hit]`` two children ``new_cells (2k, d)``; returns
+        their ids (pairs)."""
+        par = rows_node[hit]
+        n, k = len(self.parent), len(par)
+        ids = n + np.arange(2 * k)
+        self.kid0[par] = ids[::2]
+        if mid is not None:
+            self.mid[par] = mid
+        rep = np.repeat(par, 2)
+        self.cells = np.concatenate([self.cells, new_cells])
+        self.parent = np.concatenate([self.parent, rep])
+        self.kid0 = np.concatenate([self.kid0, np.full(2 * k, -1, dtype=np.int64)])
+        self.level = np.concatenate([self.level, self.level[rep] + 1])
+        self.root = np.concatenate([self.root, self.root[rep]])
+        self.mid = np.concatenate([self.mid, np.full(2 * k, -1, dtype=np.int64)])
+        return ids
+
+
+def _merge(rows: np.ndarray, nodes: _Nodes, hit: np.ndarray) -> np.ndarray:
+    """The rows with every ``hit`` pair of children (adjacent, first child first)
+    replaced by their parent."""
+    first = hit & (nodes.kid0[np.maximum(nodes.parent[rows], 0)] == rows)
+    out = np.where(first, nodes.parent[rows], rows)
+    return out[~hit | first]
+
+
+class AdaptiveTetMesh(AdaptiveMesh):
+    """A bisection forest over a tetrahedral ``mesh``: refine, coarsen, transfer P1 fields.
+
+    Built by :class:`tripart.AdaptiveMesh` for a :class:`~tripart.TetMesh` (or a
+    ``skfem.MeshTet``). After every :meth:`refine` and :meth:`coarsen`:
+    :attr:`mesh` is the conforming leaf mesh (point data interpolated at the
+    midpoints, cell data inherited from the input tetrahedron, the tagged faces
+    cut and merged back with their ``face_data``); :attr:`transfer` maps P1
+    values on the previous mesh to it (midpoints: half of each end of their edge,
+    every row summing to exactly 1; on coarsening, injection); :attr:`level`,
+    :attr:`parent`, :attr:`root` and :attr:`node` describe its tetrahedra.
+    Errors leave the hierarchy as it was; ``history`` lists the
+    :class:`~tripart.refinement.adaptive.stats.StepStats` of every step (its
+    "triangles" are tetrahedra, ``waves`` the rounds of bisection).
+
+    Parameters
+    ----------
+    mesh : TetMesh or skfem.MeshTet
+        The input: conforming, at most two tetrahedra per face.
+    family : {"bisect"}, default ``"bisect"``
+        Longest-edge bisection. ``"8t-le"`` (8T-LE with a conforming closure) is
+        not implemented yet and raises ``ValueError``.
+    geometry : None
+        Not supported on tetrahedra yet (``ValueError`` if given).
+
+    Raises
+    ------
+    ValueError
+        For another family, a geometry, a face with three or more tetrahedra, or
+        a tagged face that is not a face of the tetrahedra.
+
+    Examples
+    --------
+    >>> import numpy as np, tripart
+    >>> cube = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 0]],
+    ...                        [[0, 1, 2, 3], [0, 2, 4, 3]])
+    >>> h = tripart.AdaptiveMesh(cube)
+    >>> h.refine([1]).n_triangles_out, h.level.tolist()
+    (4, [1, 1, 1, 1])
+    >>> while h.coarsen(np.ones(h.n_tets, bool)).n_regular:
+    ...     pass
+    >>> np.array_equal(h.mesh.tets, cube.tets), h.mesh.n_points
+    (True, 5)
+    """
+
+    def __init__(self, mesh: TetMesh, family: str = "bisect", geometry: object = None):
+        if family == "8t-le":
+            raise ValueError(
+                "family '8t-le' (8T-LE with a conforming closure) is not implemented for "
+                "adaptive tetrahedral meshes yet; use family='bisect'"
+            )
+        if family not in TET_ADAPTIVE_FAMILIES:
+            raise ValueError(
+                f"unknown family {family!r} for an adaptive tetrahedral mesh; use 'bisect'"
+            )
+        if geometry is not None:
+            raise ValueError("geometry= is not supported on tetrahedral meshes yet")
+        if type(mesh).__module__.startswith("skfem."):
+            from ...io.skfem_mesh import from_skfem
+
+            mesh = from_skfem(mesh)  # type: ignore[assignment]
+        if not isinstance(mesh, TetMesh):
+            raise ValueError(f"an AdaptiveTetMesh needs a TetMesh, not {type(mesh).__name__}")
+        counts = np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces)
+        if len(counts) and counts.max() > 2:
+            raise ValueError(
+                f"a face has {int(counts.max())} tetrahedra: an adaptive mesh needs a "
+                "manifold input (at most two tetrahedra per face)"
+            )
+        _check_faces(mesh)
+        self.family, self.input = family, mesh
+        self._n0 = mesh.n_points
+        self._points = np.asarray(mesh.points, dtype=np.float64)
+        self._data = {}
+        for key, val in mesh.point_data.items():
+            if np.issubdtype(val.dtype, np.inexact):
+                self._data[key] = np.asarray(val)
+            else:
+                warnings.warn(f"point data {key!r} is not floating point ({val.dtype}), so it "
+                              "cannot be interpolated to new points; it is dropped",
+                              stacklevel=3)  # fmt: skip
+        self._tets, self._faces = _Nodes(mesh.tets), _Nodes(mesh.faces)
+        self._rows = np.arange(mesh.n_tets, dtype=np.int64)  # leaf nodes, depth-first
+        self._frows = np.arange(len(mesh.faces), dtype=np.int64)
+        self._mids = _Midpoints()
+        self._pedge = np.full((self._n0, 2), -1, dtype=np.int64)  # a midpoint's edge
+        self._used = self._used_points(self._rows)
+        self._mesh: TetMesh | None = mesh  # type: ignore[assignment]
+        self._transfer: sp.csr_matrix | None = None
+        self.history: list[StepStats] = []
+
+    # -- the current mesh --------------------------------------------------------------
+    def _used_points(self, rows: np.ndarray) -> np.ndarray:
+        used = np.zeros(len(self._points), dtype=bool)
+        used[: self._n0] = True
+        used[self._tets.cells[rows].ravel()] = True
+        return used
+
+    @property
+    def mesh(self) -> TetMesh:  # type: ignore[override]
+        """The current leaf mesh, a :class:`~tripart.TetMesh` of ``m`` tetrahedra."""
+        if self._mesh is None:
+            used, m = self._used, self.input
+            local = np.cumsum(used) - 1
+            take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
+            self._mesh = TetMesh(
+                self._points[used], local[self._tets.cells[self._rows]],
+                {k: v[used] for k, v in self._data.items()},
+                take(m.cell_data, self._tets.root[self._rows]),
+                local[self._faces.cells[self._frows]].reshape(-1, 3),
+                take(m.face_data, self._faces.root[self._frows]), m.field_data,
+                validate=False,
+            )  # fmt: skip
+        return self._mesh
+
+    @property
+    def n_tets(self) -> int:
+        """Number of leaves ``m`` (tetrahedra of :attr:`mesh`)."""
+        return len(self._rows)
+
+    n_triangles = n_tets  # the 2-D name, for code written for both
+
+    @property
+    def level(self) -> np.ndarray:
+        """Bisections from its input tetrahedron to each leaf, ``(m,)``."""
+        return self._tets.level[self._rows].copy()
+
+    @property
+    def parent(self) -> np.ndarray:
+        """Forest node each leaf was cut from, ``(m,)`` (``-1`` for an input tetrahedron)."""
+        return self._tets.parent[self._rows].copy()
+
+    @property
+    def node(self) -> np.ndarray:
+        """Forest node of each leaf, ``(m,)`` (input tetrahedron ``i`` is node ``i``)."""
+        return self._rows.copy()
+
+    @property
+    def root(self) -> np.ndarray:
+        """Input tetrahedron that each leaf lies in, ``(m,)``."""
+        return self._tets.root[self._rows].copy()
+
+    @property
+    def regular(self) -> np.ndarray:
+        """``(m,)`` bool, all true: bisection has no closure cells."""
+        return np.ones(len(self._rows), dtype=bool)
+
+    @property
+    def max_level(self) -> int:
+        """The largest :attr:`level` (0 before any refinement)."""
+        return int(self._tets.level[self._rows].max(initial=0))
+
+    @property
+    def transfer(self) -> sp.csr_matrix:
+        """P1 values on the previous mesh -> on the current mesh, sparse ``(n_now, n_before)``."""
+        if self._transfer is None:
+            n = self.mesh.n_points
+            self._transfer = sp.identity(n, format="csr")
+        return self._transfer
+
+    # -- refine and coarsen --------------------------------------------------------------
+    def refine(self, marked: Marked) -> StepStats:
+        """Bisect the marked tetrahedra of :attr:`mesh`, and as many others as conformity needs.
+
+        Parameters
+        ----------
+        marked : array_like or callable
+            A boolean mask ``(m,)``, tetrahedron indices, or a function of the
+            centroids ``(m, 3)`` returning a mask.
+
+        Returns
+        -------
+        StepStats
+            What the step did (``n_regular``: bisections, ``n_closure``: those
+            beyond the marked tetrahedra, ``waves``: rounds).
+
+        Raises
+        ------
+        ValueError
+            For bad marks (as :func:`tripart.refine_local`), nothing marked, or a
+            child too flat for double precision; the hierarchy is left as it was.
+        """
+        mask = marked_mask(self.mesh, marked, allow_empty=False)
+        tets, faces = self._tets.copy(), self._faces.copy()
+        mids = _Midpoints()
+        mids.keys, mids.ids = self._mids.keys.copy(), self._mids.ids.copy()
+        state = {"rows": self._rows, "frows": self._frows, "n": 0}
+
+        def on_round(target, step, mid, cells, fstep, fcells):
+            counts = 1 + target.astype(np.int64)
+            start = np.cumsum(counts) - counts
+            t = np.flatnonzero(target)
+            kid = np.sort(np.concatenate([start[t], start[t] + 1]))
+            rows = state["rows"][step]
+            rows[kid] = tets.split(state["rows"], t, cells[kid], mid)
+            fc = np.bincount(fstep, minlength=len(state["frows"]))
+            f = np.flatnonzero(fc == 2)
+            fstart = np.cumsum(fc) - fc
+            fkid = np.sort(np.concatenate([fstart[f], fstart[f] + 1]))
+            frows = state["frows"][fstep]
+            frows[fkid] = faces.split(state["frows"], f, fcells[fkid], None)
+            state["rows"], state["frows"] = rows, frows
+            state["n"] += len(t)
+
+        points, cells, _, data, _, _, rounds = bisect_rounds(
+            self._points, tets.cells[self._rows], mask, mids,
+            faces.cells[self._frows].reshape(-1, 3), self._data, on_round,
+        )  # fmt: skip
+        rows = state["rows"]
+        _check_children(TetMesh(points, cells, validate=False), tets.root[rows], "le", rounds)
+        new = mids.find(mids.keys)  # every midpoint; the new ones past the old points
+        pedge = np.concatenate([self._pedge, np.full((len(points) - len(self._pedge), 2), -1)])
+        pedge[new] = np.stack(np.divmod(mids.keys, BASE), axis=1)
+        before = self._used
+        self._points, self._data, self._pedge, self._mids = points, data, pedge, mids
+        self._tets, self._faces, self._rows, self._frows = tets, faces, rows, state["frows"]
+        self._used = self._used_points(rows)
+        self._transfer = self._refine_transfer(before, self._used)
+        n_marked = int(mask.sum())
+        return self._record("refine", n_marked, state["n"], state["n"] - n_marked, len(mask),
+                            before, rounds)  # fmt: skip
+
+    def _refine_transfer(self, before: np.ndarray, now: np.ndarray) -> sp.csr_matrix:
+        """Each point of the new mesh from those of the old: old points kept, a midpoint
+        half of each end of its edge (composed down to old points, in halves: exact)."""
+        n = len(self._points)
+        col = np.cumsum(before) - 1
+        known = np.zeros(n, dtype=bool)
+        known[: len(before)] = before
+        need = now & ~known
+        while True:  # the ends of the needed points that are not old points are needed too
+            ends = self._pedge[need].ravel()
+            more = np.zeros(n, dtype=bool)
+            more[ends[ends >= 0]] = True
+            more &= ~known & ~need
+            if not more.any():
+                break
+            need |= more
+        k = np.flatnonzero(known)
+        w = sp.csr_matrix((np.ones(len(k)), (k, col[k])), shape=(n, int(before.sum())))
+        while need.any():
+            ready = np.flatnonzero(need & known[np.maximum(self._pedge[:, 0], 0)]
+                                   & known[np.maximum(self._pedge[:, 1], 0)])  # fmt: skip
+            if len(ready) == 0:  # pragma: no cover
+                raise AssertionError("a new point is on no edge of known points")
+            a, b = self._pedge[ready, 0], self._pedge[ready, 1]
+            block = ((w[a] + w[b]) * 0.5).tocoo()
+            w = w + sp.csr_matrix((block.data, (ready[block.row], block.col)), shape=w.shape)
+            known[ready], need[ready] = True, False
+        return w[np.flatnonzero(now)].tocsr()
+
+    def coarsen(self, marked: Marked) -> StepStats:
+        """Undo the bisections whose midpoint can be removed everywhere.
+
+        A bisection at the midpoint ``M`` of an edge is undone when every
+        tetrahedron of the mesh with the corner ``M`` is one of two marked leaf
+        children of a bisection at ``M`` (the newest point goes). One step takes
+        out one layer of midpoints; coarsening everything again and again gives
+        back the input mesh exactly.
+
+        Parameters
+        ----------
+        marked : array_like or callable
+            A boolean mask ``(m,)``, tetrahedron indices, or a function of the
+            centroids ``(m, 3)`` returning a mask.
+
+        Returns
+        -------
+        StepStats
+            What the step did (``n_regular``: bisections undone, ``n_closure``:
+            those that qualified by their marks but whose midpoint stays).
+
+        Raises
+        ------
+        ValueError
+            For bad marks or nothing marked; the hierarchy is left as it was.
+        """
+        mask = marked_mask(self.mesh, marked, allow_empty=False)
+        t, rows = self._tets, self._rows
+        par = t.parent[rows]
+        inside = mask & (par >= 0)
+        both = np.bincount(par[inside], minlength=len(t.parent)) == 2
+        cand = np.flatnonzero(both)
+        ok = (par >= 0) & both[np.maximum(par, 0)]  # leaves of a candidate pair
+        is_mid = np.zeros(len(self._points), dtype=bool)
+        is_mid[t.mid[cand]] = True
+        corners = t.cells[rows]
+        own = np.where(ok, t.mid[np.maximum(par, 0)], -1)
+        other = is_mid[corners] & (corners != own[:, None])  # M a corner, not as the newest
+        blocked = np.zeros(len(self._points), dtype=bool)
+        blocked[corners[other]] = True
+        go = np.zeros(len(t.parent), dtype=bool)
+        go[cand[~blocked[t.mid[cand]]]] = True
+        hit = (par >= 0) & go[np.maximum(par, 0)]
+        before = self._used
+        new_rows = _merge(rows, t, hit)
+        gone = np.zeros(len(self._points), dtype=bool)
+        gone[t.mid[go]] = True
+        fhit = gone[self._faces.cells[self._frows]].any(axis=1)
+        self._frows = _merge(self._frows, self._faces, fhit)
+        self._rows = new_rows
+        self._used = self._used_points(new_rows)
+        col = np.cumsum(before) - 1
+        keep = col[np.flatnonzero(self._used)]
+        self._transfer = sp.csr_matrix(
+            (np.ones(len(keep)), (np.arange(len(keep)), keep)), shape=(len(keep), int(before.sum()))
+        )
+        n_go = int(go.sum())
+        return self._record("coarsen", int(mask.sum()), n_go, len(cand) - n_go, len(rows),
+                            before, 1)  # fmt: skip
+
+    def _record(self, kind, n_marked, n_reg, n_closure, m_before, before, waves) -> StepStats:
+        self._mesh = None
+        stats = StepStats(kind, n_marked, n_reg, n_closure, 0, m_before, len(self._rows),
+                          int(before.sum()), int(self._used.sum()), waves)  # fmt: skip
+        self.history.append(stats)
+        return stats
+
+    # -- not (yet) on tetrahedra --------------------------------------------------------
+    def level_mesh(self, k: int) -> TetMesh:  # type: ignore[override]
+        """Not implemented on tetrahedra yet (``NotImplementedError``)."""
+        raise NotImplementedError("level_mesh is not implemented on tetrahedral meshes yet")
+
+    def prolongation(self, coarse: int, fine: int | None = None) -> sp.csr_matrix:
+        """Not implemented on tetrahedra yet (``NotImplementedError``); :attr:`transfer`
+        maps each step."""
+        raise NotImplementedError("prolongation is not implemented on tetrahedral meshes yet")
+
+    def min_angle_bound(self, cap: int | None = None) -> float:
+        """Not defined on tetrahedra (``NotImplementedError``)."""
+        raise NotImplementedError("min_angle_bound is for triangle meshes")
+
+    def __repr__(self) -> str:
+        return (f"AdaptiveMesh({self.family}, {self.n_tets} tetrahedra, max level "
+                f"{self.max_level}, {len(self.history)} steps)")  # fmt: skip
