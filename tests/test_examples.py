@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tripart import TriMesh
-from tripart.examples import EXAMPLES, delaunay, disk, example, pentagon, sphere, square
 from tripart.core.geometry import signed_areas
+from tripart.examples import EXAMPLES, delaunay, disk, example, pentagon, sphere, square
 from tripart.quality import summary
 
 
@@ -222,3 +222,30 @@ def test_lshape_example_main_writes_everything(tmp_path, capsys):
     assert "scikit-fem: round" in text and "moving front, trisect" in text
     rows = (tmp_path / "lshape-rounds.csv").read_text().splitlines()
     assert rows[0].startswith("refinement,round,points") and len(rows) == 1 + 3 * 3 + 2 * 2
+
+
+# examples/fichera.py: the adaptive loop on tetrahedra, short version
+# ----------------------------------------------------------------------------
+
+
+def test_fichera_loop_conforms_and_refines_towards_the_corner(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    pytest.importorskip("skfem")
+    path = Path(__file__).resolve().parents[1] / "examples" / "fichera.py"
+    spec = importlib.util.spec_from_file_location("fichera_example", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    start = mod.fichera_mesh(1)
+    assert np.isclose(start.volumes.sum(), 7.0)  # the cube of volume 8 without an octant
+    table = mod.main(["--rounds", "5", "-o", str(tmp_path)])
+    for method in mod.METHODS:
+        rows = table[method]
+        assert len(rows) == 6
+        dofs = [r["dofs"] for r in rows]
+        assert dofs == sorted(set(dofs))  # more every round
+        assert rows[-1]["eta"] < rows[0]["eta"] and rows[-1]["min_dihedral"] > 0
+    assert "fitted rate" in capsys.readouterr().out
+    lines = (tmp_path / "fichera-rounds.csv").read_text().splitlines()
+    assert lines[0].startswith("method,round,dofs") and len(lines) == 1 + 2 * 6

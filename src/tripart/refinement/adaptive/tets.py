@@ -26,11 +26,12 @@ their own, cut with their tetrahedra and merged back with them.
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from ...core.tetmesh import TET_FACES, TetMesh
+from ...core.tetmesh import TetMesh
 from ..local import marked_mask
 from ..local_tets import BASE, _check_faces, _Midpoints, bisect_rounds
 from ..tets import _check_children
@@ -118,6 +119,8 @@ class AdaptiveTetMesh(AdaptiveMesh):
     ValueError
         For another family, a geometry, a face with three or more tetrahedra, or
         a tagged face that is not a face of the tetrahedra.
+    TypeError
+        For a ``mesh`` that is not a :class:`~tripart.TetMesh` (or ``skfem.MeshTet``).
 
     Examples
     --------
@@ -150,7 +153,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
 
             mesh = from_skfem(mesh)  # type: ignore[assignment]
         if not isinstance(mesh, TetMesh):
-            raise ValueError(f"an AdaptiveTetMesh needs a TetMesh, not {type(mesh).__name__}")
+            raise TypeError(f"an AdaptiveTetMesh needs a TetMesh, not {type(mesh).__name__}")
         counts = np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces)
         if len(counts) and counts.max() > 2:
             raise ValueError(
@@ -158,7 +161,9 @@ class AdaptiveTetMesh(AdaptiveMesh):
                 "manifold input (at most two tetrahedra per face)"
             )
         _check_faces(mesh)
-        self.family, self.input = family, mesh
+        self.family = family
+        self.input = mesh  # type: ignore[assignment]  # (the 2-D class: a TriMesh)
+        self._input: TetMesh = mesh
         self._n0 = mesh.n_points
         self._points = np.asarray(mesh.points, dtype=np.float64)
         self._data = {}
@@ -190,7 +195,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
     def mesh(self) -> TetMesh:  # type: ignore[override]
         """The current leaf mesh, a :class:`~tripart.TetMesh` of ``m`` tetrahedra."""
         if self._mesh is None:
-            used, m = self._used, self.input
+            used, m = self._used, self._input
             local = np.cumsum(used) - 1
             take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
             self._mesh = TetMesh(
@@ -274,7 +279,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         tets, faces = self._tets.copy(), self._faces.copy()
         mids = _Midpoints()
         mids.keys, mids.ids = self._mids.keys.copy(), self._mids.ids.copy()
-        state = {"rows": self._rows, "frows": self._frows, "n": 0}
+        state: dict[str, Any] = {"rows": self._rows, "frows": self._frows, "n": 0}
 
         def on_round(target, step, mid, cells, fstep, fcells):
             counts = 1 + target.astype(np.int64)
@@ -381,12 +386,12 @@ class AdaptiveTetMesh(AdaptiveMesh):
         blocked[corners[other]] = True
         go = np.zeros(len(t.parent), dtype=bool)
         go[cand[~blocked[t.mid[cand]]]] = True
-        hit = (par >= 0) & go[np.maximum(par, 0)]
+        hit = np.asarray((par >= 0) & go[np.maximum(par, 0)])
         before = self._used
         new_rows = _merge(rows, t, hit)
         gone = np.zeros(len(self._points), dtype=bool)
         gone[t.mid[go]] = True
-        fhit = gone[self._faces.cells[self._frows]].any(axis=1)
+        fhit = np.asarray(gone[self._faces.cells[self._frows]].any(axis=1))
         self._frows = _merge(self._frows, self._faces, fhit)
         self._rows = new_rows
         self._used = self._used_points(new_rows)
