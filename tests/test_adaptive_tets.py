@@ -166,3 +166,14 @@ def test_random_mark_sequences(seed, kinds):
         (h.refine if refine or h.max_level == 0 else h.coarsen)(marked)
         check_step(h, inp, before)
     coarsen_all(h, inp)
+
+
+def test_a_first_step_is_refine_local():
+    inp = delaunay(5, 30)
+    marked = np.random.default_rng(5).random(inp.n_tets) < 0.2
+    h = tripart.AdaptiveMesh(inp)
+    h.refine(marked)
+    r = tripart.refine_local(inp, marked)
+    for a, b in ((h.mesh.points, r.mesh.points), (h.mesh.tets, r.mesh.tets),
+                 (h.mesh.faces, r.mesh.faces), (h.root, r.parent)):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
