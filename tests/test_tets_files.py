@@ -256,10 +256,10 @@ def test_cli_memory_guard_refuses_tets(box, tmp_path, capsys, monkeypatch):
 
 @pytest.mark.parametrize(
     "extra, says",
-    [(["-s", "8t-le", "--local", "--mark-box", 0, 0, 1, 1], "--local is not available for tetrahedra"),
+    [(["-s", "8t-le", "--local", "--mark-box", 0, 0, 1, 1], "--local on tetrahedra bisects"),
      (["-s", "8t-le", "--soup"], "--soup is not available for tetrahedra"),
      (["-s", "8t-le", "--blocks", 2], "--blocks is not available for tetrahedra"),
-     (["--local", "--mark-box", 0, 0, 1, 1], "--local is not available for tetrahedra"),
+     (["--local", "--mark-box", 0, 0, 1, 1, "--soup"], "do not apply"),
      ([], "holds tetrahedra: refine it with --scheme 8t-le or 8t-red"),
      (["-s", "8t-le", "-o", "x.stl"], "stl stores surfaces only")],
 )  # fmt: skip
@@ -339,3 +339,23 @@ def test_cli_tets_and_no_faces_write_no_triangles(tmp_path, capsys):
     back = meshio.read(out)
     assert [(c.type, len(c.data)) for c in back.cells] == [("tetra", 48 * 64)]
     assert isinstance(io.read(out), tripart.TetMesh) and len(io.read(out).faces) == 0
+
+
+def test_cli_local_on_tets_is_the_adaptive_mesh(box, tmp_path, capsys):
+    out = tmp_path / "out.vtu"
+    code, text, err = _run(capsys, "refine", box, "-o", out, "--local", "--mark-box",
+                           -10, -10, 0.3, 0.3, "--rounds", 2)  # fmt: skip
+    assert code == 0, err
+    m = io.read(box)
+    h = tripart.AdaptiveMesh(m)
+    for _ in range(2):
+        c = h.mesh.xyz.mean(axis=1)
+        h.refine((c[:, 0] <= 0.3) & (c[:, 1] <= 0.3))
+    back = io.read(out)
+    assert back.n_tets == h.n_tets > m.n_tets
+    np.testing.assert_allclose(back.points, h.mesh.points)
+    assert "round 2: marked" in text and "bisected" in text
+    assert f"{h.n_tets} tets" in text.splitlines()[-2]  # the after: line
+    code, text, _ = _run(capsys, "refine", box, "-o", tmp_path / "j.vtu", "--local",
+                         "--mark-cells", 999, "--json")  # fmt: skip
+    assert code != 0 and not (tmp_path / "j.vtu").exists()

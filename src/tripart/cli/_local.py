@@ -78,11 +78,14 @@ def make_marker(mesh: TriMesh, args: argparse.Namespace) -> Marker:
     """Check the marking options against ``mesh`` and return ``marker(mesh, parent) -> mask``.
 
     ``parent`` maps the current mesh's triangles into the input mesh, so an
-    index file marks, in later rounds, the descendants of the listed triangles.
+    index file marks, in later rounds, the descendants of the listed triangles. On a
+    :class:`~tripart.TetMesh` the cells are tetrahedra and the box is in ``x, y`` (a
+    prism: any ``z``).
     """
     if args.mark_file:
-        fixed = np.zeros(mesh.n_triangles, dtype=bool)
-        fixed[read_marked_file(args.mark_file, mesh.n_triangles)] = True
+        n = len(centroids(mesh))  # triangles, or tetrahedra
+        fixed = np.zeros(n, dtype=bool)
+        fixed[read_marked_file(args.mark_file, n)] = True
         return lambda m, parent: fixed[parent]
     if args.mark_cells:
         key, tags = tag_array(mesh, args.tag_key)

@@ -4,7 +4,8 @@ The same job as for triangles (:mod:`tripart.cli.refine`): phases with progress,
 memory guard priced from the exact output counts
 (:func:`tripart.cli.memory.predict_tet_refine`), tet quality before and after (mean
 ratio eta, dihedral angles), ``--json``, the atomic write of :func:`tripart.io.write_files`
-(tetrahedra and their tagged faces). ``--local``, ``--blocks`` and ``--soup`` are not
+(tetrahedra and their tagged faces). ``--local`` (:func:`run_local`) refines by rounds
+of :class:`tripart.AdaptiveMesh` bisection; ``--blocks`` and ``--soup`` are not
 available for tetrahedra yet.
 """
 
@@ -37,13 +38,15 @@ REFUSAL = "nothing written; run anyway with --force"
 
 def unavailable(args: argparse.Namespace) -> str | None:
     """The option given that tetrahedra cannot have yet, as a one-line message."""
-    for flag, given in (("--local", args.local), ("--soup", args.soup),
+    if args.local:
+        return f"--local on tetrahedra bisects: give no --scheme (not -s {args.scheme})"
+    for flag, given in (("--soup", args.soup),
                         ("--blocks", args.blocks is not None),
                         ("--scheduler", args.scheduler is not None)):  # fmt: skip
         if given:
             return f"{flag} is not available for tetrahedra yet (refine them globally without it)"
     if args.mark_box or args.mark_file or args.mark_cells or args.rounds != 1 or args.tag_key:
-        return "marking (--mark-*, --tag-key, --rounds) needs --local, not available for tetrahedra yet"
+        return "marking (--mark-*, --tag-key, --rounds) needs --local (without --scheme)"
     return None
 
 
@@ -137,3 +140,55 @@ def run(args: argparse.Namespace) -> int:
     }  # fmt: skip
     return print_report(args, report, written, describe(before) if before else None,
                         describe(after) if after else None)  # fmt: skip
+
+
+def run_local(args: argparse.Namespace, mesh: TetMesh, name: str, phases: Phases) -> int:
+    """``tripart refine IN.msh --local --mark-...`` on tetrahedra: ``--rounds`` rounds of
+    :meth:`tripart.AdaptiveMesh.refine` (longest-edge bisection, propagated until the
+    mesh conforms), a line per round; ``--mark-box`` is in ``x, y`` (any ``z``). After a
+    round, a mesh over ``--max-triangles`` tets stops the run (``DataError``; the
+    rounds are not priced beforehand)."""
+    import contextlib
+    import io as io_
+    import json
+
+    from ..refinement.adaptive.tets import AdaptiveTetMesh
+    from ._local import make_marker
+    from .refine import check_output, quality, write_phase
+
+    check_output(args, volume=True)
+    marker = make_marker(mesh, args)  # type: ignore[arg-type]
+    before = quality(args, mesh, phases, summary)
+    quiet = args.quiet or args.json
+    with contextlib.redirect_stdout(io_.StringIO()) if quiet else contextlib.nullcontext():
+        print(f"input:   {name}")
+        print(f"refine:  local, bisect family (tetrahedra), {args.rounds} round(s)")
+        if before:
+            print(f"before:  {describe(before)}")
+        h = AdaptiveTetMesh(mesh)
+        for r in range(1, args.rounds + 1):
+            mask = marker(h.mesh, h.root)  # type: ignore[arg-type]
+            if not np.any(mask):
+                print(f"round {r}: nothing marked")
+                continue
+            s = h.refine(mask)
+            print(f"round {r}: marked {s.n_marked}, bisected {s.n_regular} ({s.n_closure} for "
+                  f"conformity, {s.waves} rounds), points {s.n_points_in} -> "
+                  f"{s.n_points_out}, tets {s.n_triangles_in} -> {s.n_triangles_out}")  # fmt: skip
+            if h.n_tets > args.max_triangles:
+                raise DataError(f"round {r} made {h.n_tets:,} tets, over the limit of "
+                                f"--max-triangles {args.max_triangles:,}; nothing written")  # fmt: skip
+        out = h.mesh
+        after = quality(args, out, phases, summary)
+        written = write_phase(args, out, phases)  # type: ignore[arg-type]
+        if after:
+            print(f"after:   {describe(after)}")
+        print(f"wrote:   {written.names()} ({written.describe()})")
+    if args.json:
+        print(json.dumps({
+            "input": name, "family": "bisect", "rounds": args.rounds, "cells": "tetra",
+            "before": dataclasses.asdict(before) if before else None,
+            "after": dataclasses.asdict(after) if after else None,
+            "files": written.as_dict(), "seconds": phases.times,
+        }))  # fmt: skip
+    return 0

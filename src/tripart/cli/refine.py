@@ -287,12 +287,17 @@ def check_output(args: argparse.Namespace, volume: bool = False) -> None:
 
 
 def read_phase(
-    args: argparse.Namespace, phases: Phases, output_size: Callable[[TriMesh], int]
+    args: argparse.Namespace, phases: Phases, output_size: Callable[[TriMesh], int],
+    tets: bool = False,
 ) -> tuple[TriMesh, str]:
-    """Read the input; phase lines from here on if the job is big (:func:`big`)."""
+    """Read the input; phase lines from here on if the job is big (:func:`big`);
+    ``tets``: a tetrahedral mesh is returned as it is (``--local``), else refused."""
     with phases.phase("read") as info:
         mesh, name = load_input(args)
-        if isinstance(mesh, TetMesh):  # with a triangle scheme, or --local, --blocks
+        if isinstance(mesh, TetMesh):  # with a triangle scheme, or --blocks
+            if tets:
+                info.append(f"{name}: {mesh.n_tets} tets, {mesh.n_points} points")
+                return mesh, name
             raise UsageError(_tets.wrong_scheme(args, name))
         phases.lines = not args.quiet and big(mesh.n_triangles, output_size(mesh))
         size = os.path.getsize(args.input) if args.input else 0
@@ -334,7 +339,9 @@ def run_local(args: argparse.Namespace) -> int:
     check_output(args)
     phases = Phases("refine", total=2, quiet=args.quiet)
     try:
-        mesh, name = read_phase(args, phases, lambda m: m.n_triangles)
+        mesh, name = read_phase(args, phases, lambda m: m.n_triangles, tets=True)
+        if isinstance(mesh, TetMesh):  # rounds of AdaptiveMesh bisection (cli/_tets.py)
+            return _tets.run_local(args, mesh, name, phases)
         marker = make_marker(mesh, args)
         before = quality(args, mesh, phases)
         with contextlib.redirect_stdout(io_.StringIO()) if args.quiet or args.json else _nothing():

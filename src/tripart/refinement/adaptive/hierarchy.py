@@ -41,12 +41,6 @@ if TYPE_CHECKING:
 Marked = np.ndarray | Sequence[int] | Sequence[bool] | Callable[[np.ndarray], np.ndarray]
 
 
-def _is_tets(mesh: object) -> bool:
-    from ...core.tetmesh import TetMesh
-
-    return isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
-
-
 class AdaptiveMesh:
     """A refinement hierarchy over ``mesh``: refine, coarsen, transfer P1 fields.
 
@@ -69,9 +63,8 @@ class AdaptiveMesh:
     mesh : TriMesh or skfem.MeshTri
         The input mesh: conforming, at most two triangles per edge; a scikit-fem
         mesh is converted by :func:`tripart.io.from_skfem` (its boundaries as lines).
-        A :class:`~tripart.TetMesh` (or ``skfem.MeshTet``) gives an
-        :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh`, a bisection
-        forest of tetrahedra (default family ``"bisect"``).
+        A :class:`~tripart.TetMesh` (or ``skfem.MeshTet``) gives the bisection forest
+        :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh` (family ``"bisect"``).
     family : {"trisect", "bisect"}, default ``"trisect"``
         ``"trisect"`` (thirds: regular ``7t-le``, closure ``3t-trisect``,
         ``5t-trisect-se``, ``5t-trisect-me``) or ``"bisect"`` (halves:
@@ -107,14 +100,11 @@ class AdaptiveMesh:
     True
     """
 
-    def __new__(cls, mesh: object = None, *args: object, **kwargs: object) -> AdaptiveMesh:
-        """A :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh` for a tetrahedral
-        mesh (a :class:`~tripart.TetMesh` or ``skfem.MeshTet``), else this class."""
-        if cls is AdaptiveMesh and _is_tets(mesh):
-            from .tets import AdaptiveTetMesh
+    def __new__(cls, mesh: object = None, family: str = "trisect", geometry: object = None):
+        """An :class:`~.tets.AdaptiveTetMesh` for tetrahedra, else this class."""
+        from . import tets  # (it imports this module)
 
-            cls = AdaptiveTetMesh
-        return super().__new__(cls)
+        return super().__new__(tets.AdaptiveTetMesh if tets.wants_tets(cls, mesh) else cls)
 
     def __init__(self, mesh: TriMesh, family: str = "trisect", geometry: object = None):
         family_patterns(family)  # checks the name

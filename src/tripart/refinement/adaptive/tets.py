@@ -38,10 +38,17 @@ from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .stats import StepStats
 
-__all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh"]
+__all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh", "wants_tets"]
 
 #: the families of :class:`AdaptiveTetMesh` (``"8t-le"`` with its closure: not yet)
 TET_ADAPTIVE_FAMILIES = ("bisect",)
+
+
+def wants_tets(cls: type, mesh: object) -> bool:
+    """Whether ``AdaptiveMesh(mesh)`` (``cls`` itself, not a subclass) gets tetrahedra."""
+    return cls is AdaptiveMesh and (
+        isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
+    )
 
 
 class _Nodes:
