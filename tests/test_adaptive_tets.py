@@ -5,6 +5,8 @@ orientation, exact P1 transfer, carried data, and coarsening back to the input."
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -150,7 +152,30 @@ def test_skfem_input_and_repr():
     h.refine([0])
     assert "tetrahedra" in repr(h) and h.mesh.n_tets > 5
     with pytest.raises(NotImplementedError):
-        h.prolongation(0)
+        h.min_angle_bound()
+    with pytest.raises(ValueError, match="whole number"):
+        h.level_mesh(-1)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_level_meshes_conform_and_prolongation_is_exact(k):
+    inp = delaunay(6, 25) if k == 1 else kuhn_cube(2)
+    h = tripart.AdaptiveMesh(inp)
+    rng = np.random.default_rng(k)
+    for _ in range(3):
+        h.refine(rng.random(h.n_tets) < 0.2)
+    levels = [h.level_mesh(j) for j in range(h.max_level + 1)]
+    for x, y in ((levels[0].tets, inp.tets), (levels[0].points, inp.points),
+                 (levels[-1].tets, h.mesh.tets), (levels[-1].faces, h.mesh.faces)):  # fmt: skip
+        np.testing.assert_array_equal(x, y)
+    for j, (c, f) in enumerate(pairwise(levels)):
+        check_conforming(inp, f)
+        p = h.prolongation(j)
+        assert p.shape == (f.n_points, c.n_points) and f.n_tets >= c.n_tets
+        np.testing.assert_allclose(p @ linear(c.points), linear(f.points), atol=1e-12)
+        assert (np.asarray(p.sum(axis=1)).ravel() == 1.0).all()
+        kept = np.isin(f.points.view("f8,f8,f8"), c.points.view("f8,f8,f8")).ravel()
+        assert kept.sum() == c.n_points  # nested: the coarse points are fine points
 
 
 @settings(max_examples=6, deadline=None)

@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 from ...core.tetmesh import TetMesh
 from ..local import marked_mask
-from ..local_tets import BASE, _check_faces, _Midpoints, bisect_rounds
+from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .stats import StepStats
@@ -46,9 +46,8 @@ TET_ADAPTIVE_FAMILIES = ("bisect",)
 
 def wants_tets(cls: type, mesh: object) -> bool:
     """Whether ``AdaptiveMesh(mesh)`` (``cls`` itself, not a subclass) gets tetrahedra."""
-    return cls is AdaptiveMesh and (
-        isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
-    )
+    tets = isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
+    return cls is AdaptiveMesh and tets
 
 
 class _Nodes:
@@ -202,18 +201,19 @@ class AdaptiveTetMesh(AdaptiveMesh):
     def mesh(self) -> TetMesh:  # type: ignore[override]
         """The current leaf mesh, a :class:`~tripart.TetMesh` of ``m`` tetrahedra."""
         if self._mesh is None:
-            used, m = self._used, self._input
-            local = np.cumsum(used) - 1
-            take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
-            self._mesh = TetMesh(
-                self._points[used], local[self._tets.cells[self._rows]],
-                {k: v[used] for k, v in self._data.items()},
-                take(m.cell_data, self._tets.root[self._rows]),
-                local[self._faces.cells[self._frows]].reshape(-1, 3),
-                take(m.face_data, self._faces.root[self._frows]), m.field_data,
-                validate=False,
-            )  # fmt: skip
+            self._mesh = self._build(self._rows, self._frows, self._used)
         return self._mesh
+
+    def _build(self, rows: np.ndarray, frows: np.ndarray, used: np.ndarray) -> TetMesh:
+        m, local = self._input, np.cumsum(used) - 1
+        take = lambda data, rows: {k: np.take(v, rows, axis=0) for k, v in data.items()}
+        return TetMesh(
+            self._points[used], local[self._tets.cells[rows]],
+            {k: v[used] for k, v in self._data.items()},
+            take(m.cell_data, self._tets.root[rows]),
+            local[self._faces.cells[frows]].reshape(-1, 3),
+            take(m.face_data, self._faces.root[frows]), m.field_data, validate=False,
+        )  # fmt: skip
 
     @property
     def n_tets(self) -> int:
@@ -418,15 +418,78 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self.history.append(stats)
         return stats
 
-    # -- not (yet) on tetrahedra --------------------------------------------------------
+    # -- levels, for multigrid -----------------------------------------------------------
+    def _level_rows(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The leaves of level ``k``: the bisections below level ``k`` (leaves deeper
+        merged back, deepest first), closed again by the forest's own children of every
+        leaf with a hanging point; their faces, and the points they use."""
+        if int(k) != k or k < 0:
+            raise ValueError(f"a level must be a whole number >= 0, got {k!r}")
+        t, f, rows, frows = self._tets, self._faces, self._rows, self._frows
+        while (top := int(t.level[rows].max(initial=0))) > k:
+            rows = _merge(rows, t, t.level[rows] == top)
+        while True:
+            used = self._used_points(rows)
+            found = self._mids.find(_tet_edge_keys(t.cells[rows]))
+            hang = ((found >= 0) & used[np.maximum(found, 0)]).any(axis=1)
+            if not hang.any():
+                break
+            kid = t.kid0[rows[hang]]
+            assert (kid >= 0).all(), "a hanging point on a leaf of the forest"
+            counts = 1 + hang.astype(np.int64)
+            start = np.cumsum(counts) - counts
+            rows = np.repeat(rows, counts)
+            rows[start[hang]], rows[start[hang] + 1] = kid, kid + 1
+        while (bad := ~used[f.cells[frows]].all(axis=1)).any():
+            top = int(f.level[frows[bad]].max())
+            frows = _merge(frows, f, bad & (f.level[frows] == top))
+        return rows, frows, used
+
     def level_mesh(self, k: int) -> TetMesh:  # type: ignore[override]
-        """Not implemented on tetrahedra yet (``NotImplementedError``)."""
-        raise NotImplementedError("level_mesh is not implemented on tetrahedral meshes yet")
+        """The conforming mesh of the bisections below level ``k``, closed again.
+
+        Parameters
+        ----------
+        k : int
+            Level, ``>= 0`` (0: the input mesh; ``k >= max_level``: the current mesh).
+
+        Returns
+        -------
+        TetMesh
+            The mesh of that level (the closure may keep leaves deeper than ``k``).
+
+        Raises
+        ------
+        ValueError
+            If ``k`` is not a whole number ``>= 0``.
+        """
+        return self._build(*self._level_rows(k))
 
     def prolongation(self, coarse: int, fine: int | None = None) -> sp.csr_matrix:
-        """Not implemented on tetrahedra yet (``NotImplementedError``); :attr:`transfer`
-        maps each step."""
-        raise NotImplementedError("prolongation is not implemented on tetrahedral meshes yet")
+        """P1 prolongation from :meth:`level_mesh` ``coarse`` to ``fine``, exact for linear fields.
+
+        Parameters
+        ----------
+        coarse : int
+            The coarse level, ``>= 0``.
+        fine : int, optional
+            The fine level, ``>= coarse``; default ``coarse + 1``.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix, shape ``(n_fine, n_coarse)``
+            Values at the points of the coarse level mesh to those of the fine one
+            (a midpoint: half of each end of its edge; rows sum to exactly 1).
+
+        Raises
+        ------
+        ValueError
+            If a level is not a whole number ``>= 0`` or ``fine < coarse``.
+        """
+        fine = coarse + 1 if fine is None else fine
+        if int(fine) != fine or fine < coarse:
+            raise ValueError(f"the fine level must be >= the coarse level {coarse}, got {fine!r}")
+        return self._refine_transfer(self._level_rows(coarse)[2], self._level_rows(fine)[2])
 
     def min_angle_bound(self, cap: int | None = None) -> float:
         """Not defined on tetrahedra (``NotImplementedError``)."""
