@@ -63,8 +63,7 @@ class AdaptiveMesh:
     mesh : TriMesh or skfem.MeshTri
         The input mesh: conforming, at most two triangles per edge; a scikit-fem
         mesh is converted by :func:`tripart.io.from_skfem` (its boundaries as lines).
-        A :class:`~tripart.TetMesh` (or ``skfem.MeshTet``) gives the bisection forest
-        :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh` (family ``"bisect"``).
+        A ``TetMesh`` gives a :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh`.
     family : {"trisect", "bisect"}, default ``"trisect"``
         ``"trisect"`` (thirds: regular ``7t-le``, closure ``3t-trisect``,
         ``5t-trisect-se``, ``5t-trisect-me``) or ``"bisect"`` (halves:
@@ -103,7 +102,6 @@ class AdaptiveMesh:
     def __new__(cls, mesh: object = None, family: str = "trisect", geometry: object = None):
         """An :class:`~.tets.AdaptiveTetMesh` for tetrahedra, else this class."""
         from . import tets  # (it imports this module)
-
         return super().__new__(tets.AdaptiveTetMesh if tets.wants_tets(cls, mesh) else cls)
 
     def __init__(self, mesh: TriMesh, family: str = "trisect", geometry: object = None):
@@ -423,11 +421,13 @@ class AdaptiveMesh:
         >>> h.prolongation(0).shape == (h.level_mesh(1).n_points, h.level_mesh(0).n_points)
         True
         """
-        from .transfer import p1_transfer
-
         fine = coarse + 1 if fine is None else fine
         if int(fine) != fine or fine < coarse:
             raise ValueError(f"the fine level must be >= the coarse level {coarse}, got {fine!r}")
+        return self._prolong(int(coarse), int(fine))
+
+    def _prolong(self, coarse: int, fine: int) -> sp.csr_matrix:
+        from .transfer import p1_transfer
         return p1_transfer(self._forest, self._level_leaves(coarse), self._level_leaves(fine))
 
     def min_angle_bound(self, cap: int | None = None) -> float:

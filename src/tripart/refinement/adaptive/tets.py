@@ -465,30 +465,9 @@ class AdaptiveTetMesh(AdaptiveMesh):
         """
         return self._build(*self._level_rows(k))
 
-    def prolongation(self, coarse: int, fine: int | None = None) -> sp.csr_matrix:
-        """P1 prolongation from :meth:`level_mesh` ``coarse`` to ``fine``, exact for linear fields.
-
-        Parameters
-        ----------
-        coarse : int
-            The coarse level, ``>= 0``.
-        fine : int, optional
-            The fine level, ``>= coarse``; default ``coarse + 1``.
-
-        Returns
-        -------
-        scipy.sparse.csr_matrix, shape ``(n_fine, n_coarse)``
-            Values at the points of the coarse level mesh to those of the fine one
-            (a midpoint: half of each end of its edge; rows sum to exactly 1).
-
-        Raises
-        ------
-        ValueError
-            If a level is not a whole number ``>= 0`` or ``fine < coarse``.
-        """
-        fine = coarse + 1 if fine is None else fine
-        if int(fine) != fine or fine < coarse:
-            raise ValueError(f"the fine level must be >= the coarse level {coarse}, got {fine!r}")
+    def _prolong(self, coarse: int, fine: int) -> sp.csr_matrix:
+        """:meth:`prolongation` (the 2-D method checks the levels): the transfer between
+        the level meshes, nested."""
         return self._refine_transfer(self._level_rows(coarse)[2], self._level_rows(fine)[2])
 
     def min_angle_bound(self, cap: int | None = None) -> float:
