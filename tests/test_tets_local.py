@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial import Delaunay
+from scipy.spatial import Delaunay, cKDTree
 
 import tripart
 
@@ -69,9 +69,11 @@ def kuhn_cube(k: int) -> tripart.TetMesh:
 REGULAR = with_boundary([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], [[0, 1, 2, 3]])
 
 
-def check_conforming(inp: tripart.TetMesh, out: tripart.TetMesh) -> None:
+def check_conforming(inp: tripart.TetMesh, out: tripart.TetMesh, tiles: bool = True) -> None:
     """Every inner face in exactly two tets; the faces of one tet are exactly the output's
-    tracked faces (the children of the input boundary); no point inside an edge."""
+    tracked faces (the children of the input boundary); no point inside an edge. With
+    ``tiles`` the output boundary has the input's area (false: points moved onto a
+    geometry)."""
     f = np.sort(out.tets[:, FACES].reshape(-1, 3), axis=1)
     uniq, counts = np.unique(f, axis=0, return_counts=True)
     assert counts.max() <= 2
@@ -82,18 +84,22 @@ def check_conforming(inp: tripart.TetMesh, out: tripart.TetMesh) -> None:
     # area: the output boundary tiles the input boundary
     area = lambda p, t: np.linalg.norm(
         np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]), axis=1).sum()  # fmt: skip
-    assert np.isclose(area(out.points, out.faces), area(inp.points, inp.faces), rtol=1e-12)
-    # no hanging point: no point strictly inside an edge (by geometry, brute force)
+    assert not tiles or np.isclose(area(out.points, out.faces), area(inp.points, inp.faces),
+                                   rtol=1e-12)  # fmt: skip
+    # no hanging point: no point strictly inside an edge (by geometry: every point in the
+    # ball around the edge, found by a k-d tree, measured)
     e = np.unique(np.sort(out.tets[:, EDGES].reshape(-1, 2), axis=1), axis=0)
     p = out.points
-    for a in range(0, len(e), 400):
-        x0, x1 = p[e[a : a + 400, 0]], p[e[a : a + 400, 1]]
-        d = x1 - x0
-        t = np.einsum("eid,ed->ei", p[None] - x0[:, None], d) / np.einsum("ed,ed->e", d, d)[:, None]
-        near = p[None] - (x0[:, None] + t[..., None] * d[:, None])
-        dist = np.linalg.norm(near, axis=2) / np.linalg.norm(d, axis=1)[:, None]
-        inside = (t > 1e-9) & (t < 1 - 1e-9) & (dist < 1e-9)
-        assert not inside.any(), "a point lies inside an edge"
+    x0, x1 = p[e[:, 0]], p[e[:, 1]]
+    length = np.linalg.norm(x1 - x0, axis=1)
+    found = cKDTree(p).query_ball_point((x0 + x1) / 2, 0.5 * length * (1 + 1e-6))
+    edge = np.repeat(np.arange(len(e)), [len(f) for f in found])
+    pt = np.concatenate([np.asarray(f, dtype=np.int64) for f in found])
+    x0, d = x0[edge], (x1 - x0)[edge]
+    t = np.einsum("ed,ed->e", p[pt] - x0, d) / np.einsum("ed,ed->e", d, d)
+    dist = np.linalg.norm(p[pt] - (x0 + t[:, None] * d), axis=1) / length[edge]
+    inside = (t > 1e-9) & (t < 1 - 1e-9) & (dist < 1e-9)
+    assert not inside.any(), "a point lies inside an edge"
 
 
 def check_result(inp: tripart.TetMesh, r) -> None:

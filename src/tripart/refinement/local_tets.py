@@ -184,7 +184,7 @@ def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midp
     return out, np.repeat(np.arange(m), counts), interp, cut, np.repeat(mid, 2)
 
 
-def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
+def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None, move=None):
     """Bisect the ``target`` tetrahedra, then every tetrahedron with a hanging point,
     round after round, until the mesh conforms (the loop of :func:`refine_local_tets`).
 
@@ -193,7 +193,10 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
     the tetrahedra has it as a corner. ``on_round(target, step, mid, tets, fstep, faces)``, when
     given, is told of each round: the bisected rows, the row of the previous round's
     tetrahedra each new row comes from, the midpoint of each bisected row, the new
-    tetrahedra, and the same row map and the new rows for the faces. Returns the points, tetrahedra, the input row of each
+    tetrahedra, and the same row map and the new rows for the faces. ``move(points, n_old,
+    tets, parent, faces, face_parent) -> points``, when given, may move the round's new
+    points (ids from ``n_old`` on) before the next round labels its tetrahedra (the
+    faces: those before the round's cut). Returns the points, tetrahedra, the input row of each
     tetrahedron, the point data, the faces, the input row of each face and the rounds.
     """
     parent, face_parent = np.arange(len(tets)), np.arange(len(faces))
@@ -201,9 +204,12 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
     while target.any():
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
+        n_old = len(points)
         tets, step, interp, cut, mid = _round(points, tets, target, mids)
         parent = parent[step]
         points = interp(points)
+        if move is not None:
+            points = move(points, n_old, tets, parent, faces, face_parent)
         point_data = {k: interp(v) for k, v in point_data.items()}
         faces, fstep = _split_faces(faces, cut, mid)
         face_parent = face_parent[fstep]

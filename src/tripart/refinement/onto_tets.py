@@ -24,7 +24,10 @@ from ..geometry import as_geometry, tag_keys
 from ..partitions.tets import TetScheme
 from .onto import _tags, apply_moves, refuse
 
-__all__ = ["face_targets", "onto_faces", "prepare_tets", "refine_tets_onto"]
+__all__ = [
+    "check_moved_tets", "face_targets", "lowest_tags", "onto_faces", "prepare_tets",
+    "refine_tets_onto",
+]  # fmt: skip
 
 #: cached properties of a refined mesh that depend on its connectivity only (kept by a move)
 _TOPOLOGY = ("_edges", "_faces", "boundary_faces")
@@ -49,11 +52,15 @@ def face_targets(n_old: int, mesh: TetMesh, key: str | None) -> tuple[np.ndarray
     lowest tag other than 0 of the faces that have it (0 if it has no other)."""
     flat = mesh.faces.ravel()
     at = np.flatnonzero(flat >= n_old)
-    ids = flat[at]
-    tags = np.repeat(_tags(mesh.face_data, key, len(mesh.faces)), 3)[at]
+    return lowest_tags(flat[at], np.repeat(_tags(mesh.face_data, key, len(mesh.faces)), 3)[at])
+
+
+def lowest_tags(ids: np.ndarray, tags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct point ``ids`` (sorted), each with the lowest of its ``tags`` (one per
+    occurrence) other than 0, or 0 if it has no other."""
     order = np.lexsort((tags, tags == 0, ids))  # by point, then nonzero tags first, lowest
     ids, tags = ids[order], tags[order]
-    first = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]]) if len(ids) else at
+    first = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]]) if len(ids) else np.arange(0)
     return ids[first], tags[first]
 
 
@@ -70,25 +77,39 @@ def onto_faces(
     if done is None:
         return after
     points, moved, ids, tags, old, new = done
-    rows = np.flatnonzero(moved[after.tets].any(axis=1))
-    xyz = points[after.tets[rows]]
-    vol6 = 6 * signed_volumes(xyz)
-    d = xyz[:, TET_EDGES[:, 1]] - xyz[:, TET_EDGES[:, 0]]
-    longest = np.sqrt(np.einsum("mki,mki->mk", d, d).max(axis=1))
-    bad = vol6 <= ZERO_VOLUME_RTOL * longest**3
-    if bad.any():
-        j = int(np.flatnonzero(bad)[0])
-        kid = after.tets[rows[j]]
-        p = int(kid[moved[kid]][0])
-        i = int(np.searchsorted(ids, p))
-        refuse(int(root[rows[j]]), level, p, old[i], new[i], int(tags[i]), bool(vol6[j] > 0),
-               cell="tet")  # fmt: skip
+    check_moved_tets(points, after.tets, moved, (ids, tags, old, new), root, level)
     out = TetMesh(points, after.tets, after.point_data, after.cell_data, after.faces,
                   after.face_data, after.field_data, validate=False)  # fmt: skip
     for name in _TOPOLOGY:  # the connectivity is the same: its numbering by formula too
         if name in after.__dict__:
             out.__dict__[name] = after.__dict__[name]
     return out
+
+
+def check_moved_tets(
+    points: np.ndarray, tets: np.ndarray, moved: np.ndarray, moves: tuple[np.ndarray, ...],
+    root: np.ndarray, level: int | None, number: np.ndarray | None = None,
+) -> None:  # fmt: skip
+    """The one-line ``ValueError`` of :func:`~tripart.refinement.onto.refuse` if a
+    tetrahedron of ``tets`` with a ``moved`` corner is not positive (above
+    ``ZERO_VOLUME_RTOL`` times its longest edge cubed). ``moves``: the ``ids`` (sorted),
+    ``tags``, ``old`` and ``new`` coordinates of the moved points; ``root`` names each
+    row's input tetrahedron, ``number`` (optional) the point as the user sees it."""
+    ids, tags, old, new = moves
+    rows = np.flatnonzero(moved[tets].any(axis=1))
+    xyz = points[tets[rows]]
+    vol6 = 6 * signed_volumes(xyz)
+    d = xyz[:, TET_EDGES[:, 1]] - xyz[:, TET_EDGES[:, 0]]
+    longest = np.sqrt(np.einsum("mki,mki->mk", d, d).max(axis=1))
+    bad = vol6 <= ZERO_VOLUME_RTOL * longest**3
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        kid = tets[rows[j]]
+        p = int(kid[moved[kid]][0])
+        i = int(np.searchsorted(ids, p))
+        shown = p if number is None else int(number[p])
+        refuse(int(root[rows[j]]), level, shown, old[i], new[i], int(tags[i]),
+               bool(vol6[j] > 0), cell="tet")  # fmt: skip
 
 
 def refine_tets_onto(

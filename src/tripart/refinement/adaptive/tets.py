@@ -36,6 +36,7 @@ from ..local import marked_mask
 from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
+from .onto_tets import TetMover
 from .stats import StepStats
 
 __all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh", "wants_tets"]
@@ -152,8 +153,6 @@ class AdaptiveTetMesh(AdaptiveMesh):
             raise ValueError(
                 f"unknown family {family!r} for an adaptive tetrahedral mesh; use 'bisect'"
             )
-        if geometry is not None:
-            raise ValueError("geometry= is not supported on tetrahedral meshes yet")
         if type(mesh).__module__.startswith("skfem."):
             from ...io.skfem_mesh import from_skfem
 
@@ -167,6 +166,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
                 "manifold input (at most two tetrahedra per face)"
             )
         _check_faces(mesh)
+        self._onto = None if geometry is None else TetMover(mesh, geometry)
         self.family = family
         self.input = mesh  # type: ignore[assignment]  # (the 2-D class: a TriMesh)
         self._input: TetMesh = mesh
@@ -304,9 +304,11 @@ class AdaptiveTetMesh(AdaptiveMesh):
             state["rows"], state["frows"] = rows, frows
             state["n"] += len(t)
 
+        onto = self._onto  # geometry=: the new face points moved after each round
+        move = onto and onto.hook(mids, tets.root[self._rows], faces.root[self._frows])
         points, cells, _, data, _, _, rounds = bisect_rounds(
             self._points, tets.cells[self._rows], mask, mids,
-            faces.cells[self._frows].reshape(-1, 3), self._data, on_round,
+            faces.cells[self._frows].reshape(-1, 3), self._data, on_round, move,
         )  # fmt: skip
         rows = state["rows"]
         _check_children(TetMesh(points, cells, validate=False), tets.root[rows], "le", rounds)
