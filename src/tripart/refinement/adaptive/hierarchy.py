@@ -70,9 +70,9 @@ class AdaptiveMesh:
         ``4t-le``; ``le``, ``3t-se``, ``3t-le``).
     geometry : callable or dict, optional
         The true geometry (:mod:`tripart.geometry`): new edge points on the lines
-        (and on a 3-D surface, all of them) are moved onto it as they are made,
-        and a step whose move would invert a child is refused
-        (:mod:`tripart.refinement.adaptive.onto`, :doc:`/guide/geometry`).
+        (on a 3-D surface, all; of tetrahedra, those on its faces) move onto it as
+        they are made; a step whose move would invert a child is refused
+        (:mod:`~tripart.refinement.adaptive.onto`, :doc:`/guide/geometry`).
 
     Raises
     ------

@@ -118,14 +118,20 @@ class AdaptiveTetMesh(AdaptiveMesh):
     family : {"bisect"}, default ``"bisect"``
         Longest-edge bisection. ``"8t-le"`` (8T-LE with a conforming closure) is
         not implemented yet and raises ``ValueError``.
-    geometry : None
-        Not supported on tetrahedra yet (``ValueError`` if given).
+    geometry : callable or dict, optional
+        The true geometry (:mod:`tripart.geometry`): after each round of a step,
+        the new midpoints on the tagged ``faces`` move onto it, before the next
+        round bisects; a move that would leave a tetrahedron not positive refuses
+        the step (:mod:`~tripart.refinement.adaptive.onto_tets`,
+        :doc:`/guide/geometry`). The transfer gives a moved midpoint half of each
+        end of its edge, as any other.
 
     Raises
     ------
     ValueError
-        For another family, a geometry, a face with three or more tetrahedra, or
-        a tagged face that is not a face of the tetrahedra.
+        For another family, a face with three or more tetrahedra, a tagged face
+        that is not a face of the tetrahedra, or a ``geometry`` for a mesh
+        without faces.
     TypeError
         For a ``mesh`` that is not a :class:`~tripart.TetMesh` (or ``skfem.MeshTet``).
 
@@ -279,8 +285,9 @@ class AdaptiveTetMesh(AdaptiveMesh):
         Raises
         ------
         ValueError
-            For bad marks (as :func:`tripart.refine_local`), nothing marked, or a
-            child too flat for double precision; the hierarchy is left as it was.
+            For bad marks (as :func:`tripart.refine_local`), nothing marked, a
+            child too flat for double precision, or a move onto the geometry that
+            would leave a tetrahedron not positive; the hierarchy is left as it was.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
         tets, faces = self._tets.copy(), self._faces.copy()
