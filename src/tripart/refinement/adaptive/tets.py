@@ -36,6 +36,7 @@ from ..local import marked_mask
 from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
+from .onto_tets import TetMover
 from .stats import StepStats
 
 __all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh", "wants_tets"]
@@ -117,14 +118,20 @@ class AdaptiveTetMesh(AdaptiveMesh):
     family : {"bisect"}, default ``"bisect"``
         Longest-edge bisection. ``"8t-le"`` (8T-LE with a conforming closure) is
         not implemented yet and raises ``ValueError``.
-    geometry : None
-        Not supported on tetrahedra yet (``ValueError`` if given).
+    geometry : callable or dict, optional
+        The true geometry (:mod:`tripart.geometry`): after each round of a step,
+        the new midpoints on the tagged ``faces`` move onto it, before the next
+        round bisects; a move that would leave a tetrahedron not positive refuses
+        the step (:mod:`~tripart.refinement.adaptive.onto_tets`,
+        :doc:`/guide/geometry`). The transfer gives a moved midpoint half of each
+        end of its edge, as any other.
 
     Raises
     ------
     ValueError
-        For another family, a geometry, a face with three or more tetrahedra, or
-        a tagged face that is not a face of the tetrahedra.
+        For another family, a face with three or more tetrahedra, a tagged face
+        that is not a face of the tetrahedra, or a ``geometry`` for a mesh
+        without faces.
     TypeError
         For a ``mesh`` that is not a :class:`~tripart.TetMesh` (or ``skfem.MeshTet``).
 
@@ -152,8 +159,6 @@ class AdaptiveTetMesh(AdaptiveMesh):
             raise ValueError(
                 f"unknown family {family!r} for an adaptive tetrahedral mesh; use 'bisect'"
             )
-        if geometry is not None:
-            raise ValueError("geometry= is not supported on tetrahedral meshes yet")
         if type(mesh).__module__.startswith("skfem."):
             from ...io.skfem_mesh import from_skfem
 
@@ -167,6 +172,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
                 "manifold input (at most two tetrahedra per face)"
             )
         _check_faces(mesh)
+        self._onto = None if geometry is None else TetMover(mesh, geometry)
         self.family = family
         self.input = mesh  # type: ignore[assignment]  # (the 2-D class: a TriMesh)
         self._input: TetMesh = mesh
@@ -279,8 +285,9 @@ class AdaptiveTetMesh(AdaptiveMesh):
         Raises
         ------
         ValueError
-            For bad marks (as :func:`tripart.refine_local`), nothing marked, or a
-            child too flat for double precision; the hierarchy is left as it was.
+            For bad marks (as :func:`tripart.refine_local`), nothing marked, a
+            child too flat for double precision, or a move onto the geometry that
+            would leave a tetrahedron not positive; the hierarchy is left as it was.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
         tets, faces = self._tets.copy(), self._faces.copy()
@@ -304,9 +311,11 @@ class AdaptiveTetMesh(AdaptiveMesh):
             state["rows"], state["frows"] = rows, frows
             state["n"] += len(t)
 
+        onto = self._onto  # geometry=: the new face points moved after each round
+        move = onto and onto.hook(mids, tets.root[self._rows], faces.root[self._frows])
         points, cells, _, data, _, _, rounds = bisect_rounds(
             self._points, tets.cells[self._rows], mask, mids,
-            faces.cells[self._frows].reshape(-1, 3), self._data, on_round,
+            faces.cells[self._frows].reshape(-1, 3), self._data, on_round, move,
         )  # fmt: skip
         rows = state["rows"]
         _check_children(TetMesh(points, cells, validate=False), tets.root[rows], "le", rounds)
