@@ -298,14 +298,15 @@ def test_cli_quality_and_study_on_tets(box, capsys):
 
 
 def test_chunked_summary_is_the_summary(box, monkeypatch):
+    from tripart.analysis import tet_quality
     from tripart.cli import _tets
 
     m = io.read(box)
     whole = tripart.quality.tet_summary(m.xyz)
-    monkeypatch.setattr(_tets, "SUMMARY_CHUNK", 100)  # 16 chunks, the last one short
-    parts = _tets.summary(m)
-    for key, value in vars(whole).items():
-        assert getattr(parts, key) == pytest.approx(value, rel=1e-14), key
+    monkeypatch.setattr(tet_quality, "CHUNK", 100)  # 16 chunks, the last one short
+    for parts in (_tets.summary(m), tripart.quality.tet_summary(m.xyz)):
+        for key, value in vars(whole).items():
+            assert getattr(parts, key) == pytest.approx(value, rel=1e-14), key
 
 
 def test_cli_on_a_volume_with_a_surface_apart_says_what_it_does(tmp_path, capsys):

@@ -2,6 +2,7 @@
 formula for the solid angles, projected vectors for the dihedral angles."""
 
 import itertools
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -97,3 +98,47 @@ def test_summary_and_bad_shapes():
         q.tet_eta(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="no tetrahedra"):
         q.tet_summary(np.zeros((0, 4, 3)))
+
+
+def _families():
+    """Random, Kuhn, regular, flat (coplanar corners), nearly flat and sliver-like tets."""
+    rng = np.random.default_rng(3)
+    flat = rng.normal(size=(300, 4, 3))
+    flat[:, :, 2] = 0.0
+    near = rng.normal(size=(300, 4, 3))
+    near[:, 3] = near[:, 0] + near[:, 1] - near[:, 2] + 1e-7 * rng.normal(size=(300, 3))
+    return {
+        "random": rng.normal(size=(3000, 4, 3)), "kuhn": np.stack([KUHN] * 7),
+        "regular": np.stack([REGULAR * 5.0 - 2.0] * 3), "flat": flat, "near-flat": near,
+        "mixed": np.concatenate([rng.normal(size=(999, 4, 3)), near, [KUHN, REGULAR]]),
+    }  # fmt: skip
+
+
+def _same(a, b):
+    return (np.isnan(a) and np.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-300)
+
+
+@pytest.mark.parametrize("family", list(_families()))
+@pytest.mark.parametrize("chunk", [1 << 13, 64])
+def test_summary_is_the_measures_extremes(family, chunk, monkeypatch):
+    """Every field of the summary against the per-tet functions, in one chunk and in
+    many (a short last one), on two threads; a mesh gives what its tets' corners give."""
+    from tripart.analysis import tet_quality
+
+    x = _families()[family]
+    monkeypatch.setattr(tet_quality, "CHUNK", chunk)
+    monkeypatch.setattr(tripart.core.threads, "MIN_ROWS", 1)  # threads even for a few tets
+    with np.errstate(all="ignore"):
+        s = q.tet_summary(x)
+        eta, dih = q.tet_eta(x), q.tet_dihedral_angles(x)
+        want = {"tets": len(x), "mean_eta": eta.mean(), "min_eta": eta.min(),
+                "min_radius_ratio": q.tet_radius_ratio(x).min(), "min_dihedral": dih.min(),
+                "max_dihedral": dih.max(), "min_solid_angle": q.tet_solid_angles(x).min(),
+                "min_solid_angle_normalized": q.tet_min_solid_angle(x).min()}  # fmt: skip
+        # points and tets as a TetMesh holds them (one takes no flat tets)
+        mesh = SimpleNamespace(points=x.reshape(-1, 3), tets=np.arange(4 * len(x)).reshape(-1, 4))
+        of_mesh = q.tet_summary(mesh)
+    for key, value in want.items():
+        assert _same(getattr(s, key), value), (key, getattr(s, key), value)
+        assert _same(getattr(of_mesh, key), value), key
+    assert np.allclose(dih.min(axis=-1), q.tet_min_dihedral(x), equal_nan=True)

@@ -23,7 +23,6 @@ from ..analysis.tet_quality import TetSummary, tet_summary
 from ..core.mesh import TriMesh
 from ..core.tetmesh import TetMesh
 from ..core.threads import check_workers
-from ..core.threads import run as run_threads
 from ..partitions import TRI_SCHEMES
 from ..partitions.tets import TET_SCHEMES
 from ..refinement.onto_tets import onto_faces, prepare_tets
@@ -62,26 +61,9 @@ def wrong_scheme(args: argparse.Namespace, name: str) -> str:
     )
 
 
-#: tetrahedra per chunk of the quality summary: its temporaries (about 1 KB a tet) stay
-#: small, beside the mesh, instead of some twenty times the mesh's bytes at once
-SUMMARY_CHUNK = 1 << 15
-
-
 def summary(mesh: TetMesh) -> TetSummary:
-    """:func:`tripart.quality.tet_summary` of ``mesh``, chunk by chunk (a loop over
-    chunks, not over tetrahedra): the same minima and maxima, the mean as a weighted
-    mean of the chunks' means."""
-    chunks = [slice(a, a + SUMMARY_CHUNK) for a in range(0, mesh.n_tets, SUMMARY_CHUNK)]
-    parts = run_threads(lambda c: tet_summary(mesh.points[mesh.tets[c]]), chunks,
-                check_workers(None, mesh.n_tets))  # threads: the chunks' results in order
-    if len(parts) == 1:
-        return parts[0]
-    n = np.array([q.tets for q in parts])
-    pick = {f.name: (max if f.name.startswith("max") else min) for f in dataclasses.fields(TetSummary)}
-    merged = {k: f(getattr(q, k) for q in parts) for k, f in pick.items()}
-    merged["tets"] = int(n.sum())
-    merged["mean_eta"] = float(np.dot(n, [q.mean_eta for q in parts]) / n.sum())
-    return TetSummary(**merged)
+    """:func:`tripart.quality.tet_summary` of ``mesh`` (chunk by chunk, on threads)."""
+    return tet_summary(mesh)
 
 
 def describe(q: TetSummary) -> str:
