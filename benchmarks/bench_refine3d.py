@@ -21,7 +21,8 @@ File to file (``--files``, one level): ``python -m tripart refine in.vtu -o
 out.vtu --scheme S`` (quality summaries included, as the command prints them;
 ``--extra=--no-summary`` to leave them out) against
 ``MeshTet.load(in.vtu).refined().save(out.vtu)``, each a fresh process timed from
-start to exit, in turn; the input written once by meshio.
+start to exit, in turn, with bytecode cached (:func:`timed`); the input written once
+by meshio.
 
     python benchmarks/bench_refine3d.py                      # 1e5 and 1e6 (minutes)
     python benchmarks/bench_refine3d.py --sizes 1e5 --repeat 3
@@ -54,6 +55,9 @@ SKFEM = "import sys, skfem; skfem.MeshTet.load(sys.argv[1]).refined().save(sys.a
 TARGET = {1: 10.0, 2: 15.0}
 MEMORY_TARGET = 2.5
 FILE_TARGET = 3.0
+#: file to file: let the processes cache bytecode (``--compile-each-run``: as the
+#: environment says)
+CACHE_BYTECODE = True
 
 
 def delaunay(n_tets: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -163,8 +167,13 @@ def in_memory(p, t, schemes: list[str], levels: int, repeat: int, peers: bool) -
 
 
 def timed(argv: list[str]) -> float:
-    """Wall seconds of one process, with this checkout's ``src`` first on the path."""
+    """Wall seconds of one process, with this checkout's ``src`` first on the path and
+    bytecode cached (``PYTHONDONTWRITEBYTECODE`` dropped): the untimed first run writes
+    tripart's ``__pycache__``, as an install does and as scikit-fem's and meshio's are,
+    so no run compiles tripart's modules again."""
     env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    if CACHE_BYTECODE:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
     t0 = time.perf_counter()
     subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
@@ -210,7 +219,12 @@ def main(argv=None) -> int:
                     help="input sizes of the file-to-file runs (default: the first size)")  # fmt: skip
     ap.add_argument("--no-files", action="store_true", help="skip file to file")
     ap.add_argument("--extra", default="", help="extra tripart options, e.g. --extra=--no-summary")
+    ap.add_argument("--compile-each-run", action="store_true",
+                    help="file to file: keep PYTHONDONTWRITEBYTECODE as set (tripart's "
+                    "modules compiled in every process when it is)")  # fmt: skip
     args = ap.parse_args(argv)
+    global CACHE_BYTECODE
+    CACHE_BYTECODE = not args.compile_each_run
     warm_up()
     print(f"bench_refine3d: {args.repeat} rounds; load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")  # fmt: skip
