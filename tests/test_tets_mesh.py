@@ -105,3 +105,18 @@ def test_kuhn_cubes_fill_the_cube():
     m = kuhn_cubes(2)
     assert m.n_tets == 48 and np.allclose(m.volumes.sum(), 8) and np.allclose(m.volumes, 1 / 6)
     assert len(m.boundary_faces) == 6 * 4 * 2
+
+
+def test_the_chunked_check_has_the_volumes_and_edges_of_the_plain_formulas(monkeypatch):
+    """6 V and the longest edge by chunks (a short last one): those of ``signed_volumes``
+    and of the edge vectors' norms, bit for bit (the check decides on them)."""
+    from tripart.core import tetmesh
+
+    rng = np.random.default_rng(5)
+    pts, tets = rng.normal(size=(300, 3)) * 1e3, rng.integers(0, 300, size=(1000, 4))
+    monkeypatch.setattr(tetmesh, "CHECK_CHUNK", 64)
+    vol6, longest = tetmesh._volumes_and_longest(pts, tets)
+    xyz = pts[tets]
+    edges = [np.linalg.norm(xyz[:, j] - xyz[:, i], axis=1) for i, j in tetmesh.TET_EDGES]
+    assert np.array_equal(vol6, 6 * tetmesh.signed_volumes(xyz))
+    assert np.allclose(longest, np.max(edges, axis=0), rtol=1e-15, atol=0)

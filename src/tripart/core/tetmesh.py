@@ -320,14 +320,38 @@ def _check_arrays(pts: np.ndarray, tets: np.ndarray, faces: np.ndarray) -> None:
             )
 
 
+#: tetrahedra per chunk of :func:`_volumes_and_longest` (its arrays stay in cache)
+CHECK_CHUNK = 1 << 13
+
+
+def _volumes_and_longest(pts: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``6 * signed_volumes`` and the longest edge of every tetrahedron, chunk by chunk
+    on coordinate rows ``(3, 4, n)`` (slices, not gathers on the middle axis): the same
+    operations in the same order as ``signed_volumes`` (``np.cross``, ``einsum``'s
+    ``(0 + 2) + 1``), so the same values."""
+    p = np.ascontiguousarray(pts.T)
+    vol6, longest = np.empty(len(tets)), np.empty(len(tets))
+    for lo in range(0, len(tets), CHECK_CHUNK):
+        c = np.take(p, tets[lo : lo + CHECK_CHUNK].T, axis=1)
+        (a0, a1, a2), (b0, b1, b2), (e0, e1, e2) = (c[:, k] - c[:, 0] for k in (1, 2, 3))
+        v = a0 * (b1 * e2 - b2 * e1)
+        v += a2 * (b0 * e1 - b1 * e0)
+        v += a1 * (b2 * e0 - b0 * e2)
+        v /= 6
+        vol6[lo : lo + CHECK_CHUNK] = v * 6
+        e = c[:, TET_EDGES[:, 1]] - c[:, TET_EDGES[:, 0]]  # (3, 6, n)
+        s = e[0] * e[0]
+        s += e[2] * e[2]
+        s += e[1] * e[1]
+        longest[lo : lo + CHECK_CHUNK] = np.sqrt(s.max(axis=0))
+    return vol6, longest
+
+
 def _check_tets(pts: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Zero volumes refused; negative ones turned."""
     if len(tets) == 0:
         return tets
-    xyz = pts[tets]
-    vol6 = 6 * signed_volumes(xyz)
-    d = xyz[:, TET_EDGES[:, 1]] - xyz[:, TET_EDGES[:, 0]]
-    longest = np.sqrt(np.einsum("mki,mki->mk", d, d).max(axis=1))
+    vol6, longest = _volumes_and_longest(pts, tets)
     flat = np.abs(vol6) <= ZERO_VOLUME_RTOL * longest**3
     if flat.any():
         i = int(np.flatnonzero(flat)[0])
