@@ -367,5 +367,5 @@ def _check_tets(pts: np.ndarray, tets: np.ndarray) -> np.ndarray:
         stacklevel=4,
     )
     tets = tets.copy()
-    tets[np.ix_(neg, [2, 3])] = tets[np.ix_(neg, [3, 2])]
+    tets[np.ix_(neg, np.array([2, 3]))] = tets[np.ix_(neg, np.array([3, 2]))]
     return tets
