@@ -241,6 +241,68 @@ def test_the_check_of_the_children_names_the_input_tet():
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
+def test_every_child_has_an_eighth_of_its_parents_volume(scheme):
+    # what the screened orientation check rests on: on even integer coordinates every
+    # midpoint, and so every determinant here, is exact in double precision
+    rng = np.random.default_rng(5)
+    p = 4.0 * rng.integers(-50, 50, (40, 3))
+    t = np.array([rng.choice(40, 4, replace=False) for _ in range(30)])
+    t = positive(p, t)
+    t = t[det3(p, t) > 0]
+    mesh = tripart.TetMesh(p, t)
+    r = tripart.refine(mesh, scheme, levels=2)
+    assert (det3(r.mesh.points, r.mesh.tets) * 64 == det3(p, t)[r.parent]).all()
+
+
+def _nearly_flat(offset=1e4, h=1e-11):
+    """A fat tet and a nearly flat one (``6 |V| = h``), far from the origin."""
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1 / 3, 1 / 3, h], [0, 0, -1]]) + offset
+    return tripart.TetMesh(p, [[0, 2, 1, 4], [0, 1, 2, 3]])
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_a_nearly_flat_tet_stops_the_refinement(scheme):
+    mesh = _nearly_flat()
+    assert tripart.refine(mesh, scheme, levels=2).mesh.n_tets == 128
+    with pytest.raises(ValueError, match=f"^{scheme} level 3: a child of input tet 1 is"):
+        tripart.refine(mesh, scheme, levels=3)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_the_screened_check_agrees_with_the_check_of_every_child(scheme):
+    from tripart.refinement.tets import _check_children, refine_tets_once
+
+    def outcome(*args, **kw):
+        try:
+            _check_children(*args, **kw)
+        except ValueError as e:
+            return str(e)
+        return None
+
+    rng = np.random.default_rng(3)
+    raised = 0
+    for _ in range(40):  # nearly flat tets, near and far from the origin
+        p = rng.random((4, 3))
+        p[3] = p[:3].mean(axis=0) + 0.3 * (p[1] - p[0]) + 10 ** rng.uniform(-11, -8) * rng.random(3)
+        p += 10 ** rng.uniform(0, 6)
+        try:
+            coarse = tripart.TetMesh(p, positive(p, np.array([[0, 1, 2, 3]])))
+        except ValueError:  # too flat for the mesh itself
+            continue
+        root = np.arange(1)
+        for level in (1, 2, 3):
+            fine, step = refine_tets_once(coarse, scheme)
+            root = root[step]
+            full = outcome(fine, root, scheme, level)
+            assert outcome(fine, root, scheme, level, coarse=coarse) == full
+            if full:
+                raised += 1
+                break
+            coarse = fine
+    assert raised > 0  # some of them did reach a bad child
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
 def test_threads_give_the_same_result(scheme):
     # every output array, and the topology handed to the next level, for 1 to 3 threads
     mesh = delaunay(400, 11)

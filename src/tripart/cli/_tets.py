@@ -136,9 +136,11 @@ def run(args: argparse.Namespace, geometry: object = None) -> int:
                 # as tripart.refine: edges and faces named by formula for the next level
                 n_old = out.n_points
                 w = check_workers(None, out.n_tets)
+                coarse = out
                 out, step = refine_tets_once(out, scheme, topology=level < args.levels, workers=w)
                 root = root[step]
-                _check_children(out, root, scheme.name, level, workers=w)
+                _check_children(out, root, scheme.name, level, workers=w, coarse=coarse)
+                del coarse
                 if geometry is not None:
                     out = onto_faces(n_old, out, geometry, key, root, level)
                 info.append(f"{scheme.name}, {out.n_tets} tets, {out.n_points} points")

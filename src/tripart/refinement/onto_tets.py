@@ -108,8 +108,10 @@ def refine_tets_onto(
     parent = np.arange(mesh.n_tets)
     for level in range(1, levels + 1):
         n_old = mesh.n_points
+        coarse = mesh
         mesh, step = refine_tets_once(mesh, s, topology=level < levels)
         parent = parent[step]
-        _check_children(mesh, parent, s.name, level)
+        _check_children(mesh, parent, s.name, level, coarse=coarse)
+        del coarse
         mesh = onto_faces(n_old, mesh, g, key, parent, level)
     return RefineResult(mesh, parent, s.name, levels)  # type: ignore[arg-type]

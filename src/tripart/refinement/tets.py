@@ -159,27 +159,37 @@ def refine_tets(
     parent = np.arange(mesh.n_tets)
     for level in range(levels):
         w = check_workers(workers, mesh.n_tets)
+        coarse = mesh
         mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
         parent = parent[step]
-        _check_children(mesh, parent, s.name, level + 1, workers=w)
+        _check_children(mesh, parent, s.name, level + 1, workers=w, coarse=coarse)
+        del coarse
     # the same result type as in 2-D: ``mesh`` a TetMesh (RefineResult is annotated TriMesh)
     return RefineResult(mesh, parent, s.name, levels)  # type: ignore[arg-type]
 
 
 #: tetrahedra per chunk of the orientation check (its coordinates stay in cache)
 CHUNK = 1 << 14
+#: the screening constant of :func:`_screened`: ``1024 u`` with ``u = 2**-53`` the unit
+#: roundoff, above the ``u W^2 (720 W + 288 R)`` derived in docs/design/tetrahedra.md
+SCREEN = 2.0**-43
+#: below this bound the screen does not trust it (underflow): the children are computed
+SCREEN_TINY = 2.0**-900
 
 
-def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+def _volumes(points: np.ndarray, tets: np.ndarray, screen: bool = False) -> np.ndarray:
     """Indices of the tetrahedra whose volume, computed in double precision as
     ``d0 . (d1 x d2)`` (``d_i`` the edges from vertex 0, the cross product as
-    ``numpy.cross`` takes it), is not positive. One pass over chunks, each gathered
-    into the same buffers (no temporary of the whole mesh's coordinates)."""
+    ``numpy.cross`` takes it), is not positive; with ``screen``, of those whose
+    computed volume is not above the bound of :func:`_screened` instead. One pass
+    over chunks, each gathered into the same buffers (no temporary of the whole
+    mesh's coordinates)."""
     m = len(tets)
     n = min(CHUNK, m)
     x = np.empty((n, 4, 3))
     d = np.empty((3, 3, n))  # d[i, k]: coordinate k of edge i, contiguous per coordinate
     c, w = np.empty(n), np.empty(n)
+    ha, la = np.empty((3, n)), np.empty((3, n))
     bad = []
     for a in range(0, m, CHUNK):  # a loop over chunks, not over tetrahedra
         r = min(CHUNK, m - a)
@@ -196,18 +206,59 @@ def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
             wa -= r_ * s_
             wa *= t
             vol += wa
-        if (vol <= 0).any():
-            bad.append(a + np.flatnonzero(vol <= 0))
+        if screen:  # W: the widest coordinate range, R: a bound of every |coordinate|
+            hi, lo = da.max(axis=0, out=ha[:, :r]), da.min(axis=0, out=la[:, :r])
+            np.maximum(hi, 0, out=hi)
+            hi -= np.minimum(lo, 0, out=lo)  # the coordinates' ranges, from vertex 0's
+            width = hi.max(axis=0)
+            bound = np.abs(xa[:, 0].T).max(axis=0)
+            bound += width  # R: |vertex 0| + W
+            bound += width
+            bound *= width
+            bound *= width
+            bound *= SCREEN
+            fail = ~(vol > bound) | ~(bound >= SCREEN_TINY)  # NaN or overflow: not trusted
+        else:
+            fail = ~(vol > 0)
+        if fail.any():
+            bad.append(a + np.flatnonzero(fail))
     return np.concatenate(bad) if bad else np.arange(0)
 
 
+def _inverted(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Indices of the tetrahedra whose computed volume (:func:`_volumes`) is not positive."""
+    return _volumes(points, tets)
+
+
+def _screened(coarse: TetMesh, fine: TetMesh, n_children: int, part: slice) -> np.ndarray:
+    """The inverted children (:func:`_inverted`) of the coarse tetrahedra ``part``, whose
+    children are the rows ``n_children * i ...`` of ``fine``, each exactly
+    ``1 / n_children`` of its parent's volume with corners and edge midpoints as vertices
+    (8T-LE, red). A child's computed volume can only be non-positive when its parent's
+    computed volume is at most ``SCREEN W^2 (W + R)`` (``W`` the parent's widest
+    coordinate range, ``R`` its largest coordinate; docs/design/tetrahedra.md derives
+    it): only the children of those parents are computed."""
+    near = part.start + _volumes(coarse.points, coarse.tets[part], screen=True)
+    if len(near) == 0:
+        return near
+    rows = (n_children * near[:, None] + np.arange(n_children)).ravel()
+    return rows[_inverted(fine.points, fine.tets[rows])]
+
+
 def _check_children(mesh: TetMesh, root: np.ndarray, name: str, level: int,
-                    workers: int = 1) -> None:  # fmt: skip
+                    workers: int = 1, coarse: TetMesh | None = None) -> None:  # fmt: skip
     """``ValueError`` naming the input tetrahedron when a child is inverted or flat in
     double precision (its computed volume not positive): refinement stops there.
-    ``workers`` threads check contiguous blocks; the first bad child is named."""
-    parts = blocks(mesh.n_tets, workers)
-    found = run(lambda r: r.start + _inverted(mesh.points, mesh.tets[r]), parts, workers)
+    ``workers`` threads check contiguous blocks; the first bad child is named.
+    ``coarse``: the mesh refined into ``mesh`` by 8T-LE or red (the children of its tet
+    ``i`` the rows ``8 i ... 8 i + 7``); then only the children of its nearly flat
+    tetrahedra are computed (:func:`_screened`), with the same result."""
+    if coarse is not None and mesh.n_tets == 8 * coarse.n_tets:
+        parts = blocks(coarse.n_tets, workers)
+        found = run(lambda r: _screened(coarse, mesh, 8, r), parts, workers)
+    else:
+        parts = blocks(mesh.n_tets, workers)
+        found = run(lambda r: r.start + _inverted(mesh.points, mesh.tets[r]), parts, workers)
     bad = np.concatenate(found) if found else np.arange(0)
     if len(bad):
         i = int(bad[0])
