@@ -52,3 +52,14 @@ def test_three_levels_on_formula_topology_stay_conforming():
         r = tripart.refine(mesh, scheme, levels=3)
         check_conforming(r.mesh, mesh)
         check_parents(r.mesh, r.parent, mesh)
+
+
+@pytest.mark.parametrize("spare", [0, 3_000_000])  # the packed sort; too many points for it
+def test_faces_of_a_mesh_from_arrays_are_numbered_in_the_order_of_their_triples(spare):
+    mesh = delaunay(300, 2)
+    p = np.vstack([mesh.points, np.zeros((spare, 3))])  # unused points widen the keys
+    m = tripart.TetMesh(p, mesh.tets, validate=False)
+    triples = [tuple(sorted(f)) for t in m.tets.tolist() for f in np.array(t)[TET_FACES].tolist()]
+    ids = {f: i for i, f in enumerate(sorted(set(triples)))}  # ids by the sorted triples
+    assert m.n_faces == len(ids)
+    assert m.tet_faces.ravel().tolist() == [ids[f] for f in triples]

@@ -176,9 +176,25 @@ class TetMesh:
     def _faces(self) -> tuple[np.ndarray, int]:
         """``(tet_faces (m, 4), n_faces)``: by one sort of the sorted vertex triples, or as
         a refinement named them by formula."""
-        f = np.sort(self.tets[:, TET_FACES], axis=2).reshape(-1, 3)
+        f = self.tets[:, TET_FACES].reshape(-1, 3)
         n = np.int64(max(self.n_points, 1))
-        _, inv = np.unique((f[:, 0] * n + f[:, 1]) * n + f[:, 2], return_inverse=True)
+        a, b, c = f[:, 0], f[:, 1], f[:, 2]  # each triple sorted: lo, then a + b + c - lo - hi
+        lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+        keys = a + b
+        keys += c
+        keys -= hi
+        keys -= lo  # the middle vertex
+        keys += lo * n
+        keys *= n
+        keys += hi  # (lo n + mid) n + hi
+        del f, a, b, c, lo, hi
+        hbits = max(int(len(keys) - 1).bit_length(), 1)
+        if hbits + max(int(n) ** 3 - 1, 1).bit_length() <= 63:  # as np.unique, by one sort
+            keys <<= hbits  # of values: key and position packed into one int64
+            keys |= np.arange(len(keys), dtype=np.int64)
+            inv = sorted_unique(keys, hbits)[1]
+        else:
+            inv = np.unique(keys, return_inverse=True)[1]
         inv = inv.reshape(-1, 4)
         return _frozen(inv), int(inv.max(initial=-1)) + 1
 

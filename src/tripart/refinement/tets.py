@@ -160,8 +160,8 @@ def refine_tets(
     for level in range(levels):
         w = check_workers(workers, mesh.n_tets)
         coarse = mesh
-        mesh, step = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
-        parent = parent[step]
+        mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
+        parent = np.repeat(parent, s.tables[0].n_children)  # = parent[step], without a gather
         _check_children(mesh, parent, s.name, level + 1, workers=w, coarse=coarse)
         del coarse
     # the same result type as in 2-D: ``mesh`` a TetMesh (RefineResult is annotated TriMesh)
