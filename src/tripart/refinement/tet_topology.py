@@ -145,7 +145,8 @@ def face_split(tri: np.ndarray, fedges: np.ndarray, l2: np.ndarray, key: np.ndar
     nodes = np.concatenate([tri, n + fedges[:, [0, 2, 1]]], axis=1)
     sub = gather(nodes, table.children, None)  # the 2-D table, through the kernel
     ends = nodes[:, table.inner_edges]  # (F, 3, 2), each pair sorted (min, max: no sort)
-    inner = np.stack([ends.min(axis=2), ends.max(axis=2)], axis=2)
+    inner = np.stack([np.minimum(ends[..., 0], ends[..., 1]),
+                      np.maximum(ends[..., 0], ends[..., 1])], axis=2)  # fmt: skip
     return sub, inner, tri
 
 
@@ -206,10 +207,11 @@ def _positions(abcd: np.ndarray, tf: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def refined_topology(
     mesh, s: TetScheme, choice: np.ndarray | None, flipped: np.ndarray, abcd: np.ndarray,
-    eid: np.ndarray, perm: np.ndarray, l2: np.ndarray, key: np.ndarray,
+    eid: np.ndarray, perm: np.ndarray, l2: np.ndarray, key: np.ndarray, workers: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
     """The refined mesh's ``edges (E', 2)``, ``tet_edges (m', 6)``, ``tet_faces (m', 4)``
-    and face count, by formula from the parent mesh's (see the module docstring)."""
+    and face count, by formula from the parent mesh's (see the module docstring);
+    ``workers`` threads for the two gathers of the children's codes."""
     n, m, n_e = mesh.n_points, mesh.n_tets, len(mesh.edges)
     tet_faces, n_f = mesh._faces
     tri, fedges = faces_of(mesh.tets, tet_faces, mesh.tet_edges, n_f)
@@ -233,7 +235,7 @@ def refined_topology(
     c = tables[0].n_children
     tet_edges = np.empty((m * c, 6), dtype=np.int64)
     apply_tables(choice, [x[0] for x in all_codes], flipped, lambda k, rows: ev[rows],
-                 tet_edges, EDGE_PERM, uniform=True)  # fmt: skip
+                 tet_edges, EDGE_PERM, uniform=True, workers=workers)  # fmt: skip
     # faces: the on-face triples of all tables (one list), then the inner faces
     out_faces = np.empty((m * c, 4), dtype=np.int64)
     triples = list(dict.fromkeys(t for x in all_codes for t in x[4]))
@@ -247,13 +249,15 @@ def refined_topology(
                                                                         len(triples) + 8)))
         face_codes.append(remap[x[1]])
     apply_tables(choice, face_codes, flipped, lambda k, rows: fv[rows], out_faces, TET_SWAP,
-                 uniform=True)  # fmt: skip
+                 uniform=True, workers=workers)  # fmt: skip
     # the refined mesh's edges: segments, the faces' inner edges, the tets' inner edges
     seg = np.empty((n_e, 2, 2), dtype=np.int64)
     seg[:, :, 0] = edges
     seg[:, :, 1] = n + np.arange(n_e)[:, None]
     diag = np.array([[0, 5], [1, 4], [2, 3]])[[x[3] for x in all_codes]]  # per table
     d = diag[np.zeros(m, dtype=np.int64) if choice is None else choice]
-    tet_inner = np.sort(n + np.take_along_axis(eid, d, axis=1), axis=1)
+    ends = n + np.take_along_axis(eid, d, axis=1)  # each pair sorted by min and max
+    tet_inner = np.stack([np.minimum(ends[:, 0], ends[:, 1]),
+                          np.maximum(ends[:, 0], ends[:, 1])], axis=1)  # fmt: skip
     new_edges = np.concatenate([seg.reshape(-1, 2), inner.reshape(-1, 2), tet_inner])
     return new_edges, tet_edges, out_faces, 4 * n_f + 8 * m

@@ -84,7 +84,7 @@ def refine_tets_once(
                  workers=workers)  # fmt: skip
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
     topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
-                            np.asarray(perm), l2, key) if topology else None  # fmt: skip
+                            np.asarray(perm), l2, key, workers) if topology else None  # fmt: skip
     interp = Interpolation(n)
     interp.add_edges(mesh.edges, 2)
     faces, face_parent = _split_faces(mesh, s, l2, key)
