@@ -169,7 +169,7 @@ def refine_tets(
 
 
 #: tetrahedra per chunk of the orientation check (its coordinates stay in cache)
-CHUNK = 1 << 14
+CHUNK = 1 << 13
 #: the screening constant of :func:`_screened`: ``1024 u`` with ``u = 2**-53`` the unit
 #: roundoff, above the ``u W^2 (720 W + 288 R)`` derived in docs/design/tetrahedra.md
 SCREEN = 2.0**-43
