@@ -77,8 +77,7 @@ def test_dispatch_and_families():
     h = tripart.AdaptiveMesh(mesh)
     assert isinstance(h, AdaptiveTetMesh) and isinstance(h, tripart.AdaptiveMesh)
     assert h.family == "bisect" and h.n_tets == 6 and h.max_level == 0
-    with pytest.raises(ValueError, match="8t-le.*not implemented"):
-        tripart.AdaptiveMesh(mesh, family="8t-le")
+    assert tripart.AdaptiveMesh(mesh, family="8t-le").family == "8t-le"
     with pytest.raises(ValueError, match="unknown family"):
         tripart.AdaptiveMesh(mesh, family="trisect")
     with pytest.raises(ValueError, match="no tet is marked"):

@@ -148,9 +148,11 @@ def _split_faces(faces: np.ndarray, cut: np.ndarray, mid: np.ndarray
     return out, np.repeat(np.arange(len(faces)), counts)
 
 
-def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midpoints
+def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midpoints,
+           split: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray, Interpolation, np.ndarray, np.ndarray]:  # fmt: skip
-    """Bisect the ``target`` tetrahedra at their longest edges.
+    """Bisect the ``target`` tetrahedra at their longest edges (with ``split``, sorted
+    edge keys: at their longest edge among those; each target has one).
 
     Returns the new tetrahedra (the children of each tetrahedron contiguous, the
     others copied), the parent of each, the interpolation of the new points,
@@ -162,7 +164,10 @@ def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midp
     sub = TetMesh(points, tets[t], validate=False)  # the targets' edges, ordered globally
     l2, key = edge_order(sub)
     te = sub.tet_edges
-    perm, _, flipped = label_tets(l2[te], key[te])
+    sq = l2[te]
+    if split is not None:
+        sq = np.where(np.isin(_tet_edge_keys(tets[t]), split), sq, -1.0)
+    perm, _, flipped = label_tets(sq, key[te])
     abcd = np.take_along_axis(tets[t], perm, axis=1)
     ab = _pair_keys(abcd[:, 0], abcd[:, 1])
     mid = mids.find(ab)
@@ -184,7 +189,7 @@ def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midp
     return out, np.repeat(np.arange(m), counts), interp, cut, np.repeat(mid, 2)
 
 
-def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
+def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None, split=None):
     """Bisect the ``target`` tetrahedra, then every tetrahedron with a hanging point,
     round after round, until the mesh conforms (the loop of :func:`refine_local_tets`).
 
@@ -195,13 +200,16 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
     tetrahedra each new row comes from, the midpoint of each bisected row, the new
     tetrahedra, and the same row map and the new rows for the faces. Returns the points, tetrahedra, the input row of each
     tetrahedron, the point data, the faces, the input row of each face and the rounds.
+    ``split`` (sorted edge keys, the skeleton closure of
+    :mod:`tripart.refinement.adaptive.tets_closure`): bisect every tetrahedron that
+    holds one of these edges at the longest of them, round after round, instead.
     """
     parent, face_parent = np.arange(len(tets)), np.arange(len(faces))
     rounds = 0
     while target.any():
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
-        tets, step, interp, cut, mid = _round(points, tets, target, mids)
+        tets, step, interp, cut, mid = _round(points, tets, target, mids, split)
         parent = parent[step]
         points = interp(points)
         point_data = {k: interp(v) for k, v in point_data.items()}
@@ -210,6 +218,9 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
         if on_round is not None:
             on_round(target, step, mid[::2], tets, fstep, faces)
         rounds += 1
+        if split is not None:
+            target = np.isin(_tet_edge_keys(tets), split).any(axis=1)
+            continue
         used = np.zeros(len(points) + 1, dtype=bool)
         used[tets.ravel()] = True
         found = mids.find(_tet_edge_keys(tets))

@@ -37,11 +37,12 @@ from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .stats import StepStats
+from .tets_closure import closure_rounds
 
 __all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh", "wants_tets"]
 
-#: the families of :class:`AdaptiveTetMesh` (``"8t-le"`` with its closure: not yet)
-TET_ADAPTIVE_FAMILIES = ("bisect",)
+#: the families of :class:`AdaptiveTetMesh`: LE bisection, 8T-LE with the skeleton closure
+TET_ADAPTIVE_FAMILIES = ("bisect", "8t-le")
 
 
 def wants_tets(cls: type, mesh: object) -> bool:
@@ -114,9 +115,12 @@ class AdaptiveTetMesh(AdaptiveMesh):
     ----------
     mesh : TetMesh or skfem.MeshTet
         The input: conforming, at most two tetrahedra per face.
-    family : {"bisect"}, default ``"bisect"``
-        Longest-edge bisection. ``"8t-le"`` (8T-LE with a conforming closure) is
-        not implemented yet and raises ``ValueError``.
+    family : {"bisect", "8t-le"}, default ``"bisect"``
+        ``"bisect"``: longest-edge bisection of the marked tetrahedra (Rivara's
+        LE-local propagation). ``"8t-le"``: 8T-LE of the marked tetrahedra, kept
+        conforming by the skeleton closure
+        (:mod:`~tripart.refinement.adaptive.tets_closure`); its children are
+        bisection-forest nodes too, so coarsening, transfer and levels are the same.
     geometry : None
         Not supported on tetrahedra yet (``ValueError`` if given).
 
@@ -143,14 +147,10 @@ class AdaptiveTetMesh(AdaptiveMesh):
     """
 
     def __init__(self, mesh: TetMesh, family: str = "bisect", geometry: object = None):
-        if family == "8t-le":
-            raise ValueError(
-                "family '8t-le' (8T-LE with a conforming closure) is not implemented for "
-                "adaptive tetrahedral meshes yet; use family='bisect'"
-            )
         if family not in TET_ADAPTIVE_FAMILIES:
             raise ValueError(
-                f"unknown family {family!r} for an adaptive tetrahedral mesh; use 'bisect'"
+                f"unknown family {family!r} for an adaptive tetrahedral mesh; use one of: "
+                f"{', '.join(TET_ADAPTIVE_FAMILIES)}"
             )
         if geometry is not None:
             raise ValueError("geometry= is not supported on tetrahedral meshes yet")
@@ -304,7 +304,8 @@ class AdaptiveTetMesh(AdaptiveMesh):
             state["rows"], state["frows"] = rows, frows
             state["n"] += len(t)
 
-        points, cells, _, data, _, _, rounds = bisect_rounds(
+        rounds_of = closure_rounds if self.family == "8t-le" else bisect_rounds
+        points, cells, _, data, _, _, rounds = rounds_of(
             self._points, tets.cells[self._rows], mask, mids,
             faces.cells[self._frows].reshape(-1, 3), self._data, on_round,
         )  # fmt: skip
