@@ -1,6 +1,6 @@
 """Adaptive P1 finite elements on the Fichera corner with tripart.AdaptiveMesh and scikit-fem.
 
-    python examples/fichera.py --rounds 14 [-o fichera-out]
+    python examples/fichera.py --rounds 14 [--family 8t-le] [-o fichera-out]
 
 The domain is the cube (-1, 1)^3 without the octant (0, 1)^3, meshed by Kuhn cubes
 (six tetrahedra each). Each round solves -laplace(u) = 1, u = 0 on the boundary, with
@@ -11,7 +11,8 @@ P1 elements of scikit-fem (``MeshTet``), estimates the error by the residual est
 (the jumps of the normal derivative across the faces, with scikit-fem's
 InteriorFacetBasis), marks the tetrahedra that carry theta = 0.5 of the squared total
 (Doerfler marking, --theta) and refines them: with ``tripart.AdaptiveMesh`` (the
-longest-edge bisection forest; the mesh goes to scikit-fem by tripart.io.to_skfem) and
+longest-edge bisection forest, or with --family 8t-le 8T-LE with its skeleton closure;
+the mesh goes to scikit-fem by tripart.io.to_skfem) and
 with scikit-fem's own ``MeshTet.refined(marked)``. Printed per round: the degrees of
 freedom N, the estimate eta, the smallest dihedral angle and the smallest mean ratio
 eta (tripart.quality) of the mesh; at the end the fitted rate of eta against N (the
@@ -109,12 +110,13 @@ def step(m, theta: float) -> tuple[dict, np.ndarray]:
     return row, doerfler(eta, theta)
 
 
-def adaptive_loop(rounds: int, theta: float = 0.5, n: int = 1) -> dict[str, list[dict]]:
-    """The loop with tripart.AdaptiveMesh and with MeshTet.refined(marked), side by side."""
+def adaptive_loop(rounds: int, theta: float = 0.5, n: int = 1,
+                  family: str = "bisect") -> dict[str, list[dict]]:  # fmt: skip
+    """The loop with tripart.AdaptiveMesh (``family``) and with MeshTet.refined(marked)."""
     from tripart.io import to_skfem
 
     table: dict[str, list[dict]] = {}
-    h, rows = AdaptiveMesh(fichera_mesh(n)), []
+    h, rows = AdaptiveMesh(fichera_mesh(n), family=family), []
     for k in range(rounds + 1):
         row, marked = step(to_skfem(h.mesh), theta)
         rows.append({"round": k, **row})
@@ -143,9 +145,11 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     ap.add_argument("--rounds", type=int, default=14)
     ap.add_argument("--theta", type=float, default=0.5)
     ap.add_argument("-n", type=int, default=1, help="cubes per unit length of the start mesh")
+    ap.add_argument("--family", default="bisect", choices=["bisect", "8t-le"],
+                    help="AdaptiveMesh family: LE bisection or 8T-LE with its closure")
     ap.add_argument("-o", "--out", type=Path, help="directory for fichera-rounds.csv")
     a = ap.parse_args(argv)
-    table = adaptive_loop(a.rounds, a.theta, a.n)
+    table = adaptive_loop(a.rounds, a.theta, a.n, a.family)
     for method, rows in table.items():
         print(f"{method}: round, dofs, tets, eta, min dihedral (deg), min eta")
         for r in rows:
