@@ -12,6 +12,8 @@ from itertools import combinations, pairwise
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_adaptive_tets import check_step, coarsen_all, linear
 from test_tets_local import EDGES, check_conforming, delaunay, kuhn_cube
 
@@ -147,3 +149,19 @@ def test_the_pattern_oracle_sees_a_wrong_pattern():
     h.refine(np.arange(0, inp.n_tets, 5))
     with pytest.raises(AssertionError):
         check_patterns(h, before, nodes)
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 10**6), st.lists(st.booleans(), min_size=2, max_size=4))
+def test_random_refine_coarsen_sequences(seed, kinds):
+    inp = delaunay(seed % 7, 12)
+    h = tripart.AdaptiveMesh(inp, family="8t-le")
+    rng = np.random.default_rng(seed)
+    for refine in kinds:
+        before = h.mesh
+        if refine or h.max_level == 0:
+            h.refine(rng.choice(h.n_tets, 1))
+        else:
+            h.coarsen(rng.random(h.n_tets) < 0.5)
+        check_step(h, inp, before)
+    coarsen_all(h, inp)
