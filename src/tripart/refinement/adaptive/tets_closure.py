@@ -72,12 +72,16 @@ def closed_split_edges(points: np.ndarray, tets: np.ndarray, target: np.ndarray
     return np.sort(e[:, 0] * BASE + e[:, 1]), sweeps
 
 
-def closure_rounds(points, tets, target, mids: _Midpoints, faces, point_data, on_round=None):
+def closure_rounds(points, tets, target, mids: _Midpoints, faces, point_data, on_round=None,
+                   move=None):  # fmt: skip
     """8T-LE on the ``target`` tetrahedra with the skeleton closure: the split edges of
     :func:`closed_split_edges`, then rounds of bisection at each tetrahedron's longest
     split edge until none holds one. The arguments and the returned tuple are those
     of :func:`tripart.refinement.local_tets.bisect_rounds` (``on_round`` is told of
-    every round the same way), so the forest records the same nodes."""
+    every round the same way; a ``move`` hook is passed on where ``bisect_rounds`` takes
+    one), so the forest records the same nodes."""
     split, _ = closed_split_edges(points, tets, target)
     target = np.isin(_tet_edge_keys(tets), split).any(axis=1)
-    return bisect_rounds(points, tets, target, mids, faces, point_data, on_round, split)
+    more = {} if move is None else {"move": move}
+    return bisect_rounds(points, tets, target, mids, faces, point_data, on_round,
+                         split=split, **more)  # fmt: skip
