@@ -38,11 +38,12 @@ from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .onto_tets import TetMover
 from .stats import StepStats
+from .tets_closure import closure_rounds
 
 __all__ = ["TET_ADAPTIVE_FAMILIES", "AdaptiveTetMesh", "wants_tets"]
 
-#: the families of :class:`AdaptiveTetMesh` (``"8t-le"`` with its closure: not yet)
-TET_ADAPTIVE_FAMILIES = ("bisect",)
+#: the families of :class:`AdaptiveTetMesh`: LE bisection, 8T-LE with the skeleton closure
+TET_ADAPTIVE_FAMILIES = ("bisect", "8t-le")
 
 
 def wants_tets(cls: type, mesh: object) -> bool:
@@ -115,9 +116,12 @@ class AdaptiveTetMesh(AdaptiveMesh):
     ----------
     mesh : TetMesh or skfem.MeshTet
         The input: conforming, at most two tetrahedra per face.
-    family : {"bisect"}, default ``"bisect"``
-        Longest-edge bisection. ``"8t-le"`` (8T-LE with a conforming closure) is
-        not implemented yet and raises ``ValueError``.
+    family : {"bisect", "8t-le"}, default ``"bisect"``
+        ``"bisect"``: longest-edge bisection of the marked tetrahedra (Rivara's
+        LE-local propagation). ``"8t-le"``: 8T-LE of the marked tetrahedra, kept
+        conforming by the skeleton closure
+        (:mod:`~tripart.refinement.adaptive.tets_closure`); its children are
+        bisection-forest nodes too, so coarsening, transfer and levels are the same.
     geometry : callable or dict, optional
         The true geometry (:mod:`tripart.geometry`): after each round of a step,
         the new midpoints on the tagged ``faces`` move onto it, before the next
@@ -150,14 +154,10 @@ class AdaptiveTetMesh(AdaptiveMesh):
     """
 
     def __init__(self, mesh: TetMesh, family: str = "bisect", geometry: object = None):
-        if family == "8t-le":
-            raise ValueError(
-                "family '8t-le' (8T-LE with a conforming closure) is not implemented for "
-                "adaptive tetrahedral meshes yet; use family='bisect'"
-            )
         if family not in TET_ADAPTIVE_FAMILIES:
             raise ValueError(
-                f"unknown family {family!r} for an adaptive tetrahedral mesh; use 'bisect'"
+                f"unknown family {family!r} for an adaptive tetrahedral mesh; use one of: "
+                f"{', '.join(TET_ADAPTIVE_FAMILIES)}"
             )
         if type(mesh).__module__.startswith("skfem."):
             from ...io.skfem_mesh import from_skfem
@@ -313,7 +313,8 @@ class AdaptiveTetMesh(AdaptiveMesh):
 
         onto = self._onto  # geometry=: the new face points moved after each round
         move = onto and onto.hook(mids, tets.root[self._rows], faces.root[self._frows])
-        points, cells, _, data, _, _, rounds = bisect_rounds(
+        rounds_of = closure_rounds if self.family == "8t-le" else bisect_rounds
+        points, cells, _, data, _, _, rounds = rounds_of(
             self._points, tets.cells[self._rows], mask, mids,
             faces.cells[self._frows].reshape(-1, 3), self._data, on_round, move,
         )  # fmt: skip
