@@ -76,9 +76,11 @@ class _Midpoints:
         return np.where(self.keys[at] == keys, self.ids[at], -1)
 
     def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
-        k, i = np.concatenate([self.keys, keys]), np.concatenate([self.ids, ids])
-        order = np.argsort(k, kind="stable")
-        self.keys, self.ids = k[order], i[order]
+        """Add edges not held yet (``keys`` distinct): merged in, no sort of the whole."""
+        order = np.argsort(keys, kind="stable")
+        keys, ids = keys[order], ids[order]
+        at = np.searchsorted(self.keys, keys)
+        self.keys, self.ids = np.insert(self.keys, at, keys), np.insert(self.ids, at, ids)
 
 
 def _pair_keys(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -184,6 +186,66 @@ def _round(points: np.ndarray, tets: np.ndarray, target: np.ndarray, mids: _Midp
     return out, np.repeat(np.arange(m), counts), interp, cut, np.repeat(mid, 2)
 
 
+class _Incidence:
+    """Edge -> tetrahedra of the current mesh, kept through the rounds of one refine.
+
+    A tetrahedron has a stable id (the input rows ``0 .. m - 1``, then the children in
+    the order they are made); ``chunks`` hold ``(edge keys sorted, ids)``, one for the
+    input (one argsort) and one per round for its children; ``row`` is the current
+    row of each id, ``-1`` once it is bisected.
+    """
+
+    def __init__(self, tets: np.ndarray) -> None:
+        self.chunks: list[tuple[np.ndarray, np.ndarray]] = []
+        self.sid = np.arange(len(tets))
+        self.row = self.sid.copy()
+        self._add(tets, self.sid)
+
+    def _add(self, tets: np.ndarray, ids: np.ndarray) -> None:
+        keys = _tet_edge_keys(tets).ravel()
+        order = np.argsort(keys, kind="stable")
+        self.chunks.append((keys[order], np.repeat(ids, 6)[order]))
+
+    def step(self, tets: np.ndarray, step: np.ndarray, kids: np.ndarray) -> None:
+        """After a round: ``step`` the old row of each new row, ``kids`` the new rows."""
+        n = len(self.row)
+        self.row[self.sid[step[kids]]] = -1  # the bisected ones
+        self.sid = self.sid[step]
+        self.sid[kids] = n + np.arange(len(kids))
+        self.row = np.concatenate([self.row, np.empty(len(kids), dtype=np.int64)])
+        self.row[self.sid] = np.arange(len(self.sid))
+        self._add(tets[kids], self.sid[kids])
+
+    def rows(self, keys: np.ndarray) -> np.ndarray:
+        """The current rows of the tetrahedra on the edges ``keys`` (sorted)."""
+        found = []
+        for k, ids in self.chunks:
+            lo, hi = np.searchsorted(k, keys, "left"), np.searchsorted(k, keys, "right")
+            c = hi - lo
+            at = np.repeat(lo - np.cumsum(c) + c, c) + np.arange(int(c.sum()))
+            found.append(self.row[ids[at]])
+        rows = np.concatenate(found)
+        return rows[rows >= 0]
+
+
+def _hanging(tets: np.ndarray, kids: np.ndarray, ab: np.ndarray, mids: _Midpoints,
+             used: np.ndarray, inc: _Incidence) -> np.ndarray:  # fmt: skip
+    """The tetrahedra with a hanging point after a round that bisected tetrahedra at the
+    edges ``ab (k, 2)``: ``tets`` the new rows, ``kids`` the children's rows, ``used``
+    the corners, ``inc`` the edge incidence.
+
+    Before the round no tetrahedron but the targets had one (the mesh conformed, or
+    the targets were all of them), and a point only becomes a corner when its edge is
+    bisected: so an untouched tetrahedron has one exactly when one of its edges is
+    among ``ab`` (found by ``inc``), and only the children need the whole search.
+    """
+    out = np.zeros(len(tets), dtype=bool)
+    found = mids.find(_tet_edge_keys(tets[kids]))
+    out[kids] = ((found >= 0) & used[found]).any(axis=1)
+    out[inc.rows(np.unique(_pair_keys(ab[:, 0], ab[:, 1])))] = True
+    return out
+
+
 def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
     """Bisect the ``target`` tetrahedra, then every tetrahedron with a hanging point,
     round after round, until the mesh conforms (the loop of :func:`refine_local_tets`).
@@ -198,6 +260,9 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
     """
     parent, face_parent = np.arange(len(tets)), np.arange(len(faces))
     rounds = 0
+    used = np.zeros(len(points) + 1, dtype=bool)  # the corners of the tets (one slot more)
+    used[tets.ravel()] = True
+    inc = _Incidence(tets)
     while target.any():
         if rounds == MAX_ROUNDS:
             raise RuntimeError(f"internal error: no conforming mesh after {rounds} rounds")
@@ -210,10 +275,12 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_round=None):
         if on_round is not None:
             on_round(target, step, mid[::2], tets, fstep, faces)
         rounds += 1
-        used = np.zeros(len(points) + 1, dtype=bool)
-        used[tets.ravel()] = True
-        found = mids.find(_tet_edge_keys(tets))
-        target = np.asarray(((found >= 0) & used[found]).any(axis=1))  # hanging
+        used = np.concatenate([used[:-1], np.zeros(len(points) + 1 - len(used[:-1]), bool)])
+        used[mid] = True
+        kids = np.flatnonzero(np.diff(step, prepend=-1) == 0)  # the second children
+        kids = np.sort(np.concatenate([kids - 1, kids]))
+        inc.step(tets, step, kids)
+        target = _hanging(tets, kids, cut[::2, :2], mids, used, inc)
     return points, tets, parent, point_data, faces, face_parent, rounds
 
 
