@@ -109,3 +109,9 @@ def test_bad_mark_file_line(tmp_path, capsys):
     assert code == 1
     assert "line 2" in err and "out of range" in err
     assert text == ""  # nothing printed before the error
+
+
+def test_mark_box_six_numbers_on_triangles_is_a_usage_error(tmp_path, capsys):
+    code, _, err = run(["refine", "--example", "square", "-o", tmp_path / "o.vtu", "--local",
+                        "--mark-box", 0, 0, 0, 1, 1, 1], capsys)  # fmt: skip
+    assert code == 2 and "needs 4 numbers (XMIN YMIN XMAX YMAX), got 6" in err

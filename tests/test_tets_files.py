@@ -359,3 +359,24 @@ def test_cli_local_on_tets_is_the_adaptive_mesh(box, tmp_path, capsys):
     code, text, _ = _run(capsys, "refine", box, "-o", tmp_path / "j.vtu", "--local",
                          "--mark-cells", 999, "--json")  # fmt: skip
     assert code != 0 and not (tmp_path / "j.vtu").exists()
+
+
+def test_cli_local_mark_box_in_z(box, tmp_path, capsys):
+    """Six numbers bound z too: the marks are the tets whose centroid is in the box."""
+    out = tmp_path / "out.vtu"
+    code, text, err = _run(capsys, "refine", box, "-o", out, "--local", "--mark-box",
+                           -10, -10, -10, 0.3, 0.3, 0.3)  # fmt: skip
+    assert code == 0, err
+    h = tripart.AdaptiveMesh(io.read(box))
+    c = h.mesh.xyz.mean(axis=1)
+    inside = np.all(c <= 0.3, axis=1)
+    assert inside.any() and not inside.all()
+    h.refine(inside)
+    back = io.read(out)
+    assert back.n_tets == h.n_tets
+    np.testing.assert_allclose(back.points, h.mesh.points)
+    assert f"marked {int(inside.sum())}," in text
+    for bad, msg in [([0, 0, 1, 1, 1], "or 6 (XMIN YMIN ZMIN"),
+                     ([0, 0, 1, 1, 1, 0], "ZMIN <= ZMAX")]:  # fmt: skip
+        code, _, err = _run(capsys, "refine", box, "-o", out, "--local", "--mark-box", *bad)
+        assert code == 2 and msg in err and "Traceback" not in err

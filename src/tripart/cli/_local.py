@@ -80,7 +80,7 @@ def make_marker(mesh: TriMesh, args: argparse.Namespace) -> Marker:
     ``parent`` maps the current mesh's triangles into the input mesh, so an
     index file marks, in later rounds, the descendants of the listed triangles. On a
     :class:`~tripart.TetMesh` the cells are tetrahedra and the box is in ``x, y`` (a
-    prism: any ``z``).
+    prism: any ``z``) with four numbers, in ``x, y, z`` with six.
     """
     if args.mark_file:
         n = len(centroids(mesh))  # triangles, or tetrahedra
@@ -93,13 +93,22 @@ def make_marker(mesh: TriMesh, args: argparse.Namespace) -> Marker:
         if not np.any(tags == value):
             raise DataError(f"no triangle has {key} = {value}")
         return lambda m, parent: m.cell_data[key] == value
-    xmin, ymin, xmax, ymax = args.mark_box
-    if xmin > xmax or ymin > ymax:
-        raise UsageError(f"--mark-box needs XMIN <= XMAX and YMIN <= YMAX, got {args.mark_box}")
+    box = np.asarray(args.mark_box, dtype=float)
+    dim = 3 if len(box) == 6 else 2
+    tets = hasattr(mesh, "tets")
+    if len(box) not in ((4, 6) if tets else (4,)):
+        need = "4 numbers (XMIN YMIN XMAX YMAX)"
+        if tets:
+            need += " or 6 (XMIN YMIN ZMIN XMAX YMAX ZMAX)"
+        raise UsageError(f"--mark-box needs {need}, got {len(box)}")
+    lo, hi = box[:dim], box[dim:]
+    if (lo > hi).any():
+        names = "XMIN <= XMAX, YMIN <= YMAX" + (" and ZMIN <= ZMAX" if dim == 3 else "")
+        raise UsageError(f"--mark-box needs {names}, got {args.mark_box}")
 
     def in_box(m: TriMesh, parent: np.ndarray) -> np.ndarray:
-        c = centroids(m)
-        return (c[:, 0] >= xmin) & (c[:, 0] <= xmax) & (c[:, 1] >= ymin) & (c[:, 1] <= ymax)
+        c = centroids(m)[:, :dim]
+        return np.all((c >= lo) & (c <= hi), axis=1)
 
     return in_box
 

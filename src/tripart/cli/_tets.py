@@ -163,7 +163,7 @@ def run(args: argparse.Namespace, geometry: object = None) -> int:
 def run_local(args: argparse.Namespace, mesh: TetMesh, name: str, phases: Phases) -> int:
     """``tripart refine IN.msh --local --mark-...`` on tetrahedra: ``--rounds`` rounds of
     :meth:`tripart.AdaptiveMesh.refine` (longest-edge bisection, propagated until the
-    mesh conforms), a line per round; ``--mark-box`` is in ``x, y`` (any ``z``). After a
+    mesh conforms), a line per round; ``--mark-box`` is in ``x, y`` (any ``z``) or ``x, y, z``. After a
     round, a mesh over ``--max-triangles`` tets stops the run (``DataError``; the
     rounds are not priced beforehand)."""
     import contextlib

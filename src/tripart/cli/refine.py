@@ -124,8 +124,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     marks = local.add_mutually_exclusive_group()
     marks.add_argument(
-        "--mark-box", nargs=4, type=finite_float, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
-        help="mark triangles whose centroid lies in this box",
+        "--mark-box", nargs="+", type=finite_float, metavar="BOUND",
+        help="mark the cells whose centroid lies in this box: XMIN YMIN XMAX YMAX (on "
+             "tetrahedra: any z), or on tetrahedra XMIN YMIN ZMIN XMAX YMAX ZMAX",
     )  # fmt: skip
     marks.add_argument(
         "--mark-file", metavar="FILE", help="mark the triangles listed in FILE, one index a line"

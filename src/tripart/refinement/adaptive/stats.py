@@ -27,6 +27,9 @@ class StepStats:
         Triangles and points before and after.
     waves : int
         Sweeps of the closure.
+    cells : {"triangles", "tets"}, default ``"triangles"``
+        What the mesh is made of (the words of :meth:`format`; the counts named
+        ``triangles`` count tetrahedra on a tetrahedral mesh).
     """
 
     kind: str
@@ -39,6 +42,7 @@ class StepStats:
     n_points_in: int
     n_points_out: int
     waves: int
+    cells: str = "triangles"
 
     def format(self) -> str:
         """One line for humans.
@@ -48,14 +52,17 @@ class StepStats:
         str
             What was marked and refined (or coarsened), and the counts before and after.
         """
+        tets = self.cells == "tets"
+        cells, how = ("tets", "") if tets else ("triangles", " regularly")
         if self.kind == "refine":
-            what = f"refined {self.n_regular} regularly ({self.n_closure} for conformity"
+            what = f"refined {self.n_regular}{how} ({self.n_closure} for conformity"
         else:
             what = f"coarsened {self.n_regular} ({self.n_closure} kept for conformity"
+        closure = "" if tets and self.n_green == 0 else f"{self.n_green} closure {cells}, "
         return (
-            f"marked {self.n_marked}, {what}, {self.waves} waves), "
-            f"{self.n_green} closure triangles, points {self.n_points_in} -> "
-            f"{self.n_points_out}, triangles {self.n_triangles_in} -> {self.n_triangles_out}"
+            f"marked {self.n_marked}, {what}, {self.waves} waves), {closure}points "
+            f"{self.n_points_in} -> {self.n_points_out}, {cells} {self.n_triangles_in} -> "
+            f"{self.n_triangles_out}"
         )
 
     def __str__(self) -> str:

@@ -414,7 +414,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
     def _record(self, kind, n_marked, n_reg, n_closure, m_before, before, waves) -> StepStats:
         self._mesh = None
         stats = StepStats(kind, n_marked, n_reg, n_closure, 0, m_before, len(self._rows),
-                          int(before.sum()), int(self._used.sum()), waves)  # fmt: skip
+                          int(before.sum()), int(self._used.sum()), waves, "tets")  # fmt: skip
         self.history.append(stats)
         return stats
 
