@@ -202,3 +202,13 @@ def test_a_first_step_is_refine_local():
     for a, b in ((h.mesh.points, r.mesh.points), (h.mesh.tets, r.mesh.tets),
                  (h.mesh.faces, r.mesh.faces), (h.root, r.parent)):  # fmt: skip
         np.testing.assert_array_equal(a, b)
+
+
+def test_step_stats_speak_of_tets():
+    import tripart
+
+    cube = tripart.TetMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 0]],
+                           [[0, 1, 2, 3], [0, 2, 4, 3]])  # fmt: skip
+    text = tripart.AdaptiveMesh(cube).refine([1]).format()
+    assert "tets 2 -> 4" in text and "points 5 -> 6" in text
+    assert "triangle" not in text and "regularly" not in text

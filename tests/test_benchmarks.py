@@ -88,3 +88,16 @@ def test_bench_refine3d_runs(capsys, monkeypatch):
     assert len(re.findall(r"\d+\.\d\d \[\d+\.\d\d-\d+\.\d\d\]\s+\| >= 1[05]: (met|NOT met)",
                           out)) == 4  # fmt: skip
     assert len(re.findall(r"\d+\.\d\d (met|NOT met) \|", out)) == 2  # one level: memory
+
+
+def test_bench_local3d_runs(capsys):
+    out = run_script(capsys, "bench_local3d.py", "--sizes", "300", "--repeat", "2")
+    rows = [r for r in out.splitlines() if r.startswith("| ") and " marked " in r]
+    assert [r.split("|")[2].strip() for r in rows] == [
+        "AdaptiveMesh.refine", "refine_local", "scikit-fem refined(marked)"]  # fmt: skip
+    counts = [int(r.split("|")[4]) for r in rows]
+    assert counts[0] == counts[1] > 300 // 7  # the same refinement, more tets than the input
+    assert counts[2] > 0
+    # both tripart rows: the rate ratio with its range over the rounds, and a verdict
+    assert len(re.findall(r"\d+\.\d\d \[\d+\.\d\d-\d+\.\d\d\]\s+\| >= 5: (met|NOT met)",
+                          out)) == 2  # fmt: skip
