@@ -203,7 +203,7 @@ class _Incidence:
 
     def _add(self, tets: np.ndarray, ids: np.ndarray) -> None:
         keys = _tet_edge_keys(tets).ravel()
-        order = np.argsort(keys, kind="stable")
+        order = np.argsort(keys)  # the order of the ids on one edge does not matter
         self.chunks.append((keys[order], np.repeat(ids, 6)[order]))
 
     def step(self, tets: np.ndarray, step: np.ndarray, kids: np.ndarray) -> None:

@@ -51,7 +51,12 @@ def wants_tets(cls: type, mesh: object) -> bool:
 
 
 class _Nodes:
-    """Growable node arrays of a forest: corners, parent, first child, level, root, mid."""
+    """Growable node arrays of a forest: corners, parent, first child, level, root, mid.
+
+    Each is a view of the first ``n`` rows of a buffer that grows by doubling, so a
+    round of splits writes only its new rows."""
+
+    FIELDS = ("cells", "parent", "kid0", "level", "root", "mid")
 
     def __init__(self, cells: np.ndarray) -> None:
         m = len(cells)
@@ -61,11 +66,24 @@ class _Nodes:
         self.level = np.zeros(m, dtype=np.int64)
         self.root = np.arange(m, dtype=np.int64)
         self.mid = np.full(m, -1, dtype=np.int64)
+        self._buf: dict[str, np.ndarray] = {}
 
     def copy(self) -> _Nodes:
         out = _Nodes.__new__(_Nodes)
-        out.__dict__ = {k: v.copy() for k, v in self.__dict__.items()}
+        for name in self.FIELDS:
+            setattr(out, name, getattr(self, name).copy())
+        out._buf = {}
         return out
+
+    def _grow(self, size: int) -> None:
+        """Make every field ``size`` rows long (the new rows not yet written)."""
+        for name in self.FIELDS:
+            cur, buf = getattr(self, name), self._buf.get(name)
+            if buf is None or len(buf) < size:
+                buf = np.empty((max(size, 2 * len(cur)), *cur.shape[1:]), dtype=cur.dtype)
+                buf[: len(cur)] = cur
+                self._buf[name] = buf
+            setattr(self, name, buf[:size])
 
     def split(self, rows_node: np.ndarray, hit: np.ndarray, new_cells: np.ndarray,
               mid: np.ndarray | None) -> np.ndarray:  # fmt: skip
@@ -78,12 +96,13 @@ class _Nodes:
         if mid is not None:
             self.mid[par] = mid
         rep = np.repeat(par, 2)
-        self.cells = np.concatenate([self.cells, new_cells])
-        self.parent = np.concatenate([self.parent, rep])
-        self.kid0 = np.concatenate([self.kid0, np.full(2 * k, -1, dtype=np.int64)])
-        self.level = np.concatenate([self.level, self.level[rep] + 1])
-        self.root = np.concatenate([self.root, self.root[rep]])
-        self.mid = np.concatenate([self.mid, np.full(2 * k, -1, dtype=np.int64)])
+        self._grow(n + 2 * k)
+        self.cells[n:] = new_cells
+        self.parent[n:] = rep
+        self.kid0[n:] = -1
+        self.level[n:] = self.level[rep] + 1
+        self.root[n:] = self.root[rep]
+        self.mid[n:] = -1
         return ids
 
 
