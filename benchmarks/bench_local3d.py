@@ -36,7 +36,7 @@ import numpy as np
 import tripart
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_refine3d import delaunay, spread, verdict  # noqa: E402
+from bench_refine3d import delaunay, spread, verdict
 
 #: issue 23's target: tripart's output tets per second over scikit-fem's
 TARGET = 5.0
@@ -53,7 +53,7 @@ def cases(p: np.ndarray, t: np.ndarray, marked: np.ndarray, peers: bool) -> list
     def local(mesh) -> int:
         return tripart.refine_local(mesh, marked).mesh.n_tets
 
-    fresh = lambda: tripart.TetMesh(p, t, validate=False)  # noqa: E731
+    fresh = lambda: tripart.TetMesh(p, t, validate=False)
     out = [("AdaptiveMesh.refine", fresh, adaptive), ("refine_local", fresh, local)]
     if peers:
         import skfem
