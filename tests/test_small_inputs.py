@@ -31,7 +31,8 @@ def float_options():
         for action in p._actions:
             assert action.type is not float, f"{name} {action.option_strings}: use finite_float"
             if action.type is finite_float:
-                out.append((name, action.option_strings[-1], action.nargs or 1))
+                n = action.nargs or 1  # "+": --mark-box, 4 numbers (or 6 on tets)
+                out.append((name, action.option_strings[-1], 4 if n == "+" else n))
     return out
 
 
@@ -54,7 +55,8 @@ def test_non_finite_numbers_are_refused(tmp_path, capsys, command, option, nargs
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     if bad.startswith("-"):  # argparse takes "-inf" for an option: refused all the same
-        assert "expected" in err[0] or "must be a finite number" in err[0], err
+        assert any(w in err[0] for w in ("expected", "must be a finite number",
+                                         "unrecognized arguments: -inf")), err  # fmt: skip
     else:
         assert "must be a finite number" in err[0] and bad in err[0], err
     assert not out.exists()
