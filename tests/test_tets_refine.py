@@ -61,7 +61,11 @@ def check_parents(refined, parent, source):
     vol = det3(p, refined.tets) / 6
     assert (vol > 0).all()  # orientation kept (the input is positive)
     sums = np.bincount(parent, vol, minlength=source.n_tets)
-    assert np.allclose(sums, det3(sp, source.tets) / 6, rtol=1e-12, atol=0)
+    # to rounding: the error of a determinant scales with the tet's size cubed, not with
+    # its volume (a flat tet of volume 2.6e-7 in a box of 0.46 summed to 1.3e-11 relative)
+    size3 = np.ptp(sp[source.tets], axis=1).max(axis=1) ** 3
+    exact = det3(sp, source.tets) / 6
+    assert (np.abs(sums - exact) <= 1e-12 * np.abs(exact) + 1e-14 * size3).all()
     # every child's vertices inside its parent: barycentric coordinates >= 0
     par = sp[source.tets[parent]]
     mat = np.transpose(par[:, 1:] - par[:, :1], (0, 2, 1))
