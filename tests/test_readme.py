@@ -170,7 +170,8 @@ def test_paper_and_test_commands():
     tests = section(README, "Run the tests")
     (block,) = re.findall(r"^```bash\n(.*?)^```", tests, flags=re.DOTALL | re.MULTILINE)
     assert block.strip() == 'pip install ".[test]" && python -m pytest'
-    assert "about 2 minutes" in tests
+    # the suite's time is quoted as measured: a count, a time and a date
+    assert re.search(r"\d+ tests took \d+ min \d+ s .*\(\d{4}-\d\d-\d\d\)", " ".join(tests.split()))
 
 
 def test_the_readme_command_on_your_file_runs_once_the_file_is_there(tmp_path, monkeypatch,

@@ -34,7 +34,7 @@ On stderr: one line per step with its seconds as it ends, and on a terminal
 a bar that shows the seconds of the running step.
 
 Defaults: --resolution {DEFAULTS[0]}, --samples {DEFAULTS[1]}, --levels {DEFAULTS[2]}
-(about two minutes on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
+(about one minute on 2 cores); --quick: {QUICK[0]}, {QUICK[1]}, {QUICK[2]}, and
 smaller grid-dependence, cost and finite-element runs.
 Default chain triangles: the paper's four test triangles.
 """

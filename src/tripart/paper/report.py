@@ -94,7 +94,7 @@ def parse_triangle(text: str) -> tuple[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class PaperSettings:
-    """What :func:`write_paper` computes; the defaults take about two minutes on 2 cores."""
+    """What :func:`write_paper` computes; the defaults take about one minute on 2 cores."""
 
     triangles: tuple[tuple[str, np.ndarray], ...] = field(default_factory=lambda: DEFAULT_TRIANGLES)
     resolution: int = 300
