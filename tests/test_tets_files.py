@@ -381,3 +381,22 @@ def test_cli_local_mark_box_in_z(box, tmp_path, capsys):
                      ([0, 0, 1, 1, 1, 0], "ZMIN <= ZMAX")]:  # fmt: skip
         code, _, err = _run(capsys, "refine", box, "-o", out, "--local", "--mark-box", *bad)
         assert code == 2 and msg in err and "Traceback" not in err
+
+
+def test_one_level_counts_without_the_input_faces():
+    """One level's guard does not sort the input's faces (the refinement does not need
+    them): the same points, tets and faces as the full count, edges and triangles left
+    out; two levels count them."""
+    from tripart.cli import memory as _memory
+    from tet_meshes import delaunay
+
+    mesh = delaunay(40, 3)
+    quick = _memory.predict_tet_counts(mesh, 1, topology=False)
+    assert "_faces" not in mesh.__dict__  # the faces were never numbered
+    full = _memory.predict_tet_counts(mesh, 1)
+    assert "_faces" in mesh.__dict__  # (the check above can see them)
+    assert (quick.points, quick.tets, quick.faces) == (full.points, full.tets, full.faces)
+    assert quick.edges is None and quick.triangles is None
+    assert _memory.predict_tet_counts(mesh, 2, topology=False) == _memory.predict_tet_counts(mesh, 2)
+    fine = tripart.refine(mesh, "8t-le").mesh
+    assert (quick.points, quick.tets) == (fine.n_points, fine.n_tets)

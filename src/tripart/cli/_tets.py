@@ -96,7 +96,7 @@ def run(args: argparse.Namespace, geometry: object = None) -> int:
                 )
             if geometry is not None:  # a mesh without faces: refused before any work
                 geometry, key = prepare_tets(mesh, geometry)
-            counts = predict_tet_counts(mesh, args.levels)
+            counts = predict_tet_counts(mesh, args.levels, topology=False)
             phases.lines = not args.quiet and big(mesh.n_tets, counts.tets)
             size = human_bytes(os.path.getsize(args.input))
             info.append(f"{name} ({size}): {mesh.n_tets} tets, {len(mesh.faces)} faces, "

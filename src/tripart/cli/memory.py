@@ -78,13 +78,13 @@ class Counts:
 @dataclass(frozen=True)
 class TetCounts:
     """Sizes of a tetrahedral mesh: points, tetrahedra, tagged faces, unique edges and
-    unique triangles of the tetrahedra."""
+    unique triangles of the tetrahedra (``None`` where not counted)."""
 
     points: int
     tets: int
     faces: int
-    edges: int = 0
-    triangles: int = 0
+    edges: int | None = None
+    triangles: int | None = None
 
     @property
     def cells(self) -> int:
@@ -190,10 +190,17 @@ def predict_blocks(mesh: TriMesh, plan: object, at_once: int, out: str | os.Path
     return Prediction(peak, Counts(int(n_points[i]), int(n_tri[i]), int(n_lines[i])))
 
 
-def predict_tet_counts(mesh: TetMesh, levels: int) -> TetCounts:
+def predict_tet_counts(mesh: TetMesh, levels: int, topology: bool = True) -> TetCounts:
     """Output sizes of ``levels`` levels of 8T refinement (8T-LE or red), exact: every
     edge gives a point and two edges, every triangle 4 triangles and 3 inner edges,
-    every tetrahedron 8 tetrahedra, 8 inner triangles and 1 inner edge."""
+    every tetrahedron 8 tetrahedra, 8 inner triangles and 1 inner edge.
+
+    The input's unique triangles (a sort of its tetrahedra's faces) enter the points
+    only from the second level on; with ``topology=False`` one level is counted
+    without them, and the output's ``edges`` and ``triangles`` are left ``None`` (the
+    memory prices use points, tetrahedra and faces only)."""
+    if levels == 1 and not topology:  # one level needs the input's edges, not its faces
+        return TetCounts(mesh.n_points + len(mesh.edges), 8 * mesh.n_tets, 4 * len(mesh.faces))
     n, t, k, e, f = mesh.n_points, mesh.n_tets, len(mesh.faces), len(mesh.edges), mesh.n_faces
     for _ in range(int(levels)):
         n, e, f, t, k = n + e, 2 * e + 3 * f + t, 4 * f + 8 * t, 8 * t, 4 * k
@@ -216,7 +223,7 @@ def predict_tet_refine(mesh: TetMesh, levels: int, file_format: str | None) -> P
     """Peak RSS of refining the tetrahedra of ``mesh`` and writing them as ``file_format``,
     at refinement's and the writer's factors (1.13 to 2.38 times the measured peak of
     eight jobs on 2026-12-20, docs/memory.md)."""
-    out = predict_tet_counts(mesh, levels)
+    out = predict_tet_counts(mesh, levels, topology=False)  # the prices need no faces
     size = tet_bytes(mesh, out)
     return Prediction(_bound(tet_bytes(mesh), ("refine", size if levels else 0),
                              (writer_class(file_format, out), size)), out)  # fmt: skip
