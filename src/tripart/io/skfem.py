@@ -37,6 +37,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..core.mesh import TriMesh
+from ..core.tetmesh import TetMesh
 
 BOUNDARY = "skfem:b:"
 SUBDOMAIN = "skfem:s:"
@@ -203,12 +204,30 @@ def _named_side(
     return t[np.arange(len(half)), half % 3] == u
 
 
+def indicator_values(
+    mesh: TriMesh | TetMesh, cells: np.ndarray, cell_data: Mapping[str, np.ndarray],
+    facet_vertices: Mapping[str, np.ndarray],
+) -> dict[str, np.ndarray]:  # fmt: skip
+    """``mesh``'s point data with the indicators named in its field data recomputed (on
+    writing, triangles or tetrahedra alike): 1 at the vertices of a boundary's facets
+    (``facet_vertices``) or of a subdomain's ``cells``, else 0."""
+    point_data = dict(mesh.point_data)
+    for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
+        ind = np.zeros(mesh.n_points)
+        if key.startswith(BOUNDARY):
+            ind[facet_vertices.get(key, [])] = 1
+        elif key in cell_data:
+            ind[cells[np.asarray(cell_data[key]) != 0].ravel()] = 1
+        point_data[key] = ind
+    return point_data
+
+
 def encode(mesh: TriMesh) -> TriMesh:
     """The lines :func:`decode` made, back into facet masks on the (refined) triangles,
     and the point indicators recomputed; a mesh without them is returned as it is."""
     if FACET not in mesh.line_data and POINT_DATA not in mesh.field_data:
         return mesh
-    t, n = mesh.triangles, mesh.n_points
+    t = mesh.triangles
     synthetic = np.asarray(mesh.line_data.get(FACET, np.zeros(len(mesh.lines)))) == 1
     keys = [k for k in mesh.line_data if k.startswith(BOUNDARY)]
     lines = mesh.lines[synthetic]
@@ -241,14 +260,7 @@ def encode(mesh: TriMesh) -> TriMesh:
             "(the mesh has no facet lines left: --soup drops lines)",
             stacklevel=4,
         )
-    point_data = dict(mesh.point_data)
-    for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
-        ind = np.zeros(n)
-        if key.startswith(BOUNDARY):
-            ind[facet_vertices.get(key, [])] = 1
-        elif key in cell_data:
-            ind[t[np.asarray(cell_data[key]) != 0].ravel()] = 1
-        point_data[key] = ind
+    point_data = indicator_values(mesh, t, cell_data, facet_vertices)
     drop = {FACET, *keys}
     line_data = {k: v[~synthetic] for k, v in mesh.line_data.items() if k not in drop}
     field_data = {k: v for k, v in mesh.field_data.items() if k != POINT_DATA}

@@ -34,7 +34,7 @@ import warnings
 import numpy as np
 
 from ..core.tetmesh import TET_FACES, TetMesh
-from .skfem import BOUNDARY, FACET, POINT_DATA, _fill, _masks, point_indicators
+from .skfem import BOUNDARY, FACET, POINT_DATA, _fill, _masks, indicator_values, point_indicators
 
 #: scikit-fem's reference tetrahedron facets, as columns of the stored vertex order; facet
 #: ``j`` omits the vertex in column ``3 - j`` (the face ``TET_FACES[3 - j]``)
@@ -130,7 +130,7 @@ def encode(mesh: TetMesh) -> TetMesh:
     and the point indicators recomputed; a mesh without them is returned as it is."""
     if FACET not in mesh.face_data and POINT_DATA not in mesh.field_data:
         return mesh
-    t, n = mesh.tets, mesh.n_points
+    t = mesh.tets
     synthetic = np.asarray(mesh.face_data.get(FACET, np.zeros(len(mesh.faces)))) == 1
     keys = [k for k in mesh.face_data if k.startswith(BOUNDARY)]
     faces = mesh.faces[synthetic]
@@ -151,14 +151,7 @@ def encode(mesh: TetMesh) -> TetMesh:
         np.bitwise_or.at(mask, cell[on], np.left_shift(1, j[on]))
         cell_data[key] = mask
         facet_vertices[key] = faces[on].ravel()
-    point_data = dict(mesh.point_data)
-    for key in np.asarray(mesh.field_data.get(POINT_DATA, [])).tolist():
-        ind = np.zeros(n)
-        if key.startswith(BOUNDARY):
-            ind[facet_vertices.get(key, [])] = 1
-        elif key in cell_data:
-            ind[t[np.asarray(cell_data[key]) != 0].ravel()] = 1
-        point_data[key] = ind
+    point_data = indicator_values(mesh, t, cell_data, facet_vertices)
     drop = {FACET, *keys}
     return TetMesh(
         mesh.points, t, point_data=point_data, cell_data=cell_data,
