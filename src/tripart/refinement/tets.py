@@ -25,8 +25,9 @@ from ..core.checks import check_count
 from ..core.threads import blocks, check_workers, run
 from ..core.mesh import _frozen
 from ..core.tetmesh import TetMesh
-from ..partitions.kernel import apply_tables
-from ..partitions.tets import TET_SWAP, TetScheme, get_tet_scheme
+from ..partitions.kernel import gather
+from ..partitions.tet_order import composed, order_codes
+from ..partitions.tets import EDGE_MAPS, ODD, PERMS, TetScheme, get_tet_scheme
 from .interpolation import Interpolation
 from .tet_topology import face_split, refined_topology
 
@@ -65,24 +66,19 @@ def refine_tets_once(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     n, m = mesh.n_points, mesh.n_tets
     l2, key = edge_order(mesh)
-    tet_edges = mesh.tet_edges
-    perm, emap, flipped = s.label(l2[tet_edges], key[tet_edges])
-    nodes = np.empty((m, 10), dtype=np.int64)  # the table's node ids: the labelled
-    abcd, eid = nodes[:, :4], nodes[:, 4:]  # corners, then the edges AB AC AD BC BD CD
-    abcd[:] = _take_rows(mesh.tets, perm)
-    eid[:] = _take_rows(tet_edges, emap)
-    del emap
-    choice = s.select(mesh.points[abcd] if s.uses_points else None, l2[eid], key[eid])
-    if topology:
-        abcd, eid = abcd.copy(), eid.copy()  # kept for the topology
-    else:
-        del abcd, eid, perm
-    nodes[:, 4:] += n  # the midpoint of edge e is point n + e
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
-    apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
-                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True,
-                 workers=workers)  # fmt: skip
+    tid = _children(mesh, s, l2, key, out, workers)
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
+    if topology:  # the labelling each tetrahedron had, for the names of the new entities
+        if s.longest_first:
+            _, _, longest, table_of = composed(s)
+            k = longest[tid]
+            choice, perm, flipped = table_of[tid], PERMS[k], ODD[k]
+            abcd = _take_rows(mesh.tets, perm)
+            eid = _take_rows(mesh.tet_edges, EDGE_MAPS[k])
+        else:
+            choice, perm, flipped = tid, np.broadcast_to(np.arange(4), (m, 4)), np.zeros(m, bool)
+            abcd, eid = np.asarray(mesh.tets), np.asarray(mesh.tet_edges)
     topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
                             np.asarray(perm), l2, key, workers) if topology else None  # fmt: skip
     interp = Interpolation(n)
@@ -107,6 +103,46 @@ def refine_tets_once(
         refined.__dict__["_edges"] = (_frozen(edges), _frozen(tet_edges))
         refined.__dict__["_faces"] = (_frozen(tet_faces), n_faces)
     return refined, parent
+
+
+#: tetrahedra per chunk of :func:`_children` (its temporaries stay in cache)
+CHILD_CHUNK = 1 << 13
+
+
+def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
+              out: np.ndarray, workers: int) -> np.ndarray:  # fmt: skip
+    """Write the children of every tetrahedron into ``out`` and return the table each
+    one went through, in chunks of rows on ``workers`` threads.
+
+    8T-LE: the composed table of the order of its six edges
+    (:mod:`tripart.partitions.tet_order`), gathered from the tetrahedron's own corners
+    and edge midpoints; red (no labelling): the table of its shortest diagonal.
+    """
+    n, m, c = mesh.n_points, mesh.n_tets, s.tables[0].n_children
+    tets, te = mesh.tets, mesh.tet_edges
+    if s.longest_first:
+        lut, tables, _, _ = composed(s)
+    else:
+        tables = np.stack([t.children for t in s.tables])
+    tid = np.zeros(m, dtype=np.intp)
+
+    def block(part: slice) -> None:
+        code = np.empty(min(CHILD_CHUNK, m), dtype=np.uint16)
+        for a in range(part.start, part.stop, CHILD_CHUNK):  # chunks, not tetrahedra
+            b = min(a + CHILD_CHUNK, part.stop)
+            ta, ea = tets[a:b], te[a:b]
+            if s.longest_first:
+                cols = ea.T
+                tid[a:b] = lut[order_codes(l2[cols], key[cols], code[: b - a])]
+            elif s.selector is not None:
+                tid[a:b] = s.select(mesh.points[ta], l2[ea], key[ea])
+            nodes = np.empty((b - a, 10), dtype=np.int64)  # corners, then edge midpoints
+            nodes[:, :4] = ta
+            np.add(ea, n, out=nodes[:, 4:])  # the midpoint of edge e is point n + e
+            gather(nodes, tables, None, out=out[c * a : c * b], choice=tid[a:b])
+
+    run(block, blocks(m, workers), workers)
+    return tid
 
 
 def _split_faces(
