@@ -22,9 +22,9 @@ import warnings
 import numpy as np
 
 from ..core.checks import check_count
-from ..core.threads import blocks, check_workers, run
 from ..core.mesh import _frozen
 from ..core.tetmesh import TetMesh
+from ..core.threads import blocks, check_workers, run
 from ..partitions.kernel import gather
 from ..partitions.tet_order import composed, order_codes
 from ..partitions.tets import EDGE_MAPS, ODD, PERMS, TetScheme, get_tet_scheme
