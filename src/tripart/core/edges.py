@@ -6,7 +6,7 @@ import numpy as np
 
 from .threads import blocks, check_workers, run
 
-__all__ = ["sorted_unique", "unique_edges"]
+__all__ = ["sort_values", "sorted_unique", "unique_edges"]
 
 #: bits available to the packed sort key (tests lower it to exercise the bucketed path)
 _KEY_BITS = 63
@@ -109,11 +109,34 @@ def _packed_unique(
     return sorted_unique(packed, hbits, workers)
 
 
+#: below this many values one thread sorts them
+SPLIT_MIN = 1 << 17
+
+
+def sort_values(values: np.ndarray, workers: int = 1) -> np.ndarray:
+    """``values`` sorted: in place on one thread; with ``workers > 1`` (and enough values)
+    split at a pivot (the median of a sample) into the values below it and the rest,
+    and the two parts sorted on two threads (numpy sorts without the GIL) in a new
+    array. The same sorted array either way."""
+    if workers < 2 or len(values) < SPLIT_MIN:
+        values.sort()
+        return values
+    pivot = np.median(values[:: max(1, len(values) // 4096)]).astype(values.dtype)
+    low = values < pivot
+    k = int(np.count_nonzero(low))
+    out = np.empty_like(values)
+    np.compress(low, values, out=out[:k])
+    np.compress(np.logical_not(low, out=low), values, out=out[k:])
+    run(lambda part: out[part].sort(), [slice(0, k), slice(k, len(out))], 2)
+    return out
+
+
 def sorted_unique(packed: np.ndarray, hbits: int, workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(keys, return_inverse=True)`` of ``packed = keys << hbits | position``
     (``position`` the index of each key, below ``2**hbits``; overwritten): the values
-    sorted in place, then split, marked and scattered in blocks on ``workers`` threads."""
-    packed.sort()
+    sorted (:func:`sort_values`), then split, marked and scattered in blocks on
+    ``workers`` threads."""
+    packed = sort_values(packed, workers)
     skey = np.empty_like(packed)
     new = np.empty(len(packed), dtype=bool)
     parts = blocks(len(packed), workers)

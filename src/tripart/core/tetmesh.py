@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .edges import sorted_unique
+from .threads import blocks, default_workers, run
 from .mesh import _frozen, _frozen_data, check_indices, check_points
 
 __all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys"]
@@ -160,15 +161,22 @@ class TetMesh:
 
     @cached_property
     def _edges(self) -> tuple[np.ndarray, np.ndarray]:
-        keys = tet_edge_keys(self.tets, self.n_points).ravel()
-        n = np.int64(max(self.n_points, 1))
-        hbits = max(int(len(keys) - 1).bit_length(), 1)
+        m, n = self.n_tets, np.int64(max(self.n_points, 1))
+        hbits = max(int(6 * m - 1).bit_length(), 1)
         if hbits + max(int(n * n - 1).bit_length(), 1) <= 63:  # the one sort, of values:
-            keys <<= hbits  # key and position packed into one int64
-            keys |= np.arange(len(keys), dtype=np.int64)
-            ukey, inv = sorted_unique(keys, hbits)
+            workers = default_workers(m)  # key and position packed into one int64
+            keys = np.empty((m, 6), dtype=np.int64)
+
+            def pack(rows: slice) -> None:  # the packed keys of a block of tetrahedra
+                k = keys[rows]
+                k[:] = tet_edge_keys(self.tets[rows], self.n_points)
+                k <<= hbits
+                k |= np.arange(6 * rows.start, 6 * rows.stop, dtype=np.int64).reshape(-1, 6)
+
+            run(pack, blocks(m, workers), workers)
+            ukey, inv = sorted_unique(keys.ravel(), hbits, workers)
         else:
-            ukey, inv = np.unique(keys, return_inverse=True)
+            ukey, inv = np.unique(tet_edge_keys(self.tets, self.n_points), return_inverse=True)
         edges = np.stack(np.divmod(ukey, n), axis=1)
         return _frozen(edges), _frozen(inv.reshape(-1, 6))
 
@@ -192,7 +200,7 @@ class TetMesh:
         if hbits + max(int(n) ** 3 - 1, 1).bit_length() <= 63:  # as np.unique, by one sort
             keys <<= hbits  # of values: key and position packed into one int64
             keys |= np.arange(len(keys), dtype=np.int64)
-            inv = sorted_unique(keys, hbits)[1]
+            inv = sorted_unique(keys, hbits, default_workers(len(keys)))[1]
         else:
             inv = np.unique(keys, return_inverse=True)[1]
         inv = inv.reshape(-1, 4)

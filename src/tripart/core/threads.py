@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
@@ -43,10 +44,32 @@ def blocks(n_rows: int, workers: int) -> list[slice]:
     return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
 
 
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (process id, pool)
+_LOCK = threading.Lock()
+_NAME = "tripart-worker"
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The process's pool of worker threads, made at first use (and again in a forked
+    child, which has none of its parent's threads)."""
+    global _POOL
+    with _LOCK:
+        if _POOL is None or _POOL[0] != os.getpid():
+            _POOL = (os.getpid(), ThreadPoolExecutor(MAX_WORKERS, thread_name_prefix=_NAME))
+        return _POOL[1]
+
+
 def run(fn: Callable[[slice], T], parts: Iterable[slice], workers: int) -> list[T]:
-    """``[fn(part) for part in parts]``, on ``workers`` threads when more than one."""
+    """``[fn(part) for part in parts]``, on ``workers`` threads when more than one: the
+    calling thread does the first part, a pool kept for the process the others (no
+    threads started per call). Called from a worker thread, it runs the parts in turn."""
     parts = list(parts)
-    if workers <= 1 or len(parts) <= 1:
+    if workers <= 1 or len(parts) <= 1 or threading.current_thread().name.startswith(_NAME):
         return [fn(p) for p in parts]
-    with ThreadPoolExecutor(workers) as pool:
-        return list(pool.map(fn, parts))
+    pool = _pool()
+    futures = [pool.submit(fn, p) for p in parts[1:]]
+    try:
+        first = fn(parts[0])
+    finally:
+        rest = [f.result() for f in futures]  # every part ends before an error propagates
+    return [first, *rest]

@@ -222,16 +222,19 @@ def _volumes(points: np.ndarray, tets: np.ndarray, screen: bool = False) -> np.n
     mesh's coordinates)."""
     m = len(tets)
     n = min(CHUNK, m)
-    x = np.empty((n, 4, 3))
+    cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]  # one array a coordinate
+    x = np.empty((3, 4, n))  # x[k, i]: coordinate k of vertex i
     d = np.empty((3, 3, n))  # d[i, k]: coordinate k of edge i, contiguous per coordinate
     c, w = np.empty(n), np.empty(n)
-    ha, la = np.empty((3, n)), np.empty((3, n))
+    hi, lo = np.empty((3, n)), np.empty((3, n))
     bad = []
     for a in range(0, m, CHUNK):  # a loop over chunks, not over tetrahedra
         r = min(CHUNK, m - a)
-        xa, da, ca, wa = x[:r], d[:, :, :r], c[:r], w[:r]
-        np.take(points, tets[a : a + r], axis=0, out=xa)
-        np.subtract(xa[:, 1:].transpose(1, 2, 0), xa[:, 0].T, out=da)
+        xa, da, ca, wa = x[:, :, :r], d[:, :, :r], c[:r], w[:r]
+        corners = tets[a : a + r].T
+        for k in range(3):
+            np.take(cols[k], corners, out=xa[k])
+            np.subtract(xa[k, 1:], xa[k, 0], out=da[:, k])
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = da
         np.multiply(y1, z2, out=ca)  # the volume, term by term in the order of
         ca -= np.multiply(z1, y2, out=wa)  # np.cross and then the dot product
@@ -243,11 +246,14 @@ def _volumes(points: np.ndarray, tets: np.ndarray, screen: bool = False) -> np.n
             wa *= t
             vol += wa
         if screen:  # W: the widest coordinate range, R: a bound of every |coordinate|
-            hi, lo = da.max(axis=0, out=ha[:, :r]), da.min(axis=0, out=la[:, :r])
-            np.maximum(hi, 0, out=hi)
-            hi -= np.minimum(lo, 0, out=lo)  # the coordinates' ranges, from vertex 0's
-            width = hi.max(axis=0)
-            bound = np.abs(xa[:, 0].T).max(axis=0)
+            ha, la = hi[:, :r], lo[:, :r]
+            for k in range(3):  # the range of coordinate k, from vertex 0's differences
+                np.maximum(np.maximum(da[0, k], da[1, k]), np.maximum(da[2, k], 0), out=ha[k])
+                np.minimum(np.minimum(da[0, k], da[1, k]), np.minimum(da[2, k], 0), out=la[k])
+            ha -= la
+            width = np.maximum(np.maximum(ha[0], ha[1]), ha[2])
+            np.abs(xa[:, 0], out=la)
+            bound = np.maximum(np.maximum(la[0], la[1]), la[2])
             bound += width  # R: |vertex 0| + W
             bound += width
             bound *= width
