@@ -83,8 +83,12 @@ def composed(scheme) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     swapped = out[..., _swap_order(TET_SWAP)]
     out = np.where(ODD[:, None, None, None], swapped, out)  # orientation restored
     t_longest = np.repeat(np.arange(6), n_tables)
-    return lut, out.reshape(6 * n_tables, *tables.shape[1:]), t_longest, np.tile(
-        np.arange(n_tables), 6)
+    return (
+        lut,
+        out.reshape(6 * n_tables, *tables.shape[1:]),
+        t_longest,
+        np.tile(np.arange(n_tables), 6),
+    )
 
 
 def _swap_order(swap: tuple[int, ...]) -> list[int]:
