@@ -232,8 +232,22 @@ class TetMesh:
     def edge_squared_lengths(self) -> np.ndarray:
         """Squared length of every unique edge ``(E,)``, one float per edge: every
         tetrahedron on an edge compares the same number (the global edge order)."""
-        d = self.points[self.edges[:, 1]] - self.points[self.edges[:, 0]]
-        return _frozen(np.einsum("ij,ij->i", d, d))
+        e, out = self.edges, np.empty(len(self.edges))
+        cols = [np.ascontiguousarray(self.points[:, k]) for k in range(3)]
+
+        def part(rows: slice) -> None:  # dx^2 + dy^2 + dz^2, in that order, per block
+            lo, hi, acc = e[rows, 0], e[rows, 1], out[rows]
+            for k, c in enumerate(cols):
+                d = np.take(c, hi)
+                d -= np.take(c, lo)
+                if k == 0:
+                    np.multiply(d, d, out=acc)
+                else:
+                    acc += d * d
+
+        workers = default_workers(len(e))
+        run(part, blocks(len(e), workers), workers)
+        return _frozen(out)
 
     def edge_ids(self, pairs: np.ndarray) -> np.ndarray:
         """Edge id of every vertex pair; ``-1`` where the pair is not an edge.

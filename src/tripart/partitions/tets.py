@@ -210,22 +210,47 @@ def local_ranks(sq: np.ndarray, key: np.ndarray) -> np.ndarray:
 
 def select_red(abcd: np.ndarray, sq: np.ndarray, key: np.ndarray) -> np.ndarray:
     """The shortest diagonal in 3-D; ties to the smallest sorted pair of its parent edges'
-    ranks in the global edge order (:func:`local_ranks`, on the tied rows only)."""
+    ranks in the global edge order (:func:`local_ranks`, on the tied rows only).
+    ``abcd (m, 4, 3)``: the corners (:func:`red_choice` on their coordinate columns)."""
     x = np.asarray(abcd)
-    cand = np.empty((len(x), 3), dtype=bool)
+    out = np.empty(len(x), dtype=np.int64)
     for r in range(0, len(x), CHUNK):  # chunks whose temporaries stay in cache
         xr = x[r : r + CHUNK]
-        d = np.stack([xr[:, a] + xr[:, b] - xr[:, c] - xr[:, e]
-                      for a, b, c, e in ((0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2))], axis=1)
-        d2 = np.einsum("mkd,mkd->mk", d, d)  # 4 |diagonal|^2, compared exactly
-        np.equal(d2, d2.min(axis=1, keepdims=True), out=cand[r : r + CHUNK])
-    choice = cand.argmax(axis=1)  # the one shortest diagonal, where it is one
-    tied = np.flatnonzero(cand.sum(axis=1) > 1)
+        out[r : r + CHUNK] = red_choice([xr[:, :, k].T for k in range(3)], sq[r : r + CHUNK],
+                                        key[r : r + CHUNK])  # fmt: skip
+    return out
+
+
+#: the corners whose sums give the three diagonals of the octahedron: ``A + B - C - D``
+#: (midpoints of AB and CD), ``A + C - B - D``, ``A + D - B - C``
+_DIAGONAL_CORNERS = ((0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2))
+
+
+def red_choice(x: Sequence[np.ndarray], sq: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """:func:`select_red` from ``x[k] (4, r)``, coordinate ``k`` of the corners
+    ``A B C D`` of ``r`` tetrahedra: twice each diagonal, ``(A + B) - C - D`` per
+    coordinate, its square summed over the coordinates in order and compared exactly."""
+    r = x[0].shape[1]
+    d2 = np.empty((3, r))
+    v = np.empty(r)
+    for j, (a, b, c, e) in enumerate(_DIAGONAL_CORNERS):
+        for k in range(3):
+            np.add(x[k][a], x[k][b], out=v)
+            v -= x[k][c]
+            v -= x[k][e]
+            if k == 0:
+                np.multiply(v, v, out=d2[j])
+            else:
+                d2[j] += v * v
+    low = np.minimum(np.minimum(d2[0], d2[1]), d2[2])
+    cand = d2 == low
+    choice = np.where(cand[0], 0, np.where(cand[1], 1, 2))  # the first shortest
+    tied = np.flatnonzero(cand.sum(axis=0) > 1)
     if len(tied):
         rank = local_ranks(np.asarray(sq)[tied], np.asarray(key)[tied])
         pairs = np.stack([np.sort(rank[:, list(p)], axis=1) for p in DIAGONALS], axis=1)
         tie = pairs[..., 0] * 6 + pairs[..., 1]
-        choice[tied] = np.where(cand[tied], tie, np.iinfo(np.int64).max).argmin(axis=1)
+        choice[tied] = np.where(cand[:, tied].T, tie, np.iinfo(np.int64).max).argmin(axis=1)
     return choice
 
 
@@ -273,6 +298,11 @@ class TetScheme:
     dim: int = 3
     #: whether the selector reads the corners' coordinates (else it is given ``None``)
     uses_points: bool = True
+    #: the selector on coordinate columns (``x[k] (4, r)``: coordinate ``k`` of the
+    #: corners), when it has that form (red: :func:`red_choice`)
+    select_columns: Callable[[Sequence[np.ndarray], np.ndarray, np.ndarray], np.ndarray] | None = (
+        None
+    )
 
     @property
     def conforming(self) -> bool:
@@ -343,7 +373,7 @@ TET_SCHEMES: dict[str, TetScheme] = {
         TetScheme("8t-le", "Plaza-Rivara 8T-LE: three bisections, faces by their longest edge",
                   T8_LE, select_8t_le, uses_points=False),
         TetScheme("8t-red", "red refinement: 4 corners, octahedron by its shortest diagonal",
-                  T8_RED, select_red, longest_first=False),
+                  T8_RED, select_red, longest_first=False, select_columns=red_choice),
     )
 }  # fmt: skip
 

@@ -125,6 +125,8 @@ def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
     else:
         tables = np.stack([t.children for t in s.tables])
     tid = np.zeros(m, dtype=np.intp)
+    if s.select_columns is not None:
+        xyz = [np.ascontiguousarray(mesh.points[:, k]) for k in range(3)]
 
     def block(part: slice) -> None:
         code = np.empty(min(CHILD_CHUNK, m), dtype=np.uint16)
@@ -134,6 +136,8 @@ def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
             if s.longest_first:
                 cols = ea.T
                 tid[a:b] = lut[order_codes(l2[cols], key[cols], code[: b - a])]
+            elif s.select_columns is not None:  # the corners' coordinates, one row a corner
+                tid[a:b] = s.select_columns([np.take(c, ta.T) for c in xyz], l2[ea], key[ea])
             elif s.selector is not None:
                 tid[a:b] = s.select(mesh.points[ta], l2[ea], key[ea])
             nodes = np.empty((b - a, 10), dtype=np.int64)  # corners, then edge midpoints
