@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from .edges import sorted_unique
-from .threads import blocks, default_workers, run
 from .mesh import _frozen, _frozen_data, check_indices, check_points
+from .threads import blocks, default_workers, run
 
 __all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys"]
 

@@ -27,9 +27,20 @@ from itertools import combinations, permutations
 import numpy as np
 
 from ..core.tetmesh import TET_EDGES, TET_FACES
-from ..partitions.kernel import apply_tables, gather
+from ..core.threads import blocks, run
+from ..partitions.kernel import gather
 from ..partitions.registry import T4_LE, T4_SIMILAR
-from ..partitions.tets import CANONICAL_TET_EDGES, TET_SWAP, TetScheme, TetTable, longest_of
+from ..partitions.tet_order import composed
+from ..partitions.tets import (
+    CANONICAL_TET_EDGES,
+    EDGE_MAPS,
+    ODD,
+    PERMS,
+    TET_SWAP,
+    TetScheme,
+    TetTable,  # fmt: skip
+    longest_of,
+)
 
 __all__ = ["codes", "face_split", "faces_of", "refined_topology"]
 
@@ -205,59 +216,98 @@ def _positions(abcd: np.ndarray, tf: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return code
 
 
+#: tetrahedra (or faces) per chunk of :func:`refined_topology` (temporaries in cache)
+CHUNK = 1 << 13
+
+
+def labelled(s: TetScheme, tets: np.ndarray, te: np.ndarray, tid: np.ndarray):
+    """``(choice, flipped, perm, abcd, eid)`` of tetrahedra refined through the tables
+    ``tid`` of :func:`tripart.refinement.tets._children`: the scheme's table, whether
+    the labelling is odd, the labelling, the labelled corners and edges."""
+    r = len(tid)
+    if not s.longest_first:  # red: the tetrahedra as given
+        return tid, np.zeros(r, dtype=bool), np.broadcast_to(np.arange(4), (r, 4)), tets, te
+    _, _, longest, table_of = composed(s)
+    k = longest[tid]
+    perm = PERMS[k]
+    base = np.arange(r)[:, None]
+    abcd = np.take(tets.ravel(), 4 * base + perm)
+    eid = np.take(te.ravel(), 6 * base + EDGE_MAPS[k])
+    return table_of[tid], ODD[k], perm, abcd, eid
+
+
 def refined_topology(
-    mesh, s: TetScheme, choice: np.ndarray | None, flipped: np.ndarray, abcd: np.ndarray,
-    eid: np.ndarray, perm: np.ndarray, l2: np.ndarray, key: np.ndarray, workers: int = 1,
+    mesh, s: TetScheme, tid: np.ndarray, l2: np.ndarray, key: np.ndarray, workers: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
     """The refined mesh's ``edges (E', 2)``, ``tet_edges (m', 6)``, ``tet_faces (m', 4)``
-    and face count, by formula from the parent mesh's (see the module docstring);
-    ``workers`` threads for the two gathers of the children's codes."""
+    and face count, by formula from the parent mesh's (see the module docstring), for
+    tetrahedra refined through the tables ``tid`` (:func:`labelled`); in chunks of
+    faces, then of tetrahedra, on ``workers`` threads."""
     n, m, n_e = mesh.n_points, mesh.n_tets, len(mesh.edges)
     tet_faces, n_f = mesh._faces
-    tri, fedges = faces_of(mesh.tets, tet_faces, mesh.tet_edges, n_f)
-    _, inner, tri = face_split(tri, fedges, l2, key, n, s.longest_first)
-    tf = np.take_along_axis(tet_faces, perm, axis=1)  # face omitting canonical corner g
-    pos = _positions(abcd, tf, tri)
+    tri = np.empty((n_f, 3), dtype=np.int64)  # each face's corners in its split's order
+    inner = np.empty((n_f, 3, 2), dtype=np.int64)  # and its three inner edges
+    rep = np.empty(n_f, dtype=np.int64)
+    rep[tet_faces.ravel()] = np.arange(tet_faces.size)  # one tetrahedron holding each face
+
+    def face_block(part: slice) -> None:
+        for a in range(part.start, part.stop, CHUNK):
+            b = min(a + CHUNK, part.stop)
+            t, i = np.divmod(rep[a:b], 4)
+            fa = np.take(mesh.tets.ravel(), 4 * t[:, None] + TET_FACES[i])
+            fe = np.take(mesh.tet_edges.ravel(), 6 * t[:, None] + FACE_EDGES[i])
+            _, inner[a:b], tri[a:b] = face_split(fa, fe, l2, key, n, s.longest_first)
+
+    run(face_block, blocks(n_f, workers), workers)
     edge_lut, face_lut = _lookup(s.longest_first)
-    # the value of every edge code on every tetrahedron
-    ev = np.empty((m, N_SEG + N_FACE_PAIRS + 1), dtype=np.int64)
-    edges = mesh.edges
-    for k, (a, b) in enumerate(CANONICAL_TET_EDGES):
-        lo = edges[eid[:, k], 0]
-        for end, corner in enumerate((a, b)):
-            ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != lo)
-    for i, (g, _) in enumerate(FACE_PAIRS):  # 24 codes, each over every tetrahedron
-        j = edge_lut[i][pos[:, g]]
-        ev[:, N_SEG + i] = np.where(j >= 0, 2 * n_e + 3 * tf[:, g] + j, -1)
-    ev[:, -1] = 2 * n_e + 3 * n_f + np.arange(m)
     tables = s.tables
     all_codes = [codes(t) for t in tables]
     c = tables[0].n_children
-    tet_edges = np.empty((m * c, 6), dtype=np.int64)
-    apply_tables(choice, [x[0] for x in all_codes], flipped, lambda k, rows: ev[rows],
-                 tet_edges, EDGE_PERM, uniform=True, workers=workers)  # fmt: skip
-    # faces: the on-face triples of all tables (one list), then the inner faces
-    out_faces = np.empty((m * c, 4), dtype=np.int64)
+    edge_tables = np.stack([x[0] for x in all_codes])
     triples = list(dict.fromkeys(t for x in all_codes for t in x[4]))
-    fv = np.empty((m, len(triples) + 8), dtype=np.int64)
-    for i, (g, t3) in enumerate(triples):
-        fv[:, i] = 4 * tf[:, g] + face_lut[(g, t3)][pos[:, g]]
-    fv[:, len(triples):] = (4 * n_f + 8 * np.arange(m))[:, None] + np.arange(8)
-    face_codes = []  # each table's codes into that one list
-    for x in all_codes:
-        remap = np.array([triples.index(t) for t in x[4]] + list(range(len(triples),
-                                                                        len(triples) + 8)))
-        face_codes.append(remap[x[1]])
-    apply_tables(choice, face_codes, flipped, lambda k, rows: fv[rows], out_faces, TET_SWAP,
-                 uniform=True, workers=workers)  # fmt: skip
-    # the refined mesh's edges: segments, the faces' inner edges, the tets' inner edges
-    seg = np.empty((n_e, 2, 2), dtype=np.int64)
-    seg[:, :, 0] = edges
-    seg[:, :, 1] = n + np.arange(n_e)[:, None]
+    face_tables = np.stack([  # each table's face codes into the one list of triples
+        np.array([triples.index(t) for t in x[4]] + list(range(len(triples), len(triples) + 8)))[x[1]]
+        for x in all_codes])  # fmt: skip
+    lows = mesh.edges[:, 0]
     diag = np.array([[0, 5], [1, 4], [2, 3]])[[x[3] for x in all_codes]]  # per table
-    d = diag[np.zeros(m, dtype=np.int64) if choice is None else choice]
-    ends = n + np.take_along_axis(eid, d, axis=1)  # each pair sorted by min and max
-    tet_inner = np.stack([np.minimum(ends[:, 0], ends[:, 1]),
-                          np.maximum(ends[:, 0], ends[:, 1])], axis=1)  # fmt: skip
-    new_edges = np.concatenate([seg.reshape(-1, 2), inner.reshape(-1, 2), tet_inner])
+    tet_edges = np.empty((m * c, 6), dtype=np.int64)
+    out_faces = np.empty((m * c, 4), dtype=np.int64)
+    tet_inner = np.empty((m, 2), dtype=np.int64)
+
+    def block(part: slice) -> None:
+        for a in range(part.start, part.stop, CHUNK):
+            b = min(a + CHUNK, part.stop)
+            choice, flipped, perm, abcd, eid = labelled(s, mesh.tets[a:b], mesh.tet_edges[a:b],
+                                                        tid[a:b])  # fmt: skip
+            tf = np.take_along_axis(tet_faces[a:b], perm, axis=1)  # face omitting corner g
+            pos = _positions(abcd, tf, tri)
+            ev = np.empty((b - a, N_SEG + N_FACE_PAIRS + 1), dtype=np.int64)  # every code
+            for k, (u, v) in enumerate(CANONICAL_TET_EDGES):
+                lo = lows[eid[:, k]]
+                for end, corner in enumerate((u, v)):
+                    ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != lo)
+            for i, (g, _) in enumerate(FACE_PAIRS):  # 24 codes, each over the chunk
+                j = edge_lut[i][pos[:, g]]
+                ev[:, N_SEG + i] = np.where(j >= 0, 2 * n_e + 3 * tf[:, g] + j, -1)
+            ev[:, -1] = 2 * n_e + 3 * n_f + np.arange(a, b)
+            gather(ev, edge_tables, flipped, EDGE_PERM, out=tet_edges[c * a : c * b],
+                   choice=choice)  # fmt: skip
+            fv = np.empty((b - a, len(triples) + 8), dtype=np.int64)
+            for i, (g, t3) in enumerate(triples):
+                fv[:, i] = 4 * tf[:, g] + face_lut[(g, t3)][pos[:, g]]
+            fv[:, len(triples) :] = (4 * n_f + 8 * np.arange(a, b))[:, None] + np.arange(8)
+            gather(fv, face_tables, flipped, TET_SWAP, out=out_faces[c * a : c * b],
+                   choice=choice)  # fmt: skip
+            ends = n + np.take_along_axis(eid, diag[choice], axis=1)  # each pair sorted
+            np.minimum(ends[:, 0], ends[:, 1], out=tet_inner[a:b, 0])
+            np.maximum(ends[:, 0], ends[:, 1], out=tet_inner[a:b, 1])
+
+    run(block, blocks(m, workers), workers)
+    # the refined mesh's edges: segments, the faces' inner edges, the tets' inner edges
+    new_edges = np.empty((2 * n_e + 3 * n_f + m, 2), dtype=np.int64)
+    seg = new_edges[: 2 * n_e].reshape(n_e, 2, 2)
+    seg[:, :, 0] = mesh.edges
+    seg[:, :, 1] = n + np.arange(n_e)[:, None]
+    new_edges[2 * n_e : 2 * n_e + 3 * n_f] = inner.reshape(-1, 2)
+    new_edges[2 * n_e + 3 * n_f :] = tet_inner
     return new_edges, tet_edges, out_faces, 4 * n_f + 8 * m

@@ -27,7 +27,7 @@ from ..core.tetmesh import TetMesh
 from ..core.threads import blocks, check_workers, run
 from ..partitions.kernel import gather
 from ..partitions.tet_order import composed, order_codes
-from ..partitions.tets import EDGE_MAPS, ODD, PERMS, TetScheme, get_tet_scheme
+from ..partitions.tets import TetScheme, get_tet_scheme
 from .interpolation import Interpolation
 from .tet_topology import face_split, refined_topology
 
@@ -45,10 +45,6 @@ def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
     by the pair), so no sort of the edges is needed."""
     e = mesh.edges  # lower id first (sorted, or numbered by formula in a refined mesh)
     return mesh.edge_squared_lengths, e[:, 0] * np.int64(max(mesh.n_points, 1)) + e[:, 1]
-
-
-def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    return np.take_along_axis(np.asarray(a), idx, axis=1)
 
 
 def refine_tets_once(
@@ -69,18 +65,7 @@ def refine_tets_once(
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     tid = _children(mesh, s, l2, key, out, workers)
     parent = np.repeat(np.arange(m), s.tables[0].n_children)
-    if topology:  # the labelling each tetrahedron had, for the names of the new entities
-        if s.longest_first:
-            _, _, longest, table_of = composed(s)
-            k = longest[tid]
-            choice, perm, flipped = table_of[tid], PERMS[k], ODD[k]
-            abcd = _take_rows(mesh.tets, perm)
-            eid = _take_rows(mesh.tet_edges, EDGE_MAPS[k])
-        else:
-            choice, perm, flipped = tid, np.broadcast_to(np.arange(4), (m, 4)), np.zeros(m, bool)
-            abcd, eid = np.asarray(mesh.tets), np.asarray(mesh.tet_edges)
-    topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
-                            np.asarray(perm), l2, key, workers) if topology else None  # fmt: skip
+    topo = refined_topology(mesh, s, tid, l2, key, workers) if topology else None
     interp = Interpolation(n)
     interp.add_edges(mesh.edges, 2)
     faces, face_parent = _split_faces(mesh, s, l2, key)
