@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.threads import blocks, run
+
 #: edges per piece when interpolating (the temporaries of a piece stay in cache)
 PIECE = 1 << 15
 
@@ -17,8 +19,9 @@ class Interpolation:
     that are a weighted sum of a few old points each (``reserve``, ``add_at``).
     """
 
-    def __init__(self, n_old: int):
+    def __init__(self, n_old: int, workers: int = 1):
         self.n_old = n_old
+        self.workers = workers  # threads for the edge blocks (each on its own pieces)
         self.n_new = 0
         self._edge_blocks: list[tuple[int, np.ndarray, int]] = []  # (start, edges (E, 2), n)
         self._sum_blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # where, ids, w
@@ -55,17 +58,22 @@ class Interpolation:
         out_rows = flat.view(row).ravel() if width else None
         for start, all_edges, n_div in self._edge_blocks if width else ():
             assert rows is not None and out_rows is not None  # width > 0
-            for a in range(0, len(all_edges), PIECE):  # pieces that stay in cache
-                lo_id, hi_id = all_edges[a : a + PIECE, 0], all_edges[a : a + PIECE, 1]
-                at = start + a * (n_div - 1)
-                block = out_rows[at : at + len(lo_id) * (n_div - 1)].reshape(len(lo_id), -1)
-                lo = np.take(rows, lo_id).view(vals.dtype).reshape(-1, width)
-                d = np.take(rows, hi_id).view(vals.dtype).reshape(-1, width)
-                d -= lo
-                for k in range(1, n_div):  # lo + (k / n) d, stored as rows (single items)
-                    val = d * (k / n_div)
-                    val += lo
-                    block[:, k - 1] = val.view(row).ravel()
+
+            def part(p: slice, start=start, all_edges=all_edges, n_div=n_div) -> None:
+                for a in range(p.start, p.stop, PIECE):  # pieces that stay in cache
+                    b = min(a + PIECE, p.stop)
+                    lo_id, hi_id = all_edges[a:b, 0], all_edges[a:b, 1]
+                    at = start + a * (n_div - 1)
+                    block = out_rows[at : at + len(lo_id) * (n_div - 1)].reshape(len(lo_id), -1)
+                    lo = np.take(rows, lo_id).view(vals.dtype).reshape(-1, width)
+                    d = np.take(rows, hi_id).view(vals.dtype).reshape(-1, width)
+                    d -= lo
+                    for k in range(1, n_div):  # lo + (k / n) d, stored as rows (single items)
+                        val = d * (k / n_div)
+                        val += lo
+                        block[:, k - 1] = val.view(row).ravel()
+
+            run(part, blocks(len(all_edges), self.workers), self.workers)
         for where, ids, w in self._sum_blocks:
             w = w.reshape(w.shape + (1,) * (values.ndim - 1))
             acc = w[:, 0] * np.take(values, ids[:, 0], axis=0)  # column by column: no

@@ -73,6 +73,13 @@ def _face_pairs() -> list[tuple[int, tuple[int, int]]]:
 
 FACE_PAIRS = _face_pairs()
 N_SEG, N_FACE_PAIRS = 12, len(FACE_PAIRS)
+#: the face of each of :data:`FACE_PAIRS` and its row in :func:`_lookup`'s edges
+_PAIR_FACES, _PAIR_ROWS = np.array([g for g, _ in FACE_PAIRS]), np.arange(len(FACE_PAIRS))
+#: the corners at the two ends of each canonical edge (columns u, then v)
+_ENDS = (
+    np.array([u for u, _ in CANONICAL_TET_EDGES]),
+    np.array([v for _, v in CANONICAL_TET_EDGES]),
+)
 
 
 @cache
@@ -143,18 +150,28 @@ def faces_of(tets: np.ndarray, tet_faces: np.ndarray, tet_edges: np.ndarray,
 
 
 def face_split(tri: np.ndarray, fedges: np.ndarray, l2: np.ndarray, key: np.ndarray,
-               n: int, longest_first: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Every face's four triangles ``(F, 4, 3)`` and three inner edges ``(F, 3, 2)`` (node
-    ids, each pair sorted): its 4T-LE from its longest edge, or its red split; and the
-    face's corners ``(F, 3)`` in the order of its split's table (``A B C``)."""
+               n: int, longest_first: bool, children: bool = True,
+               ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:  # fmt: skip
+    """Every face's four triangles ``(F, 4, 3)`` (``None`` without ``children``) and three
+    inner edges ``(F, 3, 2)`` (node ids, each pair sorted): its 4T-LE from its longest
+    edge, or its red split; and the face's corners ``(F, 3)`` in the order of its
+    split's table (``A B C``)."""
     if longest_first:  # rotate (orientation kept): v0 v1 the face's longest edge
-        first = longest_of(l2[fedges], key[fedges], slice(None))
-        rot = (first[:, None] + np.arange(3)) % 3
-        tri, fedges = (np.take_along_axis(a, rot, axis=1) for a in (tri, fedges))
+        s, k = l2[fedges.T], key[fedges.T]  # (3, F): edges v0 v1, v1 v2, v2 v0
+
+        def longer(i: int, j: int) -> np.ndarray:  # edge i after edge j in the edge order
+            return (s[i] > s[j]) | ((s[i] == s[j]) & (k[i] < k[j]))
+
+        first = np.where(longer(0, 1), np.where(longer(0, 2), 0, 2),
+                         np.where(longer(1, 2), 1, 2))  # fmt: skip
+        at = 3 * np.arange(len(tri))[:, None] + (first[:, None] + np.arange(3)) % 3
+        tri, fedges = np.take(tri.ravel(), at), np.take(fedges.ravel(), at)
     table = T4_LE if longest_first else T4_SIMILAR
     # nodes A B C M Mac Mbc: midpoints of v0 v1, v2 v0, v1 v2
-    nodes = np.concatenate([tri, n + fedges[:, [0, 2, 1]]], axis=1)
-    sub = gather(nodes, table.children, None)  # the 2-D table, through the kernel
+    nodes = np.empty((len(tri), 6), dtype=np.int64)
+    nodes[:, :3] = tri
+    np.add(fedges[:, [0, 2, 1]], n, out=nodes[:, 3:])
+    sub = gather(nodes, table.children, None) if children else None  # the 2-D table
     ends = nodes[:, table.inner_edges]  # (F, 3, 2), each pair sorted (min, max: no sort)
     inner = np.stack([np.minimum(ends[..., 0], ends[..., 1]),
                       np.maximum(ends[..., 0], ends[..., 1])], axis=2)  # fmt: skip
@@ -256,7 +273,7 @@ def refined_topology(
             t, i = np.divmod(rep[a:b], 4)
             fa = np.take(mesh.tets.ravel(), 4 * t[:, None] + TET_FACES[i])
             fe = np.take(mesh.tet_edges.ravel(), 6 * t[:, None] + FACE_EDGES[i])
-            _, inner[a:b], tri[a:b] = face_split(fa, fe, l2, key, n, s.longest_first)
+            _, inner[a:b], tri[a:b] = face_split(fa, fe, l2, key, n, s.longest_first, False)
 
     run(face_block, blocks(n_f, workers), workers)
     edge_lut, face_lut = _lookup(s.longest_first)
@@ -269,6 +286,8 @@ def refined_topology(
         np.array([triples.index(t) for t in x[4]] + list(range(len(triples), len(triples) + 8)))[x[1]]
         for x in all_codes])  # fmt: skip
     lows = mesh.edges[:, 0]
+    tri_faces = np.array([g for g, _ in triples])  # the face of each on-face triple
+    tri_lut, tri_rows = np.stack([face_lut[t] for t in triples]), np.arange(len(triples))
     diag = np.array([[0, 5], [1, 4], [2, 3]])[[x[3] for x in all_codes]]  # per table
     tet_edges = np.empty((m * c, 6), dtype=np.int64)
     out_faces = np.empty((m * c, 4), dtype=np.int64)
@@ -282,19 +301,18 @@ def refined_topology(
             tf = np.take_along_axis(tet_faces[a:b], perm, axis=1)  # face omitting corner g
             pos = _positions(abcd, tf, tri)
             ev = np.empty((b - a, N_SEG + N_FACE_PAIRS + 1), dtype=np.int64)  # every code
-            for k, (u, v) in enumerate(CANONICAL_TET_EDGES):
-                lo = lows[eid[:, k]]
-                for end, corner in enumerate((u, v)):
-                    ev[:, 2 * k + end] = 2 * eid[:, k] + (abcd[:, corner] != lo)
-            for i, (g, _) in enumerate(FACE_PAIRS):  # 24 codes, each over the chunk
-                j = edge_lut[i][pos[:, g]]
-                ev[:, N_SEG + i] = np.where(j >= 0, 2 * n_e + 3 * tf[:, g] + j, -1)
+            lo = lows[eid]  # (r, 6): the lower end of each canonical edge
+            seg = ev[:, :N_SEG].reshape(-1, 6, 2)  # half at corner u, then at corner v
+            for end, corner in enumerate(_ENDS):
+                np.not_equal(abcd[:, corner], lo, out=seg[:, :, end])
+                seg[:, :, end] += 2 * eid
+            j = edge_lut[_PAIR_ROWS, pos[:, _PAIR_FACES]]  # (r, 24), -1: not one of its edges
+            ev[:, N_SEG:-1] = np.where(j >= 0, 2 * n_e + 3 * tf[:, _PAIR_FACES] + j, -1)
             ev[:, -1] = 2 * n_e + 3 * n_f + np.arange(a, b)
             gather(ev, edge_tables, flipped, EDGE_PERM, out=tet_edges[c * a : c * b],
                    choice=choice)  # fmt: skip
             fv = np.empty((b - a, len(triples) + 8), dtype=np.int64)
-            for i, (g, t3) in enumerate(triples):
-                fv[:, i] = 4 * tf[:, g] + face_lut[(g, t3)][pos[:, g]]
+            fv[:, : len(triples)] = 4 * tf[:, tri_faces] + tri_lut[tri_rows, pos[:, tri_faces]]
             fv[:, len(triples) :] = (4 * n_f + 8 * np.arange(a, b))[:, None] + np.arange(8)
             gather(fv, face_tables, flipped, TET_SWAP, out=out_faces[c * a : c * b],
                    choice=choice)  # fmt: skip

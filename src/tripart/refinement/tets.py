@@ -48,9 +48,12 @@ def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def refine_tets_once(
-    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1
-) -> tuple[TetMesh, np.ndarray]:
-    """One level; returns the refined mesh and the parent of every output tetrahedron.
+    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1,
+    parents: bool = True,
+) -> tuple[TetMesh, np.ndarray]:  # fmt: skip
+    """One level; returns the refined mesh and the parent of every output tetrahedron
+    (with ``parents=False`` an empty array instead: the parent of output row ``i`` is
+    ``i // 8``, and :func:`refine_tets` composes the levels' maps itself).
 
     With ``topology`` the refined mesh's edges and faces are named by formula
     (:mod:`tripart.refinement.tet_topology`); else its first use sorts them.
@@ -64,9 +67,9 @@ def refine_tets_once(
     l2, key = edge_order(mesh)
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     tid = _children(mesh, s, l2, key, out, workers)
-    parent = np.repeat(np.arange(m), s.tables[0].n_children)
+    parent = np.repeat(np.arange(m), s.tables[0].n_children) if parents else np.arange(0)
     topo = refined_topology(mesh, s, tid, l2, key, workers) if topology else None
-    interp = Interpolation(n)
+    interp = Interpolation(n, workers)
     interp.add_edges(mesh.edges, 2)
     faces, face_parent = _split_faces(mesh, s, l2, key)
     point_data = {}
@@ -79,7 +82,7 @@ def refine_tets_once(
                           stacklevel=4)  # fmt: skip
     refined = TetMesh(
         interp(mesh.points), out, point_data,
-        {k: np.take(v, parent, axis=0) for k, v in mesh.cell_data.items()},
+        {k: np.repeat(v, s.tables[0].n_children, axis=0) for k, v in mesh.cell_data.items()},
         faces, {k: np.take(v, face_parent, axis=0) for k, v in mesh.face_data.items()},
         mesh.field_data, validate=False,
     )  # fmt: skip
@@ -185,7 +188,8 @@ def refine_tets(
     for level in range(levels):
         w = check_workers(workers, mesh.n_tets)
         coarse = mesh
-        mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
+        mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w,
+                                   parents=False)  # fmt: skip
         parent = np.repeat(parent, s.tables[0].n_children)  # = parent[step], without a gather
         _check_children(mesh, parent, s.name, level + 1, workers=w, coarse=coarse)
         del coarse
