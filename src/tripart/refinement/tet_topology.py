@@ -39,7 +39,6 @@ from ..partitions.tets import (
     TET_SWAP,
     TetScheme,
     TetTable,  # fmt: skip
-    longest_of,
 )
 
 __all__ = ["codes", "face_split", "faces_of", "refined_topology"]

@@ -127,7 +127,7 @@ def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
             elif s.select_columns is not None:  # the corners' coordinates, one row a corner
                 tid[a:b] = s.select_columns([np.take(c, ta.T) for c in xyz], l2[ea], key[ea])
             elif s.selector is not None:
-                tid[a:b] = s.select(mesh.points[ta], l2[ea], key[ea])
+                tid[a:b] = np.asarray(s.select(mesh.points[ta], l2[ea], key[ea]))
             nodes = np.empty((b - a, 10), dtype=np.int64)  # corners, then edge midpoints
             nodes[:, :4] = ta
             np.add(ea, n, out=nodes[:, 4:])  # the midpoint of edge e is point n + e
@@ -152,6 +152,7 @@ def _split_faces(
         i = int(np.flatnonzero((eid < 0).any(axis=1))[0])
         raise ValueError(f"face {i} {f[i].tolist()} is not a face of the mesh's tetrahedra")
     sub, _, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
+    assert sub is not None  # asked for
     return sub.reshape(-1, 3), np.repeat(np.arange(k), sub.shape[1])
 
 
