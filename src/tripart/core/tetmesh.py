@@ -18,6 +18,7 @@ import numpy as np
 
 from .edges import sorted_unique
 from .mesh import _frozen, _frozen_data, check_indices, check_points
+from .threads import blocks, default_workers, run
 
 __all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys"]
 
@@ -160,15 +161,22 @@ class TetMesh:
 
     @cached_property
     def _edges(self) -> tuple[np.ndarray, np.ndarray]:
-        keys = tet_edge_keys(self.tets, self.n_points).ravel()
-        n = np.int64(max(self.n_points, 1))
-        hbits = max(int(len(keys) - 1).bit_length(), 1)
+        m, n = self.n_tets, np.int64(max(self.n_points, 1))
+        hbits = max(int(6 * m - 1).bit_length(), 1)
         if hbits + max(int(n * n - 1).bit_length(), 1) <= 63:  # the one sort, of values:
-            keys <<= hbits  # key and position packed into one int64
-            keys |= np.arange(len(keys), dtype=np.int64)
-            ukey, inv = sorted_unique(keys, hbits)
+            workers = default_workers(m)  # key and position packed into one int64
+            keys = np.empty((m, 6), dtype=np.int64)
+
+            def pack(rows: slice) -> None:  # the packed keys of a block of tetrahedra
+                k = keys[rows]
+                k[:] = tet_edge_keys(self.tets[rows], self.n_points)
+                k <<= hbits
+                k |= np.arange(6 * rows.start, 6 * rows.stop, dtype=np.int64).reshape(-1, 6)
+
+            run(pack, blocks(m, workers), workers)
+            ukey, inv = sorted_unique(keys.ravel(), hbits, workers)
         else:
-            ukey, inv = np.unique(keys, return_inverse=True)
+            ukey, inv = np.unique(tet_edge_keys(self.tets, self.n_points), return_inverse=True)
         edges = np.stack(np.divmod(ukey, n), axis=1)
         return _frozen(edges), _frozen(inv.reshape(-1, 6))
 
@@ -192,7 +200,7 @@ class TetMesh:
         if hbits + max(int(n) ** 3 - 1, 1).bit_length() <= 63:  # as np.unique, by one sort
             keys <<= hbits  # of values: key and position packed into one int64
             keys |= np.arange(len(keys), dtype=np.int64)
-            inv = sorted_unique(keys, hbits)[1]
+            inv = sorted_unique(keys, hbits, default_workers(len(keys)))[1]
         else:
             inv = np.unique(keys, return_inverse=True)[1]
         inv = inv.reshape(-1, 4)
@@ -224,8 +232,22 @@ class TetMesh:
     def edge_squared_lengths(self) -> np.ndarray:
         """Squared length of every unique edge ``(E,)``, one float per edge: every
         tetrahedron on an edge compares the same number (the global edge order)."""
-        d = self.points[self.edges[:, 1]] - self.points[self.edges[:, 0]]
-        return _frozen(np.einsum("ij,ij->i", d, d))
+        e, out = self.edges, np.empty(len(self.edges))
+        cols = [np.ascontiguousarray(self.points[:, k]) for k in range(3)]
+
+        def part(rows: slice) -> None:  # dx^2 + dy^2 + dz^2, in that order, per block
+            lo, hi, acc = e[rows, 0], e[rows, 1], out[rows]
+            for k, c in enumerate(cols):
+                d = np.take(c, hi)
+                d -= np.take(c, lo)
+                if k == 0:
+                    np.multiply(d, d, out=acc)
+                else:
+                    acc += d * d
+
+        workers = default_workers(len(e))
+        run(part, blocks(len(e), workers), workers)
+        return _frozen(out)
 
     def edge_ids(self, pairs: np.ndarray) -> np.ndarray:
         """Edge id of every vertex pair; ``-1`` where the pair is not an edge.

@@ -22,11 +22,12 @@ import warnings
 import numpy as np
 
 from ..core.checks import check_count
-from ..core.threads import blocks, check_workers, run
 from ..core.mesh import _frozen
 from ..core.tetmesh import TetMesh
-from ..partitions.kernel import apply_tables
-from ..partitions.tets import TET_SWAP, TetScheme, get_tet_scheme
+from ..core.threads import blocks, check_workers, run
+from ..partitions.kernel import gather
+from ..partitions.tet_order import composed, order_codes
+from ..partitions.tets import TetScheme, get_tet_scheme
 from .interpolation import Interpolation
 from .tet_topology import face_split, refined_topology
 
@@ -46,14 +47,13 @@ def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
     return mesh.edge_squared_lengths, e[:, 0] * np.int64(max(mesh.n_points, 1)) + e[:, 1]
 
 
-def _take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    return np.take_along_axis(np.asarray(a), idx, axis=1)
-
-
 def refine_tets_once(
-    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1
-) -> tuple[TetMesh, np.ndarray]:
-    """One level; returns the refined mesh and the parent of every output tetrahedron.
+    mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1,
+    parents: bool = True,
+) -> tuple[TetMesh, np.ndarray]:  # fmt: skip
+    """One level; returns the refined mesh and the parent of every output tetrahedron
+    (with ``parents=False`` an empty array instead: the parent of output row ``i`` is
+    ``i // 8``, and :func:`refine_tets` composes the levels' maps itself).
 
     With ``topology`` the refined mesh's edges and faces are named by formula
     (:mod:`tripart.refinement.tet_topology`); else its first use sorts them.
@@ -65,27 +65,11 @@ def refine_tets_once(
         raise ValueError(f"scheme {s.name!r} cannot refine a mesh conformingly: {s.refusal}")
     n, m = mesh.n_points, mesh.n_tets
     l2, key = edge_order(mesh)
-    tet_edges = mesh.tet_edges
-    perm, emap, flipped = s.label(l2[tet_edges], key[tet_edges])
-    nodes = np.empty((m, 10), dtype=np.int64)  # the table's node ids: the labelled
-    abcd, eid = nodes[:, :4], nodes[:, 4:]  # corners, then the edges AB AC AD BC BD CD
-    abcd[:] = _take_rows(mesh.tets, perm)
-    eid[:] = _take_rows(tet_edges, emap)
-    del emap
-    choice = s.select(mesh.points[abcd] if s.uses_points else None, l2[eid], key[eid])
-    if topology:
-        abcd, eid = abcd.copy(), eid.copy()  # kept for the topology
-    else:
-        del abcd, eid, perm
-    nodes[:, 4:] += n  # the midpoint of edge e is point n + e
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
-    apply_tables(choice, [t.children for t in s.tables], np.asarray(flipped),
-                 lambda k, rows: nodes[rows], out, TET_SWAP, uniform=True,
-                 workers=workers)  # fmt: skip
-    parent = np.repeat(np.arange(m), s.tables[0].n_children)
-    topo = refined_topology(mesh, s, choice, np.asarray(flipped), abcd, eid,
-                            np.asarray(perm), l2, key, workers) if topology else None  # fmt: skip
-    interp = Interpolation(n)
+    tid = _children(mesh, s, l2, key, out, workers)
+    parent = np.repeat(np.arange(m), s.tables[0].n_children) if parents else np.arange(0)
+    topo = refined_topology(mesh, s, tid, l2, key, workers) if topology else None
+    interp = Interpolation(n, workers)
     interp.add_edges(mesh.edges, 2)
     faces, face_parent = _split_faces(mesh, s, l2, key)
     point_data = {}
@@ -98,7 +82,7 @@ def refine_tets_once(
                           stacklevel=4)  # fmt: skip
     refined = TetMesh(
         interp(mesh.points), out, point_data,
-        {k: np.take(v, parent, axis=0) for k, v in mesh.cell_data.items()},
+        {k: np.repeat(v, s.tables[0].n_children, axis=0) for k, v in mesh.cell_data.items()},
         faces, {k: np.take(v, face_parent, axis=0) for k, v in mesh.face_data.items()},
         mesh.field_data, validate=False,
     )  # fmt: skip
@@ -107,6 +91,50 @@ def refine_tets_once(
         refined.__dict__["_edges"] = (_frozen(edges), _frozen(tet_edges))
         refined.__dict__["_faces"] = (_frozen(tet_faces), n_faces)
     return refined, parent
+
+
+#: tetrahedra per chunk of :func:`_children` (its temporaries stay in cache)
+CHILD_CHUNK = 1 << 13
+
+
+def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
+              out: np.ndarray, workers: int) -> np.ndarray:  # fmt: skip
+    """Write the children of every tetrahedron into ``out`` and return the table each
+    one went through, in chunks of rows on ``workers`` threads.
+
+    8T-LE: the composed table of the order of its six edges
+    (:mod:`tripart.partitions.tet_order`), gathered from the tetrahedron's own corners
+    and edge midpoints; red (no labelling): the table of its shortest diagonal.
+    """
+    n, m, c = mesh.n_points, mesh.n_tets, s.tables[0].n_children
+    tets, te = mesh.tets, mesh.tet_edges
+    if s.longest_first:
+        lut, tables, _, _ = composed(s)
+    else:
+        tables = np.stack([t.children for t in s.tables])
+    tid = np.zeros(m, dtype=np.intp)
+    if s.select_columns is not None:
+        xyz = [np.ascontiguousarray(mesh.points[:, k]) for k in range(3)]
+
+    def block(part: slice) -> None:
+        code = np.empty(min(CHILD_CHUNK, m), dtype=np.uint16)
+        for a in range(part.start, part.stop, CHILD_CHUNK):  # chunks, not tetrahedra
+            b = min(a + CHILD_CHUNK, part.stop)
+            ta, ea = tets[a:b], te[a:b]
+            if s.longest_first:
+                cols = ea.T
+                tid[a:b] = lut[order_codes(l2[cols], key[cols], code[: b - a])]
+            elif s.select_columns is not None:  # the corners' coordinates, one row a corner
+                tid[a:b] = s.select_columns([np.take(c, ta.T) for c in xyz], l2[ea], key[ea])
+            elif s.selector is not None:
+                tid[a:b] = np.asarray(s.select(mesh.points[ta], l2[ea], key[ea]))
+            nodes = np.empty((b - a, 10), dtype=np.int64)  # corners, then edge midpoints
+            nodes[:, :4] = ta
+            np.add(ea, n, out=nodes[:, 4:])  # the midpoint of edge e is point n + e
+            gather(nodes, tables, None, out=out[c * a : c * b], choice=tid[a:b])
+
+    run(block, blocks(m, workers), workers)
+    return tid
 
 
 def _split_faces(
@@ -124,6 +152,7 @@ def _split_faces(
         i = int(np.flatnonzero((eid < 0).any(axis=1))[0])
         raise ValueError(f"face {i} {f[i].tolist()} is not a face of the mesh's tetrahedra")
     sub, _, _ = face_split(f, eid, l2, key, mesh.n_points, s.longest_first)
+    assert sub is not None  # asked for
     return sub.reshape(-1, 3), np.repeat(np.arange(k), sub.shape[1])
 
 
@@ -160,7 +189,8 @@ def refine_tets(
     for level in range(levels):
         w = check_workers(workers, mesh.n_tets)
         coarse = mesh
-        mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w)
+        mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w,
+                                   parents=False)  # fmt: skip
         parent = np.repeat(parent, s.tables[0].n_children)  # = parent[step], without a gather
         _check_children(mesh, parent, s.name, level + 1, workers=w, coarse=coarse)
         del coarse
@@ -186,16 +216,19 @@ def _volumes(points: np.ndarray, tets: np.ndarray, screen: bool = False) -> np.n
     mesh's coordinates)."""
     m = len(tets)
     n = min(CHUNK, m)
-    x = np.empty((n, 4, 3))
+    cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]  # one array a coordinate
+    x = np.empty((3, 4, n))  # x[k, i]: coordinate k of vertex i
     d = np.empty((3, 3, n))  # d[i, k]: coordinate k of edge i, contiguous per coordinate
     c, w = np.empty(n), np.empty(n)
-    ha, la = np.empty((3, n)), np.empty((3, n))
+    hi, lo = np.empty((3, n)), np.empty((3, n))
     bad = []
     for a in range(0, m, CHUNK):  # a loop over chunks, not over tetrahedra
         r = min(CHUNK, m - a)
-        xa, da, ca, wa = x[:r], d[:, :, :r], c[:r], w[:r]
-        np.take(points, tets[a : a + r], axis=0, out=xa)
-        np.subtract(xa[:, 1:].transpose(1, 2, 0), xa[:, 0].T, out=da)
+        xa, da, ca, wa = x[:, :, :r], d[:, :, :r], c[:r], w[:r]
+        corners = tets[a : a + r].T
+        for k in range(3):
+            np.take(cols[k], corners, out=xa[k])
+            np.subtract(xa[k, 1:], xa[k, 0], out=da[:, k])
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = da
         np.multiply(y1, z2, out=ca)  # the volume, term by term in the order of
         ca -= np.multiply(z1, y2, out=wa)  # np.cross and then the dot product
@@ -207,11 +240,14 @@ def _volumes(points: np.ndarray, tets: np.ndarray, screen: bool = False) -> np.n
             wa *= t
             vol += wa
         if screen:  # W: the widest coordinate range, R: a bound of every |coordinate|
-            hi, lo = da.max(axis=0, out=ha[:, :r]), da.min(axis=0, out=la[:, :r])
-            np.maximum(hi, 0, out=hi)
-            hi -= np.minimum(lo, 0, out=lo)  # the coordinates' ranges, from vertex 0's
-            width = hi.max(axis=0)
-            bound = np.abs(xa[:, 0].T).max(axis=0)
+            ha, la = hi[:, :r], lo[:, :r]
+            for k in range(3):  # the range of coordinate k, from vertex 0's differences
+                np.maximum(np.maximum(da[0, k], da[1, k]), np.maximum(da[2, k], 0), out=ha[k])
+                np.minimum(np.minimum(da[0, k], da[1, k]), np.minimum(da[2, k], 0), out=la[k])
+            ha -= la
+            width = np.maximum(np.maximum(ha[0], ha[1]), ha[2])
+            np.abs(xa[:, 0], out=la)
+            bound = np.maximum(np.maximum(la[0], la[1]), la[2])
             bound += width  # R: |vertex 0| + W
             bound += width
             bound *= width
