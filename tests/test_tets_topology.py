@@ -29,8 +29,11 @@ def check_topology(mesh):
 
 
 @pytest.mark.parametrize("scheme", ["8t-le", "8t-red"])
-@pytest.mark.parametrize("mesh", [delaunay(40, 4), kuhn_cubes(2), delaunay(12, 9)],
-                         ids=["delaunay40", "kuhn", "delaunay12"])
+@pytest.mark.parametrize(
+    "mesh",
+    [delaunay(40, 4), kuhn_cubes(2), delaunay(12, 9)],
+    ids=["delaunay40", "kuhn", "delaunay12"],
+)
 def test_formula_topology_matches_a_sort(scheme, mesh):
     m = mesh
     for _ in range(3):
@@ -63,3 +66,21 @@ def test_faces_of_a_mesh_from_arrays_are_numbered_in_the_order_of_their_triples(
     ids = {f: i for i, f in enumerate(sorted(set(triples)))}  # ids by the sorted triples
     assert m.n_faces == len(ids)
     assert m.tet_faces.ravel().tolist() == [ids[f] for f in triples]
+
+
+@pytest.mark.parametrize("scheme", ["8t-le", "8t-red"])
+def test_edges_without_faces(scheme):
+    """``name_faces=False``: the same edges by formula, the faces left to a sort at first use."""
+    m = delaunay(40, 4)
+    full, _ = refine_tets_once(m, scheme, topology=True)
+    edges_only, _ = refine_tets_once(m, scheme, topology=True, name_faces=False)
+    assert "_edges" in edges_only.__dict__ and "_faces" not in edges_only.__dict__
+    assert np.array_equal(edges_only.edges, full.edges)
+    assert np.array_equal(edges_only.tet_edges, full.tet_edges)
+    check_topology(edges_only)  # the faces, sorted now, are a valid numbering
+    for levels in (2, 3):  # refine_tets asks for faces only when a level after needs them
+        a = tripart.refine(m, scheme, levels=levels).mesh
+        b = m
+        for _ in range(levels):
+            b, _ = refine_tets_once(b, scheme, topology=True)
+        assert np.array_equal(a.tets, b.tets) and np.array_equal(a.points, b.points)

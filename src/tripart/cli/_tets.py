@@ -119,7 +119,8 @@ def run(args: argparse.Namespace, geometry: object = None) -> int:
                 n_old = out.n_points
                 w = check_workers(None, out.n_tets)
                 coarse = out
-                out, step = refine_tets_once(out, scheme, topology=level < args.levels, workers=w)
+                out, step = refine_tets_once(out, scheme, topology=level < args.levels, workers=w,
+                                             name_faces=level < args.levels - 1)  # fmt: skip
                 root = root[step]
                 _check_children(out, root, scheme.name, level, workers=w, coarse=coarse)
                 del coarse

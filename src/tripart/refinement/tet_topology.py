@@ -254,11 +254,14 @@ def labelled(s: TetScheme, tets: np.ndarray, te: np.ndarray, tid: np.ndarray):
 
 def refined_topology(
     mesh, s: TetScheme, tid: np.ndarray, l2: np.ndarray, key: np.ndarray, workers: int = 1,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
+    faces: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int]:  # fmt: skip
     """The refined mesh's ``edges (E', 2)``, ``tet_edges (m', 6)``, ``tet_faces (m', 4)``
-    and face count, by formula from the parent mesh's (see the module docstring), for
-    tetrahedra refined through the tables ``tid`` (:func:`labelled`); in chunks of
-    faces, then of tetrahedra, on ``workers`` threads."""
+    (``None`` without ``faces``: the next level needs the edges only, unless it names
+    the entities of the level after it) and face count, by formula from the parent
+    mesh's (see the module docstring), for tetrahedra refined through the tables
+    ``tid`` (:func:`labelled`); in chunks of faces, then of tetrahedra, on ``workers``
+    threads."""
     n, m, n_e = mesh.n_points, mesh.n_tets, len(mesh.edges)
     tet_faces, n_f = mesh._faces
     tri = np.empty((n_f, 3), dtype=np.int64)  # each face's corners in its split's order
@@ -289,7 +292,7 @@ def refined_topology(
     tri_lut, tri_rows = np.stack([face_lut[t] for t in triples]), np.arange(len(triples))
     diag = np.array([[0, 5], [1, 4], [2, 3]])[[x[3] for x in all_codes]]  # per table
     tet_edges = np.empty((m * c, 6), dtype=np.int64)
-    out_faces = np.empty((m * c, 4), dtype=np.int64)
+    out_faces = np.empty((m * c, 4), dtype=np.int64) if faces else None
     tet_inner = np.empty((m, 2), dtype=np.int64)
 
     def block(part: slice) -> None:
@@ -310,11 +313,12 @@ def refined_topology(
             ev[:, -1] = 2 * n_e + 3 * n_f + np.arange(a, b)
             gather(ev, edge_tables, flipped, EDGE_PERM, out=tet_edges[c * a : c * b],
                    choice=choice)  # fmt: skip
-            fv = np.empty((b - a, len(triples) + 8), dtype=np.int64)
-            fv[:, : len(triples)] = 4 * tf[:, tri_faces] + tri_lut[tri_rows, pos[:, tri_faces]]
-            fv[:, len(triples) :] = (4 * n_f + 8 * np.arange(a, b))[:, None] + np.arange(8)
-            gather(fv, face_tables, flipped, TET_SWAP, out=out_faces[c * a : c * b],
-                   choice=choice)  # fmt: skip
+            if out_faces is not None:
+                fv = np.empty((b - a, len(triples) + 8), dtype=np.int64)
+                fv[:, : len(triples)] = 4 * tf[:, tri_faces] + tri_lut[tri_rows, pos[:, tri_faces]]
+                fv[:, len(triples) :] = (4 * n_f + 8 * np.arange(a, b))[:, None] + np.arange(8)
+                gather(fv, face_tables, flipped, TET_SWAP, out=out_faces[c * a : c * b],
+                       choice=choice)  # fmt: skip
             ends = n + np.take_along_axis(eid, diag[choice], axis=1)  # each pair sorted
             np.minimum(ends[:, 0], ends[:, 1], out=tet_inner[a:b, 0])
             np.maximum(ends[:, 0], ends[:, 1], out=tet_inner[a:b, 1])

@@ -49,14 +49,16 @@ def edge_order(mesh: TetMesh) -> tuple[np.ndarray, np.ndarray]:
 
 def refine_tets_once(
     mesh: TetMesh, scheme: str | TetScheme, topology: bool = True, workers: int = 1,
-    parents: bool = True,
+    parents: bool = True, name_faces: bool = True,
 ) -> tuple[TetMesh, np.ndarray]:  # fmt: skip
     """One level; returns the refined mesh and the parent of every output tetrahedron
     (with ``parents=False`` an empty array instead: the parent of output row ``i`` is
     ``i // 8``, and :func:`refine_tets` composes the levels' maps itself).
 
     With ``topology`` the refined mesh's edges and faces are named by formula
-    (:mod:`tripart.refinement.tet_topology`); else its first use sorts them.
+    (:mod:`tripart.refinement.tet_topology`; its faces only with ``name_faces``, which a next
+    level needs only when it names the entities of the level after it); else their
+    first use sorts them.
     ``workers``: threads for the gather of the children (blocks of rows; the same
     result for any number).
     """
@@ -68,7 +70,7 @@ def refine_tets_once(
     out = np.empty((m * s.tables[0].n_children, 4), dtype=np.int64)
     tid = _children(mesh, s, l2, key, out, workers)
     parent = np.repeat(np.arange(m), s.tables[0].n_children) if parents else np.arange(0)
-    topo = refined_topology(mesh, s, tid, l2, key, workers) if topology else None
+    topo = refined_topology(mesh, s, tid, l2, key, workers, name_faces) if topology else None
     interp = Interpolation(n, workers)
     interp.add_edges(mesh.edges, 2)
     faces, face_parent = _split_faces(mesh, s, l2, key)
@@ -89,7 +91,8 @@ def refine_tets_once(
     if topo is not None:  # the refined mesh's edges and faces, known by formula
         edges, tet_edges, tet_faces, n_faces = topo
         refined.__dict__["_edges"] = (_frozen(edges), _frozen(tet_edges))
-        refined.__dict__["_faces"] = (_frozen(tet_faces), n_faces)
+        if tet_faces is not None:
+            refined.__dict__["_faces"] = (_frozen(tet_faces), n_faces)
     return refined, parent
 
 
@@ -190,7 +193,7 @@ def refine_tets(
         w = check_workers(workers, mesh.n_tets)
         coarse = mesh
         mesh, _ = refine_tets_once(mesh, s, topology=level < levels - 1, workers=w,
-                                   parents=False)  # fmt: skip
+                                   parents=False, name_faces=level < levels - 2)  # fmt: skip
         parent = np.repeat(parent, s.tables[0].n_children)  # = parent[step], without a gather
         _check_children(mesh, parent, s.name, level + 1, workers=w, coarse=coarse)
         del coarse
