@@ -49,6 +49,15 @@ _LOCK = threading.Lock()
 _NAME = "tripart-worker"
 
 
+def _after_fork() -> None:  # a forked child has none of the pool's threads, and the
+    global _POOL, _LOCK  # lock may have been held by one of them at the fork
+    _POOL, _LOCK = None, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
+
+
 def _pool() -> ThreadPoolExecutor:
     """The process's pool of worker threads, made at first use (and again in a forked
     child, which has none of its parent's threads)."""
