@@ -31,11 +31,11 @@ import shutil
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from .atomic import remove_stale, temp_prefix, write_text_atomic
+from .xmltext import quoteattr
 from ..core.mesh import TriMesh
 
 #: VTK names of the numpy types the pieces hold

@@ -22,12 +22,12 @@ import zlib
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import BinaryIO
-from xml.sax.saxutils import quoteattr
 
 import meshio
 import numpy as np
 
 from ..core import threads as _threads
+from .xmltext import quoteattr
 
 #: VTK cell type numbers of the cells this writer handles
 VTK_TYPES = {"line": 3, "triangle": 5, "tetra": 10}

@@ -12,11 +12,13 @@ is raised, and refers to the ``.h5`` by the name it will have after the rename.
 
 from __future__ import annotations
 
+from html import escape
 from pathlib import Path
-from xml.sax.saxutils import escape, quoteattr
 
 import meshio
 import numpy as np
+
+from .xmltext import quoteattr
 
 #: XDMF mixed-topology cell numbers (a line is followed by its node count, 2)
 _MIXED = {"line": 2, "triangle": 4, "tetra": 6}
@@ -70,7 +72,7 @@ def write(
             dims = " ".join(map(str, a.shape))
             return (
                 f'<DataItem {_dtype(a)} Dimensions="{dims}" Format="HDF">'
-                f"{escape(h5_name)}:/{name}</DataItem>"
+                f"{escape(h5_name, quote=False)}:/{name}</DataItem>"
             )
 
         points = np.asarray(m.points)
