@@ -6,13 +6,16 @@ of ids), label every tetrahedron canonically (``AB`` its longest edge for
 8T-LE; as given for red), pick each one's table (8T-LE: by the longest edges of
 its faces ``ACD`` and ``BCD``; red: by the shortest diagonal), name every node
 by formula (a corner's own id; the midpoint of edge ``e`` is point ``n + e``)
-and gather all children through the tables with the one kernel
-(:func:`tripart.partitions.kernel.apply_tables`), orientation restored. Two
+and gather all children through the tables with the kernel
+(:func:`tripart.partitions.kernel.gather`), orientation restored. Under 8T-LE the
+labelling and the table both follow from the order of the tetrahedron's six
+edges, so they are one lookup of a composed table (the scheme's table with the
+labelling folded in, :mod:`tripart.partitions.tet_order`). Two
 tetrahedra on a face see the same edge order, so they cut the face the same
 way (its 4T-LE under 8T-LE, its four midpoint triangles under red) and the
 result is conforming. Point data is interpolated at the midpoints, cell data
 inherited, and the mesh's ``faces`` are split the way the tetrahedra split
-them, keeping their ``face_data``.
+them, keeping their ``face_data``. The rows go in chunks, on threads.
 """
 
 from __future__ import annotations
