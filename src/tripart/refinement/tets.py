@@ -131,7 +131,7 @@ def _children(mesh: TetMesh, s: TetScheme, l2: np.ndarray, key: np.ndarray,
                 cols = ea.T
                 tid[a:b] = lut[order_codes(l2[cols], key[cols], code[: b - a])]
             elif s.select_columns is not None:  # the corners' coordinates, one row a corner
-                tid[a:b] = s.select_columns([np.take(c, ta.T) for c in xyz], l2[ea], key[ea])
+                tid[a:b] = s.select_columns([np.take(x, ta.T) for x in xyz], l2[ea], key[ea])
             elif s.selector is not None:
                 tid[a:b] = np.asarray(s.select(mesh.points[ta], l2[ea], key[ea]))
             nodes = np.empty((b - a, 10), dtype=np.int64)  # corners, then edge midpoints
