@@ -1,7 +1,7 @@
 """:class:`tripart.AdaptiveMesh` on tetrahedra with ``geometry=``: face points onto it.
 
 :meth:`TetMover.hook` gives the ``move`` of
-:func:`tripart.refinement.local_tets.bisect_rounds` for one refine step of an
+:func:`tripart.refinement.tet_rounds.bisect_rounds` for one refine step of an
 :class:`~tripart.refinement.adaptive.tets.AdaptiveTetMesh`. After each round of
 bisection, before the next round takes its longest edges, the round's new
 midpoints on an edge of a tracked face move onto the geometry as surface points
@@ -25,9 +25,9 @@ from collections.abc import Callable
 import numpy as np
 
 from ...core.tetmesh import TetMesh
-from ..local_tets import _Midpoints, _pair_keys
 from ..onto import _tags, apply_moves
 from ..onto_tets import check_moved_tets, lowest_tags, prepare_tets
+from ..tet_rounds import _Midpoints, _pair_keys
 
 __all__ = ["TetMover"]
 

@@ -7,7 +7,7 @@
 * :meth:`~AdaptiveTetMesh.refine` bisects the marked leaves at their longest
   edges (the global edge order of :func:`tripart.refinement.tets.edge_order`)
   and then every leaf with a hanging point, round after round, until the mesh
-  conforms: the rounds of :func:`tripart.refinement.local_tets.bisect_rounds`,
+  conforms: the rounds of :func:`tripart.refinement.tet_rounds.bisect_rounds`,
   shared with :func:`tripart.refine_local`. A midpoint made once keeps its
   point id for ever, so refining again after coarsening gives the same points.
 * :meth:`~AdaptiveTetMesh.coarsen` undoes the bisections at the midpoints
@@ -33,7 +33,8 @@ import scipy.sparse as sp
 
 from ...core.tetmesh import TetMesh
 from ..local import marked_mask
-from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_rounds
+from ..local_tets import _check_faces
+from ..tet_rounds import BASE, _Midpoints, _tet_edge_keys, bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .onto_tets import TetMover
@@ -249,33 +250,28 @@ class AdaptiveTetMesh(AdaptiveMesh):
         tets, faces = self._tets.copy(), self._faces.copy()
         mids = _Midpoints()
         mids.keys, mids.ids = self._mids.keys.copy(), self._mids.ids.copy()
-        state: dict[str, Any] = {"rows": self._rows, "frows": self._frows, "n": 0}
+        state: dict[str, Any] = {"frows": self._frows}
 
-        def on_round(target, step, mid, cells, fstep, fcells):
-            counts = 1 + target.astype(np.int64)
-            start = np.cumsum(counts) - counts
-            t = np.flatnonzero(target)
-            kid = np.sort(np.concatenate([start[t], start[t] + 1]))
-            rows = state["rows"][step]
-            rows[kid] = tets.split(state["rows"], t, cells[kid], mid)
+        def on_faces(fstep, fcells):
             fc = np.bincount(fstep, minlength=len(state["frows"]))
             f = np.flatnonzero(fc == 2)
             fstart = np.cumsum(fc) - fc
             fkid = np.sort(np.concatenate([fstart[f], fstart[f] + 1]))
             frows = state["frows"][fstep]
             frows[fkid] = faces.split(state["frows"], f, fcells[fkid], None)
-            state["rows"], state["frows"] = rows, frows
-            state["n"] += len(t)
+            state["frows"] = frows
 
         onto = self._onto  # geometry=: the new face points moved after each round
         move = onto and onto.hook(mids, tets.root[self._rows], faces.root[self._frows])
         rounds_of = closure_rounds if self.family == "8t-le" else bisect_rounds
-        points, cells, _, data, _, _, rounds = rounds_of(
+        res = rounds_of(
             self._points, tets.cells[self._rows], mask, mids,
-            faces.cells[self._frows].reshape(-1, 3), self._data, on_round, move,
+            faces.cells[self._frows].reshape(-1, 3), self._data, on_faces, move,
         )  # fmt: skip
-        rows = state["rows"]
-        _check_children(TetMesh(points, cells, validate=False), tets.root[rows], "le", rounds)
+        points, data, rounds = res.points, res.point_data, res.n_rounds
+        _check_children(TetMesh(points, res.tets, validate=False), tets.root[self._rows][res.parent],
+                        "le", rounds)  # fmt: skip
+        rows, n_bisected = res.record(tets, self._rows)
         new = mids.find(mids.keys)  # every midpoint; the new ones past the old points
         pedge = np.concatenate([self._pedge, np.full((len(points) - len(self._pedge), 2), -1)])
         pedge[new] = np.stack(np.divmod(mids.keys, BASE), axis=1)
@@ -285,7 +281,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self._used = self._used_points(rows)
         self._transfer = self._refine_transfer(before, self._used)
         n_marked = int(mask.sum())
-        return self._record("refine", n_marked, state["n"], state["n"] - n_marked, len(mask),
+        return self._record("refine", n_marked, n_bisected, n_bisected - n_marked, len(mask),
                             before, rounds)  # fmt: skip
 
     def _refine_transfer(self, before: np.ndarray, now: np.ndarray) -> sp.csr_matrix:

@@ -12,7 +12,7 @@ The family ``"8t-le"`` of :class:`tripart.AdaptiveMesh` on a tetrahedral mesh:
    (the two halves and the two new edges are not split) and are bisected in the
    next round at their longest split edge, until no tetrahedron holds a split
    edge (:func:`closure_rounds`, the rounds of
-   :func:`tripart.refinement.local_tets.bisect_rounds` driven by the split edges
+   :func:`tripart.refinement.tet_rounds.bisect_rounds` driven by the split edges
    instead of by hanging points; at most three rounds).
 
 With all six edges split this is 8T-LE itself (step 1 bisects ``AB``, step 2 the
@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.tetmesh import TetMesh
-from ..local_tets import BASE, _Midpoints, _tet_edge_keys, bisect_rounds
+from ..tet_rounds import BASE, TetRounds, _Midpoints, _tet_edge_keys, bisect_rounds
 from ..tets import edge_order
 
 __all__ = ["closed_split_edges", "closure_rounds"]
@@ -72,16 +72,16 @@ def closed_split_edges(points: np.ndarray, tets: np.ndarray, target: np.ndarray
     return np.sort(e[:, 0] * BASE + e[:, 1]), sweeps
 
 
-def closure_rounds(points, tets, target, mids: _Midpoints, faces, point_data, on_round=None,
-                   move=None):  # fmt: skip
+def closure_rounds(points, tets, target, mids: _Midpoints, faces, point_data, on_faces=None,
+                   move=None) -> TetRounds:  # fmt: skip
     """8T-LE on the ``target`` tetrahedra with the skeleton closure: the split edges of
     :func:`closed_split_edges`, then rounds of bisection at each tetrahedron's longest
     split edge until none holds one. The arguments and the returned tuple are those
-    of :func:`tripart.refinement.local_tets.bisect_rounds` (``on_round`` is told of
+    of :func:`tripart.refinement.tet_rounds.bisect_rounds` (``on_faces`` is told of
     every round the same way; a ``move`` hook is passed on where ``bisect_rounds`` takes
     one), so the forest records the same nodes."""
     split, _ = closed_split_edges(points, tets, target)
     target = np.isin(_tet_edge_keys(tets), split).any(axis=1)
     more = {} if move is None else {"move": move}
-    return bisect_rounds(points, tets, target, mids, faces, point_data, on_round,
+    return bisect_rounds(points, tets, target, mids, faces, point_data, on_faces,
                          split=split, **more)  # fmt: skip
