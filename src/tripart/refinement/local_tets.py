@@ -67,6 +67,20 @@ def _check_faces(mesh: TetMesh) -> None:
         )
 
 
+def _input_edge_ids(mesh: TetMesh, keys: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """The edge ids of the input's edges ``keys`` (:meth:`~tripart.TetMesh.edge_ids`).
+    A mesh built from arrays numbers its edges in the order of their sorted keys, so
+    before its edges are made the ids are ranks among the keys of its tets' local edges
+    ``local`` (sorted), with no sort of the mesh's edges."""
+    if len(keys) == 0:
+        return np.arange(0)
+    if "_edges" in mesh.__dict__ or len(local) == 0:  # numbered already (maybe by formula)
+        return mesh.edge_ids(np.stack(np.divmod(keys, BASE), axis=1))
+    first = np.ones(len(local), dtype=np.int64)
+    first[1:] = local[1:] != local[:-1]
+    return (np.cumsum(first) - 1)[np.searchsorted(local, keys)]
+
+
 def _float_point_data(mesh: TetMesh) -> dict[str, np.ndarray]:
     out = {}
     for name, val in mesh.point_data.items():
@@ -140,9 +154,7 @@ def refine_local_tets(mesh: TetMesh, marked, family: str = "auto") -> LocalRefin
     )  # fmt: skip
     if rounds:
         _check_children(out, parent, "le", rounds)
-    lo, hi = np.divmod(mids.keys, BASE)
-    old = hi < n_in
-    split = mesh.edge_ids(np.stack([lo[old], hi[old]], axis=1)) if old.any() else np.arange(0)
+    split = _input_edge_ids(mesh, mids.keys[mids.keys % BASE < n_in], res.input_keys)
     n_marked = int(mask.sum())
     stats = LocalRefineStats(
         n_marked=n_marked,

@@ -27,23 +27,46 @@ BASE = np.int64(1 << 31)
 MAX_ROUNDS = 10_000
 #: the two faces of ``A B C D`` that hold ``AB``, as labelled corners: ``ABC`` and ``ABD``
 _AB_FACES = np.array([[0, 1, 2], [0, 1, 3]])
+#: the multiplier of the hash of an edge key (2**64 over the golden ratio)
+_MULT = np.uint64(0x9E3779B97F4A7C15)
 #: the local edges 01 02 03 12 13 23 of a tetrahedron
 _EI, _EJ = np.array([0, 0, 0, 1, 1, 2]), np.array([1, 2, 3, 2, 3, 3])
 
 
 class _Midpoints:
-    """The midpoint of every split edge, by the edge's key ``lo * BASE + hi`` (sorted)."""
+    """The midpoint of every split edge, by the edge's key ``lo * BASE + hi``: ``keys``
+    (sorted) and ``ids``, and a hash table of them (open addressing, linear probing,
+    at most half full) for :meth:`find`."""
 
     def __init__(self) -> None:
         self.keys = np.empty(0, dtype=np.int64)
         self.ids = np.empty(0, dtype=np.int64)
+        self._bits = 4
+        self._tk = np.full(1 << self._bits, -1, dtype=np.int64)  # -1: an empty slot
+        self._tv = np.empty(1 << self._bits, dtype=np.int64)
+
+    def copy(self) -> _Midpoints:
+        out = _Midpoints.__new__(_Midpoints)
+        out.keys, out.ids, out._bits = self.keys.copy(), self.ids.copy(), self._bits
+        out._tk, out._tv = self._tk.copy(), self._tv.copy()
+        return out
+
+    def _slot(self, keys: np.ndarray) -> np.ndarray:
+        h = keys.astype(np.uint64) * _MULT  # (wraps around: a multiplicative hash)
+        return (h >> np.uint64(64 - self._bits)).astype(np.int64)
 
     def find(self, keys: np.ndarray) -> np.ndarray:
         """The midpoint of each edge key, ``-1`` where the edge is not split."""
-        if len(self.keys) == 0:
-            return np.full(keys.shape, -1, dtype=np.int64)
-        at = np.searchsorted(self.keys, keys).clip(max=len(self.keys) - 1)
-        return np.where(self.keys[at] == keys, self.ids[at], -1)
+        flat = np.asarray(keys, dtype=np.int64).ravel()
+        out = np.full(len(flat), -1, dtype=np.int64)
+        todo, at, mask = np.arange(len(flat)), self._slot(flat), len(self._tk) - 1
+        while len(todo):  # probe on where the slot holds another key
+            held = self._tk[at]
+            hit = held == flat
+            out[todo[hit]] = self._tv[at[hit]]
+            more = ~hit & (held != -1)
+            todo, at, flat = todo[more], (at[more] + 1) & mask, flat[more]
+        return out.reshape(np.shape(keys))
 
     def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
         """Add edges not held yet (``keys`` distinct): merged in, no sort of the whole."""
@@ -51,6 +74,23 @@ class _Midpoints:
         keys, ids = keys[order], ids[order]
         at = np.searchsorted(self.keys, keys)
         self.keys, self.ids = np.insert(self.keys, at, keys), np.insert(self.ids, at, ids)
+        if 2 * len(self.keys) > len(self._tk):
+            while (1 << self._bits) < 2 * len(self.keys):
+                self._bits += 1
+            self._tk = np.full(1 << self._bits, -1, dtype=np.int64)
+            self._tv = np.empty(1 << self._bits, dtype=np.int64)
+            keys, ids = self.keys, self.ids
+        self._put(keys, ids)
+
+    def _put(self, keys: np.ndarray, ids: np.ndarray) -> None:
+        at, mask = self._slot(keys), len(self._tk) - 1
+        while len(keys):  # the free slots taken; of keys on the same slot one wins
+            free = self._tk[at] == -1
+            self._tk[at[free]] = keys[free]
+            won = np.zeros(len(keys), dtype=bool)
+            won[free] = self._tk[at[free]] == keys[free]
+            self._tv[at[won]] = ids[won]
+            keys, ids, at = keys[~won], ids[~won], (at[~won] + 1) & mask
 
 
 def _pair_keys(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -67,8 +107,19 @@ def _edge_lengths(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     :attr:`~tripart.TetMesh.edge_squared_lengths` (the same products summed in the same
     order; a difference's sign does not change its square)."""
     x = points[tets]
-    d = (x[:, _EJ] - x[:, _EI]).reshape(-1, 3)
+    d = np.empty((len(tets), 6, 3), dtype=x.dtype)
+    for e in range(6):  # the six edges, each a subtraction of two corner columns
+        np.subtract(x[:, _EJ[e]], x[:, _EI[e]], out=d[:, e])
+    d = d.reshape(-1, 3)
     return np.einsum("ij,ij->i", d, d).reshape(-1, 6)
+
+
+def _distinct(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` by one sort (numpy's hashing unique is slower on these sizes)."""
+    a = np.sort(a)
+    keep = np.ones(len(a), dtype=bool)
+    keep[1:] = a[1:] != a[:-1]
+    return a[keep]
 
 
 def _midpoint_values(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -102,6 +153,20 @@ class _Grow:
         self.n = need
 
 
+def _key_order(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The order of the pairs ``(lo, hi)``: one sort of values (a compact key and the
+    position packed into one int64) where they fit, else an argsort."""
+    n = int(hi.max(initial=0)) + 1
+    bits = max(int(len(lo) - 1).bit_length(), 1)
+    if bits + (n * n - 1).bit_length() > 63:  # pragma: no cover (2**31 points)
+        return np.argsort(lo * BASE + hi)
+    packed = lo * np.int64(n) + hi
+    packed <<= bits
+    packed |= np.arange(len(lo), dtype=np.int64)
+    packed.sort()
+    return packed & np.int64((1 << bits) - 1)
+
+
 def _merged(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
             ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Two sorted runs ``(keys, ids)`` as one (``b``'s rows placed by a binary search)."""
@@ -118,26 +183,30 @@ def _merged(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
 
 class _Incidence:
     """Edge -> the tetrahedra that have it first: every edge of the input, and the new
-    edges of every child (those at its midpoint). The living tetrahedra on an edge are
+    edges of the children (those at the midpoint), given to their parent. The living tetrahedra on an edge are
     the living descendants of those that hold it (:meth:`ids`). Kept as sorted runs
     ``(edge keys, ids)``, one per round; a run as long as the one before is merged into
     it, so there are few."""
 
     def __init__(self, tets: np.ndarray, store: dict[str, _Grow]) -> None:
         self.store = store
-        keys = _tet_edge_keys(tets).ravel()
-        order = np.argsort(keys)  # the order of the ids on one edge does not matter
-        self.runs = [(keys[order], order // 6)]
+        lo, hi = np.minimum(tets[:, _EI], tets[:, _EJ]), np.maximum(tets[:, _EI], tets[:, _EJ])
+        order = _key_order(lo.ravel(), hi.ravel())
+        #: the sorted keys of the input's local edges (each edge as often as it has tets)
+        self.input_keys = (lo.ravel() * BASE + hi.ravel())[order]
+        self.runs = [(self.input_keys, order // 6)]
 
-    def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
-        order = np.argsort(keys)
-        run = keys[order], ids[order]
-        while self.runs and len(self.runs[-1][0]) <= 2 * len(run[0]):
-            run = _merged(self.runs.pop(), run)
+    def add(self, lo: np.ndarray, hi: np.ndarray, ids: np.ndarray) -> None:
+        """Add the edges ``lo hi`` (``lo < hi``) held first by ``ids`` or their children."""
+        order = _key_order(lo, hi)
+        run = lo[order] * BASE + hi[order], ids[order]
+        while len(self.runs) > 1 and len(self.runs[-1][0]) <= 2 * len(run[0]):
+            run = _merged(self.runs.pop(), run)  # (the input's run kept as it is)
         self.runs.append(run)
 
-    def ids(self, keys: np.ndarray) -> np.ndarray:
-        """The living tetrahedra on the edges ``keys`` (sorted, distinct), sorted, each once."""
+    def ids(self, keys: np.ndarray, before: int) -> np.ndarray:
+        """The living tetrahedra with ids below ``before`` on the edges ``keys`` (sorted,
+        distinct), each once."""
         found, edge = [], []
         for k, ids in self.runs:
             lo, hi = np.searchsorted(k, keys, "left"), np.searchsorted(k, keys, "right")
@@ -150,7 +219,7 @@ class _Incidence:
         out = []
         while len(t):  # down to the living descendants that hold the edge
             live = alive[t]
-            out.append(t[live])
+            out.append(t[live & (t < before)])
             t, e = t[~live], e[~live]
             t = np.stack([kid0[t], kid0[t] + 1], axis=1).ravel()
             e = np.repeat(e, 2)
@@ -158,7 +227,7 @@ class _Incidence:
             a, b = np.divmod(e, BASE)
             has = (c == a[:, None]).any(axis=1) & (c == b[:, None]).any(axis=1)
             t, e = t[has], e[has]
-        return np.unique(np.concatenate(out)) if out else np.arange(0)
+        return _distinct(np.concatenate(out)) if out else np.arange(0)
 
 
 class TetRounds:
@@ -180,6 +249,8 @@ class TetRounds:
         empty = np.arange(0)
         self.cells, self.root, self.kid0, self.mid = np.empty((0, 4), np.int64), empty, empty, empty
         self.alive = np.empty(0, dtype=bool)
+        #: the input's local edge keys, sorted (without ``split``)
+        self.input_keys = empty
         self.order, self.tets, self.parent, self._first = empty, self.cells, empty, empty
 
     def leaf_order(self, alive: np.ndarray, kid0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -293,11 +364,12 @@ def _bisect(points: np.ndarray, cells: np.ndarray, split: np.ndarray | None, mid
 
 
 def _hanging(abcd: np.ndarray, mid: np.ndarray, again: np.ndarray, was: np.ndarray,
-             kid: np.ndarray, mids: _Midpoints, used: np.ndarray, inc: _Incidence
+             fresh: np.ndarray, t: np.ndarray, kid: np.ndarray, mids: _Midpoints, used: np.ndarray, inc: _Incidence
              ) -> np.ndarray:  # fmt: skip
     """The tetrahedra with a hanging point after a round that bisected ``A B C D`` at
-    ``M = mid``, making the children ``kid`` (pairs; ``again``: ``M`` was made before,
-    ``was``: ``M`` was a corner before the round).
+    ``M = mid``, the tetrahedra ``t``, making the children ``kid`` (pairs; ``again``: ``M`` was made before,
+    ``was``: ``M`` was a corner before the round; ``fresh``: the keys of the edges
+    split for the first time, sorted).
 
     A child holds three edges of its parent (``AC AD CD``, ``BC BD CD``) and three at
     ``M`` (``AM MC MD``, ``MB MC MD``): those at a point made in the round have no
@@ -308,8 +380,9 @@ def _hanging(abcd: np.ndarray, mid: np.ndarray, again: np.ndarray, was: np.ndarr
     A, B, C, D = abcd.T
     old = mids.find(np.stack([_pair_keys(A, C), _pair_keys(A, D), _pair_keys(B, C),
                               _pair_keys(B, D), _pair_keys(C, D)], axis=1))  # fmt: skip
-    at_m = np.stack([_pair_keys(A, mid), _pair_keys(mid, B), _pair_keys(mid, C),
-                     _pair_keys(mid, D)], axis=1)  # fmt: skip
+    x = np.stack([A, B, C, D], axis=1)
+    lo, hi = np.minimum(x, mid[:, None]), np.maximum(x, mid[:, None])
+    at_m = lo * BASE + hi  # AM MB MC MD
     on = old >= 0
     on[on] = used[old[on]]
     h = np.stack([on[:, [0, 1, 4]].any(axis=1), on[:, [2, 3, 4]].any(axis=1)], axis=1)
@@ -318,10 +391,11 @@ def _hanging(abcd: np.ndarray, mid: np.ndarray, again: np.ndarray, was: np.ndarr
         on = f >= 0
         on[on] = used[f[on]]
         h[again] |= np.stack([on[:, [0, 2, 3]].any(axis=1), on[:, [1, 2, 3]].any(axis=1)], 1)
-    inc.add(np.concatenate([at_m[:, [0, 2, 3]], at_m[:, [1, 2, 3]]], axis=1).ravel(),
-            np.repeat(kid, 3))
-    ab = np.unique(_pair_keys(A[~was], B[~was]))
-    return np.union1d(kid[h.ravel()], inc.ids(ab))
+    inc.add(lo.ravel(), hi.ravel(), np.repeat(t, 4))  # the children on them: below ``t``
+    ab = fresh  # the edges split in the round, and those whose old midpoint came back
+    if (back := again & ~was).any():
+        ab = _distinct(np.concatenate([fresh, _pair_keys(A[back], B[back])]))
+    return np.concatenate([kid[h.ravel()], inc.ids(ab, int(kid[0]))])
 
 
 def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, move=None,
@@ -395,12 +469,14 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, 
         was = used.a[mid]  # M a corner before the round: every tet on AB was a target
         used.a[mid] = True
         assert inc is not None
-        t = _hanging(abcd, mid, mid < n_old, was, kid, mids, used.a, inc)
+        t = _hanging(abcd, mid, mid < n_old, was, fresh, t, kid, mids, used.a, inc)
     res.cells, res.root, res.kid0, res.mid = cells.a, root.a, kid0.a, mid_of.a
     res.alive = alive.a
     res.points = pts.a
     res.point_data = _interpolated(point_data, pts.n, blocks)
     res.faces, res.face_parent = faces, face_parent
+    if inc is not None:
+        res.input_keys = inc.input_keys
     res.finish()
     return res
 

@@ -248,8 +248,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
         tets, faces = self._tets.copy(), self._faces.copy()
-        mids = _Midpoints()
-        mids.keys, mids.ids = self._mids.keys.copy(), self._mids.ids.copy()
+        mids = self._mids.copy()
         state: dict[str, Any] = {"frows": self._frows}
 
         def on_faces(fstep, fcells):
