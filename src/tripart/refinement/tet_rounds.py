@@ -279,18 +279,23 @@ class TetRounds:
     def record(self, nodes, rows: np.ndarray) -> tuple[np.ndarray, int]:
         """Give the forest ``nodes`` (:class:`~tripart.refinement.adaptive.tet_nodes._Nodes`,
         whose leaves ``rows`` were the input rows) the bisections of the rounds, each
-        round's in row order, as the rounds would have numbered them; returns the
-        forest node of every row of the result and the number of bisections."""
+        round's in row order, numbered as bisecting them round by round would; returns
+        the forest node of every row of the result and the number of bisections."""
+        if not self.targets:
+            return rows[self.order], 0
+        kid0, depth = self.kid0, np.zeros(len(self.cells), dtype=np.int64)
+        for t in self.targets:
+            depth[kid0[t]] = depth[kid0[t] + 1] = depth[t] + 1
+        par = np.concatenate([t[np.argsort(self._first[t])] for t in self.targets])
+        kid = np.stack([kid0[par], kid0[par] + 1], axis=1).ravel()
         fid = np.empty(len(self.cells), dtype=np.int64)
         fid[: self.m] = rows
-        n = 0
-        for t in self.targets:
-            t = t[np.argsort(self._first[t])]
-            kid = np.stack([self.kid0[t], self.kid0[t] + 1], axis=1).ravel()
-            ids = nodes.split(fid, t, self.cells[kid], self.mid[t])
-            fid[kid] = ids
-            n += len(t)
-        return fid[self.order], n
+        fid[kid] = len(nodes.parent) + np.arange(len(kid))
+        top = rows[self.root[kid]]  # the forest node of the input row each comes from
+        nodes.extend(self.cells[kid], np.repeat(fid[par], 2), nodes.level[top] + depth[kid],
+                     nodes.root[top])  # fmt: skip
+        nodes.kid0[fid[par]], nodes.mid[fid[par]] = fid[kid[::2]], self.mid[par]
+        return fid[self.order], len(par)
 
 
 def _split_faces(faces: np.ndarray, cut: np.ndarray, mid: np.ndarray

@@ -66,6 +66,19 @@ class _Nodes:
         return ids
 
 
+    def extend(self, cells: np.ndarray, parent: np.ndarray, level: np.ndarray,
+               root: np.ndarray) -> np.ndarray:  # fmt: skip
+        """Append nodes (pairs of children, first child first, each pair's parent given
+        its first child and, where ``mid`` is set, its midpoint by the caller); returns
+        their ids."""
+        n = len(self.parent)
+        self._grow(n + len(cells))
+        self.cells[n:], self.parent[n:], self.level[n:], self.root[n:] = cells, parent, level, root
+        self.kid0[n:] = -1
+        self.mid[n:] = -1
+        return n + np.arange(len(cells))
+
+
 def _merge(rows: np.ndarray, nodes: _Nodes, hit: np.ndarray) -> np.ndarray:
     """The rows with every ``hit`` pair of children (adjacent, first child first)
     replaced by their parent."""
