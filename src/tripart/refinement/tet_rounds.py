@@ -182,11 +182,11 @@ def _merged(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
 
 
 class _Incidence:
-    """Edge -> the tetrahedra that have it first: every edge of the input, and the new
-    edges of the children (those at the midpoint), given to their parent. The living tetrahedra on an edge are
-    the living descendants of those that hold it (:meth:`ids`). Kept as sorted runs
-    ``(edge keys, ids)``, one per round; a run as long as the one before is merged into
-    it, so there are few."""
+    """The living tetrahedra on an edge (:meth:`ids`), as descendants of those that have
+    it first: an edge of the input is held by the input's tetrahedra on it (sorted edge
+    keys, one search), an edge at a midpoint ``M`` made in these rounds by the children
+    of the tetrahedra bisected at ``M`` (one entry a bisection: sorted runs ``(M,
+    tetrahedron)``, one per round, a run as long as the one before merged into it)."""
 
     def __init__(self, tets: np.ndarray, store: dict[str, _Grow]) -> None:
         self.store = store
@@ -194,40 +194,84 @@ class _Incidence:
         order = _key_order(lo.ravel(), hi.ravel())
         #: the sorted keys of the input's local edges (each edge as often as it has tets)
         self.input_keys = (lo.ravel() * BASE + hi.ravel())[order]
-        self.runs = [(self.input_keys, order // 6)]
+        self.input_ids = order // 6
+        self.runs: list[tuple[np.ndarray, np.ndarray]] = []
 
-    def add(self, lo: np.ndarray, hi: np.ndarray, ids: np.ndarray) -> None:
-        """Add the edges ``lo hi`` (``lo < hi``) held first by ``ids`` or their children."""
-        order = _key_order(lo, hi)
-        run = lo[order] * BASE + hi[order], ids[order]
-        while len(self.runs) > 1 and len(self.runs[-1][0]) <= 2 * len(run[0]):
-            run = _merged(self.runs.pop(), run)  # (the input's run kept as it is)
+    def add(self, mid: np.ndarray, ids: np.ndarray) -> None:
+        """The tetrahedra ``ids`` were bisected at the midpoints ``mid``."""
+        order = _key_order(np.zeros_like(mid), mid)
+        run = mid[order], ids[order]
+        while self.runs and len(self.runs[-1][0]) <= 2 * len(run[0]):
+            run = _merged(self.runs.pop(), run)
         self.runs.append(run)
 
-    def ids(self, keys: np.ndarray, before: int) -> np.ndarray:
-        """The living tetrahedra with ids below ``before`` on the edges ``keys`` (sorted,
-        distinct), each once."""
-        found, edge = [], []
-        for k, ids in self.runs:
+    @staticmethod
+    def _holders(runs, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ids of every run entry on each of ``keys``, and the index of its key."""
+        found, which = [], []
+        for k, ids in runs:
             lo, hi = np.searchsorted(k, keys, "left"), np.searchsorted(k, keys, "right")
             c = hi - lo
             at = np.repeat(lo - np.cumsum(c) + c, c) + np.arange(int(c.sum()))
             found.append(ids[at])
-            edge.append(np.repeat(keys, c))
-        t, e = np.concatenate(found), np.concatenate(edge)
+            which.append(np.repeat(np.arange(len(keys)), c))
+        if not found:
+            return np.arange(0), np.arange(0)
+        return np.concatenate(found), np.concatenate(which)
+
+    def ids(self, keys: np.ndarray, made: np.ndarray, start: np.ndarray, before: int
+            ) -> np.ndarray:  # fmt: skip
+        """The living tetrahedra with ids below ``before`` on the edges ``keys`` (sorted,
+        distinct), each once. ``made``: the points that are the midpoint of a bisection
+        of these rounds, ``start``: the corners of the input.
+
+        A tetrahedron holds a point not in the input because its line bisected at it: an
+        edge at such a point is found from there, by the point; any other from the input
+        (and, at a point of both kinds, from there as well)."""
+        x, y = np.divmod(keys, BASE)
+        new = made & ~start
+        by_y = new[y]
+        at_m = by_y | new[x]
+        t, i = self._holders([(self.input_keys, self.input_ids)], keys[~at_m])
+        out = self._down(t, x[~at_m][i], y[~at_m][i], False, before)
+        out += self._at(np.where(by_y, y, x)[at_m], np.where(by_y, x, y)[at_m], before)
+        both = made & start  # (after coarsening: a corner of the input bisected at again)
+        for p, o in ((x, y), (y, x)):
+            w = ~at_m & both[p]
+            if w.any():
+                out += self._at(p[w], o[w], before)
+        return _distinct(np.concatenate(out)) if out else np.arange(0)
+
+    def _at(self, m: np.ndarray, o: np.ndarray, before: int) -> list[np.ndarray]:
+        """The living tetrahedra below ``before`` on the edges ``m o`` that got ``m`` by a
+        bisection of these rounds: down from the children of those bisected at ``m``."""
+        t, i = self._holders(self.runs, m)
+        kid0 = self.store["kid0"].a
+        t, i = np.stack([kid0[t], kid0[t] + 1], axis=1).ravel(), np.repeat(i, 2)
+        return self._down(t, m[i], o[i], True, before)
+
+    def _down(self, t: np.ndarray, a: np.ndarray, b: np.ndarray, by_a: bool, before: int
+              ) -> list[np.ndarray]:  # fmt: skip
+        """The living descendants below ``before`` of ``t`` that hold ``a`` and ``b``,
+        down through the children that hold both (``by_a``: that hold ``a``; the ``t``
+        hold what they are followed by)."""
         alive, kid0, cells = (self.store[f].a for f in ("alive", "kid0", "cells"))
         out = []
-        while len(t):  # down to the living descendants that hold the edge
+        while len(t):
             live = alive[t]
-            out.append(t[live & (t < before)])
-            t, e = t[~live], e[~live]
+            keep = live & (t < before)
+            if by_a:
+                keep[keep] = (cells[t[keep]] == b[keep, None]).any(axis=1)
+            out.append(t[keep])
+            t, a, b = t[~live], a[~live], b[~live]
             t = np.stack([kid0[t], kid0[t] + 1], axis=1).ravel()
-            e = np.repeat(e, 2)
+            a, b = np.repeat(a, 2), np.repeat(b, 2)
             c = cells[t]
-            a, b = np.divmod(e, BASE)
-            has = (c == a[:, None]).any(axis=1) & (c == b[:, None]).any(axis=1)
-            t, e = t[has], e[has]
-        return _distinct(np.concatenate(out)) if out else np.arange(0)
+            has = (c == a[:, None]).any(axis=1)
+            if not by_a:
+                has &= (c == b[:, None]).any(axis=1)
+            t, a, b = t[has], a[has], b[has]
+        return out
 
 
 class TetRounds:
@@ -369,7 +413,8 @@ def _bisect(points: np.ndarray, cells: np.ndarray, split: np.ndarray | None, mid
 
 
 def _hanging(abcd: np.ndarray, mid: np.ndarray, again: np.ndarray, was: np.ndarray,
-             fresh: np.ndarray, t: np.ndarray, kid: np.ndarray, mids: _Midpoints, used: np.ndarray, inc: _Incidence
+             fresh: np.ndarray, t: np.ndarray, kid: np.ndarray, mids: _Midpoints,
+             used: np.ndarray, made: np.ndarray, start: np.ndarray, inc: _Incidence
              ) -> np.ndarray:  # fmt: skip
     """The tetrahedra with a hanging point after a round that bisected ``A B C D`` at
     ``M = mid``, the tetrahedra ``t``, making the children ``kid`` (pairs; ``again``: ``M`` was made before,
@@ -396,11 +441,12 @@ def _hanging(abcd: np.ndarray, mid: np.ndarray, again: np.ndarray, was: np.ndarr
         on = f >= 0
         on[on] = used[f[on]]
         h[again] |= np.stack([on[:, [0, 2, 3]].any(axis=1), on[:, [1, 2, 3]].any(axis=1)], 1)
-    inc.add(lo.ravel(), hi.ravel(), np.repeat(t, 4))  # the children on them: below ``t``
     ab = fresh  # the edges split in the round, and those whose old midpoint came back
     if (back := again & ~was).any():
         ab = _distinct(np.concatenate([fresh, _pair_keys(A[back], B[back])]))
-    return np.concatenate([kid[h.ravel()], inc.ids(ab, int(kid[0]))])
+    out = np.concatenate([kid[h.ravel()], inc.ids(ab, made, start, int(kid[0]))])
+    inc.add(mid, t)  # (their children: ids from ``kid[0]`` on, none of those found)
+    return out
 
 
 def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, move=None,
@@ -435,6 +481,8 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, 
     store = {"cells": cells, "kid0": kid0, "alive": alive}
     used = _Grow(np.zeros(len(points), dtype=bool), 0.5)  # the corners of the tets
     used.a[tets.ravel()] = True
+    start = _Grow(used.a, 0.5)  # the corners of the input
+    made = _Grow(np.zeros(len(points), dtype=bool), 0.5)  # the midpoints of the rounds
     inc = _Incidence(tets, store) if split is None else None  # the closure's need none
     blocks = []  # the new points of each round: first id, edge ends
     face_parent = np.arange(len(faces))
@@ -470,11 +518,14 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, 
         if split is not None:
             t = kid[np.isin(_tet_edge_keys(kids), split).any(axis=1)]
             continue
-        used.append(np.zeros(pts.n - used.n, dtype=bool))
+        for grown in (used, made, start):
+            grown.append(np.zeros(pts.n - grown.n, dtype=bool))
+        made.a[mid] = True
         was = used.a[mid]  # M a corner before the round: every tet on AB was a target
         used.a[mid] = True
         assert inc is not None
-        t = _hanging(abcd, mid, mid < n_old, was, fresh, t, kid, mids, used.a, inc)
+        t = _hanging(abcd, mid, mid < n_old, was, fresh, t, kid, mids, used.a, made.a, start.a,
+                     inc)  # fmt: skip
     res.cells, res.root, res.kid0, res.mid = cells.a, root.a, kid0.a, mid_of.a
     res.alive = alive.a
     res.points = pts.a
