@@ -31,7 +31,8 @@ import numpy as np
 
 from ..core.tetmesh import TET_FACES, TetMesh
 from .local_results import LocalRefineResult, LocalRefineStats
-from .tet_rounds import BASE, _Midpoints, _triangle_ids, bisect_rounds
+from .tet_lookup import BASE, _Midpoints
+from .tet_rounds import _triangle_ids, bisect_rounds
 from .tets import _check_children
 
 __all__ = ["TET_FAMILIES", "refine_local_tets", "tet_family"]

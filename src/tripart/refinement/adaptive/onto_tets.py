@@ -27,7 +27,7 @@ import numpy as np
 from ...core.tetmesh import TetMesh
 from ..onto import _tags, apply_moves
 from ..onto_tets import check_moved_tets, lowest_tags, prepare_tets
-from ..tet_rounds import _Midpoints, _pair_keys
+from ..tet_lookup import _Midpoints, _pair_keys
 
 __all__ = ["TetMover"]
 

@@ -34,7 +34,8 @@ import scipy.sparse as sp
 from ...core.tetmesh import TetMesh
 from ..local import marked_mask
 from ..local_tets import _check_faces
-from ..tet_rounds import BASE, _Midpoints, _tet_edge_keys, bisect_rounds
+from ..tet_lookup import BASE, _Midpoints, _tet_edge_keys
+from ..tet_rounds import bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .onto_tets import TetMover

@@ -32,7 +32,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.tetmesh import TetMesh
-from ..tet_rounds import BASE, TetRounds, _Midpoints, _tet_edge_keys, bisect_rounds
+from ..tet_lookup import BASE, _Midpoints, _tet_edge_keys
+from ..tet_rounds import TetRounds, bisect_rounds
 from ..tets import edge_order
 
 __all__ = ["closed_split_edges", "closure_rounds"]
