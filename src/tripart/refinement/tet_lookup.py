@@ -79,6 +79,16 @@ class _Midpoints:
             keys, ids, at = keys[~won], ids[~won], (at[~won] + 1) & mask
 
 
+def _rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[idx]`` for a C-contiguous ``a (n, c)``: each row taken as one item (a gather
+    of single items is much faster than one of rows), the same bytes."""
+    if not a.flags.c_contiguous or a.ndim != 2 or a.shape[1] == 0:
+        return a[idx]
+    item = np.dtype((np.void, a.itemsize * a.shape[1]))
+    out = np.take(a.view(item).ravel(), idx)
+    return out.view(a.dtype).reshape(*np.shape(idx), a.shape[1])
+
+
 def _pair_keys(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.minimum(a, b) * BASE + np.maximum(a, b)
 

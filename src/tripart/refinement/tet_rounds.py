@@ -25,7 +25,8 @@ from .tet_lookup import (
     _Grow,
     _Incidence,
     _Midpoints,
-    _pair_keys,  # fmt: skip
+    _pair_keys,
+    _rows,
     _tet_edge_keys,
 )
 
@@ -40,7 +41,7 @@ def _edge_lengths(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """``(m, 6)`` squared lengths of the local edges, the very floats of
     :attr:`~tripart.TetMesh.edge_squared_lengths` (the same products summed in the same
     order; a difference's sign does not change its square)."""
-    x = points[tets]
+    x = _rows(points, tets)
     d = np.empty((len(tets), 6, 3), dtype=x.dtype)
     for e in range(6):  # the six edges, each a subtraction of two corner columns
         np.subtract(x[:, _EJ[e]], x[:, _EI[e]], out=d[:, e])
@@ -51,9 +52,10 @@ def _edge_lengths(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 def _midpoint_values(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """``v[lo] + (v[hi] - v[lo]) / 2``, the operations of
     :class:`~tripart.refinement.interpolation.Interpolation` at the midpoint of an edge."""
-    d = values[hi] - values[lo]
+    lo_v = _rows(values, lo) if values.ndim == 2 else values[lo]
+    d = (_rows(values, hi) if values.ndim == 2 else values[hi]) - lo_v
     val = d * 0.5
-    val += values[lo]
+    val += lo_v
     return val
 
 
@@ -100,7 +102,7 @@ class TetRounds:
     def finish(self) -> None:
         """The tetrahedra in row order (:attr:`tets`, :attr:`parent`, :attr:`order`)."""
         self.order, self._first = self.leaf_order(self.alive, self.kid0)
-        self.tets = self.cells[self.order]
+        self.tets = _rows(self.cells, self.order)
         self.parent = self.root[self.order]
 
     def record(self, nodes, rows: np.ndarray) -> tuple[np.ndarray, int]:
@@ -119,7 +121,7 @@ class TetRounds:
         fid[: self.m] = rows
         fid[kid] = len(nodes.parent) + np.arange(len(kid))
         top = rows[self.root[kid]]  # the forest node of the input row each comes from
-        nodes.extend(self.cells[kid], np.repeat(fid[par], 2), nodes.level[top] + depth[kid],
+        nodes.extend(_rows(self.cells, kid), np.repeat(fid[par], 2), nodes.level[top] + depth[kid],
                      nodes.root[top])  # fmt: skip
         nodes.kid0[fid[par]], nodes.mid[fid[par]] = fid[kid[::2]], self.mid[par]
         return fid[self.order], len(par)
@@ -274,7 +276,7 @@ def bisect_rounds(points, tets, target, mids, faces, point_data, on_faces=None, 
         if res.n_rounds == MAX_ROUNDS:
             raise RuntimeError(f"internal error: no conforming mesh after {MAX_ROUNDS} rounds")
         n_old = pts.n
-        kids, abcd, mid, fresh = _bisect(pts.a, cells.a[t], split, mids, n_old)
+        kids, abcd, mid, fresh = _bisect(pts.a, _rows(cells.a, t), split, mids, n_old)
         lo, hi = np.divmod(fresh, BASE)
         blocks.append((n_old, lo, hi))
         pts.append(_midpoint_values(pts.a, lo, hi))
