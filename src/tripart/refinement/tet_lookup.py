@@ -56,8 +56,9 @@ class _Midpoints:
 
     def add(self, keys: np.ndarray, ids: np.ndarray) -> None:
         """Add edges not held yet (``keys`` distinct): merged in, no sort of the whole."""
-        order = np.argsort(keys, kind="stable")
-        keys, ids = keys[order], ids[order]
+        if (keys[1:] < keys[:-1]).any():
+            order = np.argsort(keys, kind="stable")
+            keys, ids = keys[order], ids[order]
         at = np.searchsorted(self.keys, keys)
         self.keys, self.ids = np.insert(self.keys, at, keys), np.insert(self.ids, at, ids)
         if 2 * len(self.keys) > len(self._tk):

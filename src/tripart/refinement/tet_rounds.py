@@ -24,6 +24,7 @@ from .tet_lookup import (
     _distinct,
     _Grow,
     _Incidence,
+    _key_order,
     _Midpoints,
     _pair_keys,
     _rows,
@@ -185,8 +186,14 @@ def _bisect(points: np.ndarray, cells: np.ndarray, split: np.ndarray | None, mid
     ab = _pair_keys(abcd[:, 0], abcd[:, 1])
     mid = mids.find(ab)
     new = mid < 0
-    fresh, inv = np.unique(ab[new], return_inverse=True)
-    mid[new] = n + inv.ravel()
+    a, b = abcd[new, 0], abcd[new, 1]
+    order = _key_order(np.minimum(a, b), np.maximum(a, b))  # np.unique, by one sort of values
+    sorted_ab = ab[new][order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = sorted_ab[1:] != sorted_ab[:-1]
+    fresh, inv = sorted_ab[first], np.empty(len(order), dtype=np.int64)
+    inv[order] = np.cumsum(first) - 1
+    mid[new] = n + inv
     mids.add(fresh, n + np.arange(len(fresh)))
     k = len(cells)
     out = np.empty((2 * k, 4), dtype=np.int64)

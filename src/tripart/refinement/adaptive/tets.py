@@ -248,7 +248,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
             would leave a tetrahedron not positive; the hierarchy is left as it was.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
-        tets, faces = self._tets.copy(), self._faces.copy()
+        tets, faces = self._tets, self._faces.copy()  # (tets: given their new nodes last)
         mids = self._mids.copy()
         state: dict[str, Any] = {"frows": self._frows}
 
