@@ -81,3 +81,19 @@ def test_the_rows_keep_the_children_where_their_parent_was():
     assert (counts[marked] >= 2).all()
     vol = lambda m: np.abs(m.volumes)
     assert np.allclose(np.bincount(r.parent, weights=vol(r.mesh)), vol(mesh))
+
+
+def test_most_tets_on_a_face_without_numbering_the_faces():
+    from tripart.refinement.adaptive.tets import _most_on_a_face
+
+    for seed in range(3):
+        mesh = _mesh(100, seed)
+        oracle = tripart.TetMesh(mesh.points, mesh.tets)  # the faces numbered
+        counts = np.bincount(oracle.tet_faces.ravel())
+        assert _most_on_a_face(mesh) == counts.max() == 2
+        assert "_faces" not in mesh.__dict__
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, -1], [0.3, 0.3, 1]], float)
+    three = tripart.TetMesh(p, [[0, 1, 2, 3], [0, 2, 1, 4], [0, 1, 2, 5]], validate=False)
+    assert _most_on_a_face(three) == 3
+    with pytest.raises(ValueError, match="a face has 3 tetrahedra"):
+        tripart.AdaptiveMesh(three)

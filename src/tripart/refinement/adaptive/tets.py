@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ...core.tetmesh import TetMesh
+from ...core.tetmesh import TET_FACES, TetMesh
 from ..local import marked_mask
 from ..local_tets import _check_faces
 from ..tet_lookup import BASE, _Midpoints, _tet_edge_keys
@@ -53,6 +53,22 @@ def wants_tets(cls: type, mesh: object) -> bool:
     """Whether ``AdaptiveMesh(mesh)`` (``cls`` itself, not a subclass) gets tetrahedra."""
     tets = isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
     return cls is AdaptiveMesh and tets
+
+
+def _most_on_a_face(mesh: TetMesh) -> int:
+    """The largest number of tetrahedra on one face: by one sort of the faces' keys
+    ``(lo n + mid) n + hi``, without numbering the faces (``tet_faces``, used where the
+    mesh has numbered them or the keys would not fit in an int64)."""
+    n = np.int64(max(mesh.n_points, 1))
+    if "_faces" in mesh.__dict__ or (int(n) ** 3).bit_length() > 63:
+        return int(np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces).max(initial=0))
+    f = mesh.tets[:, TET_FACES].reshape(-1, 3)
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    keys = (lo * n + (a + b + c - lo - hi)) * n + hi
+    keys.sort()
+    cuts = np.flatnonzero(keys[1:] != keys[:-1]) + 1
+    return int(np.diff(np.concatenate([[0], cuts, [len(keys)]])).max(initial=0))
 
 
 class AdaptiveTetMesh(AdaptiveMesh):
@@ -123,10 +139,10 @@ class AdaptiveTetMesh(AdaptiveMesh):
             mesh = from_skfem(mesh)  # type: ignore[assignment]
         if not isinstance(mesh, TetMesh):
             raise TypeError(f"an AdaptiveTetMesh needs a TetMesh, not {type(mesh).__name__}")
-        counts = np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces)
-        if len(counts) and counts.max() > 2:
+        most = _most_on_a_face(mesh)
+        if most > 2:
             raise ValueError(
-                f"a face has {int(counts.max())} tetrahedra: an adaptive mesh needs a "
+                f"a face has {most} tetrahedra: an adaptive mesh needs a "
                 "manifold input (at most two tetrahedra per face)"
             )
         _check_faces(mesh)
