@@ -5,10 +5,11 @@ of :class:`tripart.AdaptiveMesh` (:doc:`/design/tetrahedra`).
 every tetrahedron with a hanging point, until none has one. A round costs what it
 changes, not the size of the mesh: every tetrahedron made is appended to growable
 arrays (corners, parent, first child, root, midpoint) under a stable id and never
-moved, a bisected one is only marked dead, and the tetrahedra on an edge are found in
-sorted runs (:class:`~tripart.refinement.tet_lookup._Incidence`). The mesh's row order (the children of
-a tetrahedron contiguous where it was, first child first) is made once, at the end
-(:meth:`TetRounds.leaf_order`), and so is the point data of the midpoints.
+moved, a bisected one is only marked dead, and the tetrahedra on an edge are found
+from the first holders of the edge down
+(:class:`~tripart.refinement.tet_lookup._Incidence`). The mesh's row order (the
+children of a tetrahedron contiguous where it was, first child first) is made once, at
+the end (:meth:`TetRounds.leaf_order`), and so is the point data of the midpoints.
 """
 
 from __future__ import annotations
