@@ -7,7 +7,7 @@
 * :meth:`~AdaptiveTetMesh.refine` bisects the marked leaves at their longest
   edges (the global edge order of :func:`tripart.refinement.tets.edge_order`)
   and then every leaf with a hanging point, round after round, until the mesh
-  conforms: the rounds of :func:`tripart.refinement.local_tets.bisect_rounds`,
+  conforms: the rounds of :func:`tripart.refinement.tet_rounds.bisect_rounds`,
   shared with :func:`tripart.refine_local`. A midpoint made once keeps its
   point id for ever, so refining again after coarsening gives the same points.
 * :meth:`~AdaptiveTetMesh.coarsen` undoes the bisections at the midpoints
@@ -31,9 +31,11 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ...core.tetmesh import TetMesh
+from ...core.tetmesh import TET_FACES, TetMesh
 from ..local import marked_mask
-from ..local_tets import BASE, _check_faces, _Midpoints, _tet_edge_keys, bisect_rounds
+from ..local_tets import _check_faces
+from ..tet_lookup import BASE, _Midpoints, _tet_edge_keys
+from ..tet_rounds import bisect_rounds
 from ..tets import _check_children
 from .hierarchy import AdaptiveMesh, Marked
 from .onto_tets import TetMover
@@ -51,6 +53,22 @@ def wants_tets(cls: type, mesh: object) -> bool:
     """Whether ``AdaptiveMesh(mesh)`` (``cls`` itself, not a subclass) gets tetrahedra."""
     tets = isinstance(mesh, TetMesh) or type(mesh).__name__.startswith("MeshTet")
     return cls is AdaptiveMesh and tets
+
+
+def _most_on_a_face(mesh: TetMesh) -> int:
+    """The largest number of tetrahedra on one face: by one sort of the faces' keys
+    ``(lo n + mid) n + hi``, without numbering the faces (``tet_faces``, used where the
+    mesh has numbered them or the keys would not fit in an int64)."""
+    n = np.int64(max(mesh.n_points, 1))
+    if "_faces" in mesh.__dict__ or (int(n) ** 3).bit_length() > 63:
+        return int(np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces).max(initial=0))
+    f = mesh.tets[:, TET_FACES].reshape(-1, 3)
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    keys = (lo * n + (a + b + c - lo - hi)) * n + hi
+    keys.sort()
+    cuts = np.flatnonzero(keys[1:] != keys[:-1]) + 1
+    return int(np.diff(np.concatenate([[0], cuts, [len(keys)]])).max(initial=0))
 
 
 class AdaptiveTetMesh(AdaptiveMesh):
@@ -121,10 +139,10 @@ class AdaptiveTetMesh(AdaptiveMesh):
             mesh = from_skfem(mesh)  # type: ignore[assignment]
         if not isinstance(mesh, TetMesh):
             raise TypeError(f"an AdaptiveTetMesh needs a TetMesh, not {type(mesh).__name__}")
-        counts = np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces)
-        if len(counts) and counts.max() > 2:
+        most = _most_on_a_face(mesh)
+        if most > 2:
             raise ValueError(
-                f"a face has {int(counts.max())} tetrahedra: an adaptive mesh needs a "
+                f"a face has {most} tetrahedra: an adaptive mesh needs a "
                 "manifold input (at most two tetrahedra per face)"
             )
         _check_faces(mesh)
@@ -246,36 +264,30 @@ class AdaptiveTetMesh(AdaptiveMesh):
             would leave a tetrahedron not positive; the hierarchy is left as it was.
         """
         mask = marked_mask(self.mesh, marked, allow_empty=False)
-        tets, faces = self._tets.copy(), self._faces.copy()
-        mids = _Midpoints()
-        mids.keys, mids.ids = self._mids.keys.copy(), self._mids.ids.copy()
-        state: dict[str, Any] = {"rows": self._rows, "frows": self._frows, "n": 0}
+        tets, faces = self._tets, self._faces.copy()  # (tets: given their new nodes last)
+        mids = self._mids.copy()
+        state: dict[str, Any] = {"frows": self._frows}
 
-        def on_round(target, step, mid, cells, fstep, fcells):
-            counts = 1 + target.astype(np.int64)
-            start = np.cumsum(counts) - counts
-            t = np.flatnonzero(target)
-            kid = np.sort(np.concatenate([start[t], start[t] + 1]))
-            rows = state["rows"][step]
-            rows[kid] = tets.split(state["rows"], t, cells[kid], mid)
+        def on_faces(fstep, fcells):
             fc = np.bincount(fstep, minlength=len(state["frows"]))
             f = np.flatnonzero(fc == 2)
             fstart = np.cumsum(fc) - fc
             fkid = np.sort(np.concatenate([fstart[f], fstart[f] + 1]))
             frows = state["frows"][fstep]
             frows[fkid] = faces.split(state["frows"], f, fcells[fkid], None)
-            state["rows"], state["frows"] = rows, frows
-            state["n"] += len(t)
+            state["frows"] = frows
 
         onto = self._onto  # geometry=: the new face points moved after each round
         move = onto and onto.hook(mids, tets.root[self._rows], faces.root[self._frows])
         rounds_of = closure_rounds if self.family == "8t-le" else bisect_rounds
-        points, cells, _, data, _, _, rounds = rounds_of(
+        res = rounds_of(
             self._points, tets.cells[self._rows], mask, mids,
-            faces.cells[self._frows].reshape(-1, 3), self._data, on_round, move,
+            faces.cells[self._frows].reshape(-1, 3), self._data, on_faces, move,
         )  # fmt: skip
-        rows = state["rows"]
-        _check_children(TetMesh(points, cells, validate=False), tets.root[rows], "le", rounds)
+        points, data, rounds = res.points, res.point_data, res.n_rounds
+        _check_children(TetMesh(points, res.tets, validate=False), tets.root[self._rows][res.parent],
+                        "le", rounds)  # fmt: skip
+        rows, n_bisected = res.record(tets, self._rows)
         new = mids.find(mids.keys)  # every midpoint; the new ones past the old points
         pedge = np.concatenate([self._pedge, np.full((len(points) - len(self._pedge), 2), -1)])
         pedge[new] = np.stack(np.divmod(mids.keys, BASE), axis=1)
@@ -285,7 +297,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self._used = self._used_points(rows)
         self._transfer = self._refine_transfer(before, self._used)
         n_marked = int(mask.sum())
-        return self._record("refine", n_marked, state["n"], state["n"] - n_marked, len(mask),
+        return self._record("refine", n_marked, n_bisected, n_bisected - n_marked, len(mask),
                             before, rounds)  # fmt: skip
 
     def _refine_transfer(self, before: np.ndarray, now: np.ndarray) -> sp.csr_matrix:
