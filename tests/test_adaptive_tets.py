@@ -211,3 +211,24 @@ def test_step_stats_speak_of_tets():
     text = tripart.AdaptiveMesh(cube).refine([1]).format()
     assert "tets 2 -> 4" in text and "points 5 -> 6" in text
     assert "triangle" not in text and "regularly" not in text
+
+
+def test_the_transfer_is_of_the_last_step_when_read_late():
+    """The refine transfer is made on first use: read after a later refine, it is that
+    later step's (rows of the mesh now, columns of the mesh before it), exact for a
+    linear field and with rows summing to 1; read between, the same matrix."""
+    m = delaunay(3, 60)
+    a, b = AdaptiveTetMesh(m), AdaptiveTetMesh(m)
+    for h in (a, b):
+        h.refine(np.arange(h.n_tets) % 3 == 0)
+    before = a.mesh.points.copy()
+    a.transfer  # read between the steps (b's is never read)
+    for h in (a, b):
+        h.refine(np.arange(h.n_tets) % 4 == 0)
+    for h in (a, b):
+        t = h.transfer
+        assert t.shape == (h.mesh.n_points, len(before))
+        f = before @ [1.0, -2.0, 0.5] + 3
+        assert np.allclose(t @ f, h.mesh.points @ [1.0, -2.0, 0.5] + 3, rtol=0, atol=1e-12)
+        assert np.array_equal(np.asarray(t.sum(axis=1)).ravel(), np.ones(h.mesh.n_points))
+    assert (a.transfer != b.transfer).nnz == 0

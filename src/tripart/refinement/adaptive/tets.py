@@ -31,7 +31,9 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ...core.edges import sort_values
 from ...core.tetmesh import TET_FACES, TetMesh
+from ...core.threads import default_workers
 from ..local import marked_mask
 from ..local_tets import _check_faces
 from ..tet_lookup import BASE, _Midpoints, _tet_edge_keys
@@ -66,7 +68,7 @@ def _most_on_a_face(mesh: TetMesh) -> int:
     a, b, c = f[:, 0], f[:, 1], f[:, 2]
     lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
     keys = (lo * n + (a + b + c - lo - hi)) * n + hi
-    keys.sort()
+    keys = sort_values(keys, default_workers(len(keys)))  # on two threads when big
     cuts = np.flatnonzero(keys[1:] != keys[:-1]) + 1
     return int(np.diff(np.concatenate([[0], cuts, [len(keys)]])).max(initial=0))
 
@@ -168,6 +170,8 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self._used = self._used_points(self._rows)
         self._mesh: TetMesh | None = mesh  # type: ignore[assignment]
         self._transfer: sp.csr_matrix | None = None
+        #: the arguments of the last refine's transfer, until :attr:`transfer` makes it
+        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray, int] | None = None
         self.history: list[StepStats] = []
 
     # -- the current mesh --------------------------------------------------------------
@@ -235,6 +239,9 @@ class AdaptiveTetMesh(AdaptiveMesh):
     @property
     def transfer(self) -> sp.csr_matrix:
         """P1 values on the previous mesh -> on the current mesh, sparse ``(n_now, n_before)``."""
+        if self._pending is not None:  # the last refine's, made on first use
+            self._transfer = self._refine_transfer(*self._pending)
+            self._pending = None
         if self._transfer is None:
             n = self.mesh.n_points
             self._transfer = sp.identity(n, format="csr")
@@ -286,7 +293,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         )  # fmt: skip
         points, data, rounds = res.points, res.point_data, res.n_rounds
         _check_children(TetMesh(points, res.tets, validate=False), tets.root[self._rows][res.parent],
-                        "le", rounds)  # fmt: skip
+                        "le", rounds, workers=default_workers(len(res.tets)))  # fmt: skip
         rows, n_bisected = res.record(tets, self._rows)
         new = mids.find(mids.keys)  # every midpoint; the new ones past the old points
         pedge = np.concatenate([self._pedge, np.full((len(points) - len(self._pedge), 2), -1)])
@@ -295,21 +302,26 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self._points, self._data, self._pedge, self._mids = points, data, pedge, mids
         self._tets, self._faces, self._rows, self._frows = tets, faces, rows, state["frows"]
         self._used = self._used_points(rows)
-        self._transfer = self._refine_transfer(before, self._used)
+        self._transfer, self._pending = None, (before, self._used, pedge, len(points))
         n_marked = int(mask.sum())
         return self._record("refine", n_marked, n_bisected, n_bisected - n_marked, len(mask),
                             before, rounds)  # fmt: skip
 
-    def _refine_transfer(self, before: np.ndarray, now: np.ndarray) -> sp.csr_matrix:
+    def _refine_transfer(self, before: np.ndarray, now: np.ndarray, pedge: np.ndarray | None = None,
+                         n: int | None = None) -> sp.csr_matrix:  # fmt: skip
         """Each point of the new mesh from those of the old: old points kept, a midpoint
-        half of each end of its edge (composed down to old points, in halves: exact)."""
-        n = len(self._points)
+        half of each end of its edge (composed down to old points, in halves: exact).
+        ``pedge, n``: the midpoints' edges and the point count of the step (default: now's);
+        a refine keeps them, each refine's ``pedge`` a new array, so the transfer
+        made later is the step's."""
+        pedge = self._pedge if pedge is None else pedge
+        n = len(self._points) if n is None else n
         col = np.cumsum(before) - 1
         known = np.zeros(n, dtype=bool)
         known[: len(before)] = before
         need = now & ~known
         while True:  # the ends of the needed points that are not old points are needed too
-            ends = self._pedge[need].ravel()
+            ends = pedge[need].ravel()
             more = np.zeros(n, dtype=bool)
             more[ends[ends >= 0]] = True
             more &= ~known & ~need
@@ -319,11 +331,11 @@ class AdaptiveTetMesh(AdaptiveMesh):
         k = np.flatnonzero(known)
         w = sp.csr_matrix((np.ones(len(k)), (k, col[k])), shape=(n, int(before.sum())))
         while need.any():
-            ready = np.flatnonzero(need & known[np.maximum(self._pedge[:, 0], 0)]
-                                   & known[np.maximum(self._pedge[:, 1], 0)])  # fmt: skip
+            ready = np.flatnonzero(need & known[np.maximum(pedge[:, 0], 0)]
+                                   & known[np.maximum(pedge[:, 1], 0)])  # fmt: skip
             if len(ready) == 0:  # pragma: no cover
                 raise AssertionError("a new point is on no edge of known points")
-            a, b = self._pedge[ready, 0], self._pedge[ready, 1]
+            a, b = pedge[ready, 0], pedge[ready, 1]
             block = ((w[a] + w[b]) * 0.5).tocoo()
             w = w + sp.csr_matrix((block.data, (ready[block.row], block.col)), shape=w.shape)
             known[ready], need[ready] = True, False
@@ -385,6 +397,7 @@ class AdaptiveTetMesh(AdaptiveMesh):
         self._transfer = sp.csr_matrix(
             (np.ones(len(keep)), (np.arange(len(keep)), keep)), shape=(len(keep), int(before.sum()))
         )
+        self._pending = None
         n_go = int(go.sum())
         return self._record("coarsen", int(mask.sum()), n_go, len(cand) - n_go, len(rows),
                             before, 1)  # fmt: skip
