@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.edges import sort_values
+from ..core.threads import default_workers
+
 __all__ = ["BASE"]
 
 #: base of the integer key ``lo * BASE + hi`` of a pair of point ids
@@ -139,7 +142,7 @@ def _key_order(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     packed = lo * np.int64(n) + hi
     packed <<= bits
     packed |= np.arange(len(lo), dtype=np.int64)
-    packed.sort()
+    packed = sort_values(packed, default_workers(len(packed)))  # on two threads when big
     return packed & np.int64((1 << bits) - 1)
 
 
