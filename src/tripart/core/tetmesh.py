@@ -20,7 +20,7 @@ from .edges import sorted_unique
 from .mesh import _frozen, _frozen_data, check_indices, check_points
 from .threads import blocks, default_workers, run
 
-__all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys"]
+__all__ = ["TET_EDGES", "TET_FACES", "TetMesh", "signed_volumes", "tet_edge_keys", "tet_face_keys"]
 
 #: local edges of a tetrahedron, in the order of ``tet_edges``
 TET_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
@@ -44,6 +44,24 @@ def tet_edge_keys(tets: np.ndarray, n_points: int) -> np.ndarray:
     t = np.asarray(tets, dtype=np.int64)
     a, b = t[:, TET_EDGES[:, 0]], t[:, TET_EDGES[:, 1]]
     return np.minimum(a, b) * np.int64(max(n_points, 1)) + np.maximum(a, b)
+
+
+def tet_face_keys(tets: np.ndarray, n_points: int) -> np.ndarray:
+    """Integer key ``(lo * n + mid) * n + hi`` of the sorted vertex triple of the four
+    faces of every tetrahedron (opposite vertex 0, 1, 2, 3), flat ``(4 m,)``; the middle
+    id as ``a + b + c - lo - hi`` (no sort). The caller checks that ``n**3`` fits."""
+    f = np.asarray(tets, dtype=np.int64)[:, TET_FACES].reshape(-1, 3)
+    n = np.int64(max(n_points, 1))
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    keys = a + b
+    keys += c
+    keys -= hi
+    keys -= lo  # the middle vertex
+    keys += lo * n
+    keys *= n
+    keys += hi  # (lo n + mid) n + hi
+    return keys
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,18 +202,8 @@ class TetMesh:
     def _faces(self) -> tuple[np.ndarray, int]:
         """``(tet_faces (m, 4), n_faces)``: by one sort of the sorted vertex triples, or as
         a refinement named them by formula."""
-        f = self.tets[:, TET_FACES].reshape(-1, 3)
         n = np.int64(max(self.n_points, 1))
-        a, b, c = f[:, 0], f[:, 1], f[:, 2]  # each triple sorted: lo, then a + b + c - lo - hi
-        lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
-        keys = a + b
-        keys += c
-        keys -= hi
-        keys -= lo  # the middle vertex
-        keys += lo * n
-        keys *= n
-        keys += hi  # (lo n + mid) n + hi
-        del f, a, b, c, lo, hi
+        keys = tet_face_keys(self.tets, self.n_points)
         hbits = max(int(len(keys) - 1).bit_length(), 1)
         if hbits + max(int(n) ** 3 - 1, 1).bit_length() <= 63:  # as np.unique, by one sort
             keys <<= hbits  # of values: key and position packed into one int64

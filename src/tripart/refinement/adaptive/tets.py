@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...core.edges import sort_values
-from ...core.tetmesh import TET_FACES, TetMesh
+from ...core.tetmesh import TetMesh, tet_face_keys
 from ...core.threads import default_workers
 from ..local import marked_mask
 from ..local_tets import _check_faces
@@ -64,10 +64,7 @@ def _most_on_a_face(mesh: TetMesh) -> int:
     n = np.int64(max(mesh.n_points, 1))
     if "_faces" in mesh.__dict__ or (int(n) ** 3).bit_length() > 63:
         return int(np.bincount(mesh.tet_faces.ravel(), minlength=mesh.n_faces).max(initial=0))
-    f = mesh.tets[:, TET_FACES].reshape(-1, 3)
-    a, b, c = f[:, 0], f[:, 1], f[:, 2]
-    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
-    keys = (lo * n + (a + b + c - lo - hi)) * n + hi
+    keys = tet_face_keys(mesh.tets, mesh.n_points)
     keys = sort_values(keys, default_workers(len(keys)))  # on two threads when big
     cuts = np.flatnonzero(keys[1:] != keys[:-1]) + 1
     return int(np.diff(np.concatenate([[0], cuts, [len(keys)]])).max(initial=0))
